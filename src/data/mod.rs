@@ -1,0 +1,11 @@
+//! Data in (MODEL.md sections 1, 6 and 9): the trial type, tracker readers, the canonical trial
+//! CSV, cleaning and the synthetic Control.
+
+pub mod clean;
+pub mod readers;
+pub mod source;
+pub mod synth;
+pub mod trial;
+
+pub use source::{Format, LongColumns, SourceSpec, Units};
+pub use trial::{Arena, Trial};

@@ -1,0 +1,1 @@
+//! Readers of tracker formats. Each returns raw trials in source units (NaN for gaps).

@@ -1,0 +1,24 @@
+//! # shoal
+//!
+//! Calibrates agent-based models of fish collectives against tracking data, after Cazenille,
+//! Bredeche & Halloy (2019). Data flows one way through the modules:
+//!
+//! `data -> metrics -> sim -> calibrate -> stats -> figures -> report`,
+//!
+//! and [`pipeline`] wires them into cached stages driven by [`config`]. The binary `shoal` is a
+//! thin command-line layer over this library.
+
+pub mod error;
+pub mod seed;
+
+pub mod calibrate;
+pub mod config;
+pub mod data;
+pub mod figures;
+pub mod metrics;
+pub mod pipeline;
+pub mod report;
+pub mod sim;
+pub mod stats;
+
+pub use error::{ConfigError, DataError, Error, Result};

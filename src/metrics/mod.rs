@@ -1,0 +1,36 @@
+//! Behavioural metrics (MODEL.md sections 2 to 4): per-frame quantities, histograms and the
+//! similarity scores that make up the biomimetism score.
+
+/// Bins of one histogram: `bins` equal bins over `[lo, hi]`; values outside go to the edge bins.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BinSpec {
+    /// Number of bins (at least 1).
+    pub bins: usize,
+    /// Lower edge of the first bin.
+    pub lo: f64,
+    /// Upper edge of the last bin (`hi > lo`).
+    pub hi: f64,
+}
+
+/// Validated settings of the metrics (pipeline.toml `[metrics]`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MetricsSettings {
+    /// Speed below which an agent keeps its last direction (m/s), `s_min`.
+    pub s_min: f64,
+    /// `D`: inter-individual distance (m).
+    pub distance: BinSpec,
+    /// `L`: linear speed (m/s).
+    pub speed: BinSpec,
+    /// `P`: polarisation.
+    pub polarisation: BinSpec,
+    /// `E`: presence grid, cells along x (Gx).
+    pub presence_x: usize,
+    /// `E`: presence grid, cells along y (Gy).
+    pub presence_y: usize,
+    /// `A`: angular speed (rad/s), informative.
+    pub angular_speed: BinSpec,
+    /// `W`: distance to the nearest wall (m), informative.
+    pub wall: BinSpec,
+    /// Score each control trial against the mean of the other control trials.
+    pub leave_one_out: bool,
+}

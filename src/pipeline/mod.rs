@@ -1,0 +1,2 @@
+//! The pipeline: stages, their fingerprints, the content-addressed cache under `derived/`
+//! (`derived/shoal.lock`), atomic writes, status and dry runs.

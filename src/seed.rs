@@ -1,0 +1,47 @@
+//! The one place where seeds are derived (MODEL.md section 7: "each evaluation draws its initial
+//! state from a seed derived from the run's seed and the evaluation's index").
+//!
+//! A seed is `blake3(domain || parts as little-endian u64)` truncated to 64 bits, so streams for
+//! different purposes (`"eval"`, `"synth"`, `"kmeans"`, ...) never collide and a seed does not
+//! depend on thread count or on the order in which work is scheduled.
+
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+
+/// The random number generator used everywhere in shoal (fast, small state, reproducible).
+pub type Rng = Pcg64Mcg;
+
+/// Derives a 64-bit seed from a domain name and a list of integers.
+pub fn derive_seed(domain: &str, parts: &[u64]) -> u64 {
+    let mut hasher = blake3::Hasher::new();
+    hasher.update(domain.as_bytes());
+    hasher.update(&[0]);
+    for p in parts {
+        hasher.update(&p.to_le_bytes());
+    }
+    let bytes = hasher.finalize();
+    u64::from_le_bytes(bytes.as_bytes()[..8].try_into().expect("blake3 output has 32 bytes"))
+}
+
+/// A generator seeded from [`derive_seed`].
+pub fn rng_for(domain: &str, parts: &[u64]) -> Rng {
+    Rng::seed_from_u64(derive_seed(domain, parts))
+}
+
+/// Seed of evaluation `index` of a calibration run with seed `run_seed` (the simulator's initial
+/// state is drawn from it).
+pub fn evaluation_seed(run_seed: u64, index: u64) -> u64 {
+    derive_seed("eval", &[run_seed, index])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn derive_seed_separates_domains_and_parts() {
+        assert_ne!(derive_seed("a", &[1]), derive_seed("b", &[1]));
+        assert_ne!(derive_seed("a", &[1, 2]), derive_seed("a", &[2, 1]));
+        assert_eq!(derive_seed("a", &[7]), derive_seed("a", &[7]));
+    }
+}
