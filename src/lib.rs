@@ -16,6 +16,7 @@ pub mod config;
 pub mod data;
 pub mod figures;
 pub mod metrics;
+pub mod parallel;
 pub mod pipeline;
 pub mod report;
 pub mod sim;

@@ -1,1 +1,435 @@
-fn main() {}
+//! `shoal`: the command-line layer over the shoal library. It parses arguments, loads the
+//! configuration once, calls the library and maps errors to exit codes (2: configuration or
+//! usage, 1: data or any other failure).
+
+use clap::{Args, Parser, Subcommand};
+use shoal::commands::{self, Global};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "shoal",
+    version,
+    about = "Calibrate agent-based models of fish collectives against tracking data",
+    long_about = "Calibrate MLP controllers of simulated fish groups against tracking data \
+(Cazenille, Bredeche & Halloy 2019): ingest and clean tracks, compute behavioural histograms and \
+biomimetism scores, calibrate with CVT-MAP-Elites, CMA-ES, NSGA-III and random search, compute \
+statistics, figures and a report. Every artefact is cached under derived/.",
+    after_help = "Examples:\n  shoal run                      # every stale stage, quick profile\n  \
+shoal --profile paper run      # the paper's protocol\n  shoal status                   # what is fresh, what is stale and why\n  \
+shoal --set clean.max_gap=10 run --dry-run"
+)]
+struct Cli {
+    /// Configuration file (default: ./pipeline.toml, else the embedded default).
+    #[arg(long, global = true, value_name = "PATH")]
+    config: Option<PathBuf>,
+    /// Profile of pipeline.toml to apply (default: quick).
+    #[arg(long, global = true, value_name = "NAME")]
+    profile: Option<String>,
+    /// Override a configuration key, e.g. `--set clean.max_gap=10` (repeatable).
+    #[arg(long = "set", global = true, value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, short = 'j', global = true, value_name = "N")]
+    jobs: Option<usize>,
+    /// Print errors only.
+    #[arg(long, short = 'q', global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// Print more (fresh stages, reasons).
+    #[arg(long, short = 'v', global = true)]
+    verbose: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run every stale stage in order.
+    #[command(after_help = "Examples:\n  shoal run\n  shoal run --dry-run\n  shoal run --force metrics")]
+    Run(RunArgs),
+    /// Show each stage as fresh, stale (with the reason) or never run.
+    #[command(after_help = "Example:\n  shoal status")]
+    Status,
+    /// Stage: generate the synthetic Control into raw/synthetic (MODEL.md section 9).
+    #[command(after_help = "Example:\n  shoal synth --force")]
+    Synth(StageArgs),
+    /// Stage: clean the Control trials into derived/clean (MODEL.md section 6).
+    #[command(after_help = "Example:\n  shoal clean")]
+    Clean(StageArgs),
+    /// Stage: histograms and scores of the Control; or, given trials, print their histograms.
+    #[command(after_help = "Examples:\n  shoal metrics\n  shoal metrics derived/clean/synthetic-trial-00.csv --json\n  \
+shoal metrics fish.csv --arena 0.3,0.3 --fps 60")]
+    Metrics(MetricsArgs),
+    /// Score trials against the Control reference (or against given control trials).
+    #[command(after_help = "Examples:\n  shoal score new-trial.csv\n  shoal score robot.csv --control ctrl1.csv ctrl2.csv --json")]
+    Score(ScoreArgs),
+    /// Convert tracker output into the canonical trial CSV (frame,agent,x,y in metres).
+    #[command(after_help = "Examples:\n  shoal import 3d_ZebraFish_07.csv --format long-csv --columns frame=frame,id=id,x=3d_x,y=3d_y --units cm --fps 60 --out zf07.csv\n  \
+shoal import fish1.csv fish2.csv --format per-fish-csv --units cm --fps 25 --out trial.csv\n  \
+shoal import trajectories.h5 --format auto --units px --scale 2000 --out trial.csv")]
+    Import(ImportArgs),
+    /// Simulate agents driven by a genome and write the trajectory.
+    #[command(after_help = "Example:\n  shoal simulate --genome derived/calibrate/cma-es/run-0/best.json --seed 7 --frames 1500 --out traj.csv")]
+    Simulate(SimulateArgs),
+    /// Stage: calibrate every method and run (or one, for a job array).
+    #[command(after_help = "Examples:\n  shoal calibrate\n  shoal calibrate --method cma-es --run 3")]
+    Calibrate(CalibrateArgs),
+    /// Stage: re-simulate the best genome of every run on fresh seeds.
+    #[command(after_help = "Example:\n  shoal evaluate")]
+    Evaluate(StageArgs),
+    /// Stage: Mann-Whitney tests between methods and the Control (MODEL.md section 8).
+    #[command(after_help = "Example:\n  shoal stats")]
+    Stats(StageArgs),
+    /// Stage: draw the paper's figures into reports/figures.
+    #[command(after_help = "Example:\n  shoal figures")]
+    Figures(StageArgs),
+    /// Stage: write reports/report.md and report.html; or a batch report for new trials.
+    #[command(after_help = "Examples:\n  shoal report\n  shoal report --trials raw/new-trials --out reports/batch")]
+    Report(ReportArgs),
+    /// Mann-Whitney U test between two samples (files of one number a line, or a CSV column).
+    #[command(after_help = "Examples:\n  shoal compare a.txt b.txt\n  shoal compare runs_a.csv runs_b.csv --column best_s --alternative greater --json")]
+    Compare(CompareArgs),
+    /// Measure the simulate-and-score evaluation speed.
+    #[command(after_help = "Example:\n  shoal bench --evals 200 --frames 27000 --jobs 2")]
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// Print what would run and why; run nothing.
+    #[arg(long)]
+    dry_run: bool,
+    /// Re-run this stage and everything downstream of it (repeatable).
+    #[arg(long, value_name = "STAGE")]
+    force: Vec<String>,
+}
+
+#[derive(Args)]
+struct StageArgs {
+    /// Re-run the stage even when it is fresh (and what depends on it, at the next `run`).
+    #[arg(long)]
+    force: bool,
+    /// Print what would run and why; run nothing.
+    #[arg(long)]
+    dry_run: bool,
+}
+
+#[derive(Args)]
+struct MetricsArgs {
+    /// Trial files (canonical CSV or any supported format); none = run the metrics stage.
+    trials: Vec<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// Arena size W,H in metres (default: pipeline.toml).
+    #[arg(long, value_name = "W,H")]
+    arena: Option<String>,
+    /// Frame rate (default: pipeline.toml, or the file's own).
+    #[arg(long)]
+    fps: Option<f64>,
+    /// Format of the trial files (default: auto).
+    #[arg(long, default_value = "auto")]
+    format: String,
+    /// Units of the trial files.
+    #[arg(long, default_value = "m")]
+    units: String,
+    /// Pixels per metre, with --units px.
+    #[arg(long, value_name = "PX_PER_M")]
+    scale: Option<f64>,
+    #[command(flatten)]
+    stage: StageArgs,
+}
+
+#[derive(Args)]
+struct ScoreArgs {
+    /// Trials to score (canonical CSV or any supported format).
+    #[arg(required = true)]
+    trials: Vec<PathBuf>,
+    /// Control trials to build the reference from (default: the pipeline's Control).
+    #[arg(long, num_args = 1.., value_name = "FILE")]
+    control: Vec<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// Arena size W,H in metres (default: pipeline.toml).
+    #[arg(long, value_name = "W,H")]
+    arena: Option<String>,
+    /// Frame rate (default: pipeline.toml, or the file's own).
+    #[arg(long)]
+    fps: Option<f64>,
+    /// Format of the trial files (default: auto).
+    #[arg(long, default_value = "auto")]
+    format: String,
+    /// Units of the trial files.
+    #[arg(long, default_value = "m")]
+    units: String,
+    /// Pixels per metre, with --units px.
+    #[arg(long, value_name = "PX_PER_M")]
+    scale: Option<f64>,
+}
+
+#[derive(Args)]
+struct ImportArgs {
+    /// Input files (one per individual for per-individual formats, in order).
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// long-csv, idtracker-csv, idtracker-h5, idtracker-npy, trex-csv, trex-npz, per-fish-csv, npy, auto.
+    #[arg(long, default_value = "auto")]
+    format: String,
+    /// Column names of a long CSV: frame=COL,id=COL,x=COL,y=COL.
+    #[arg(long)]
+    columns: Option<String>,
+    /// m, cm or px (with --scale).
+    #[arg(long, default_value = "m")]
+    units: String,
+    /// Pixels per metre, with --units px.
+    #[arg(long, value_name = "PX_PER_M")]
+    scale: Option<f64>,
+    /// Frame rate of the source (default: from the file where it says it).
+    #[arg(long)]
+    fps: Option<f64>,
+    /// Arena size W,H in metres (default: pipeline.toml).
+    #[arg(long, value_name = "W,H")]
+    arena: Option<String>,
+    /// Position of the arena's lower-left corner in source units: X,Y.
+    #[arg(long, value_name = "X,Y")]
+    offset: Option<String>,
+    /// Flip the y axis (image coordinates).
+    #[arg(long)]
+    flip_y: bool,
+    /// Output canonical CSV.
+    #[arg(long, short = 'o')]
+    out: PathBuf,
+}
+
+#[derive(Args)]
+struct SimulateArgs {
+    /// Genome: a JSON array of numbers, or an object with a `genome` array.
+    #[arg(long)]
+    genome: PathBuf,
+    /// Initial state JSON {"x": [...], "y": [...], "heading": [...], "speed": [...], "angular_speed": [...]}.
+    #[arg(long, conflicts_with = "seed")]
+    init: Option<PathBuf>,
+    /// Seed of a random initial state.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Frames to record (default: sim.frames).
+    #[arg(long)]
+    frames: Option<usize>,
+    /// Number of agents (default: sim.agents).
+    #[arg(long)]
+    agents: Option<usize>,
+    /// Output canonical CSV.
+    #[arg(long, short = 'o')]
+    out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct CalibrateArgs {
+    /// Only this method.
+    #[arg(long)]
+    method: Option<String>,
+    /// Only this run (seed).
+    #[arg(long)]
+    run: Option<u64>,
+    #[command(flatten)]
+    stage: StageArgs,
+}
+
+#[derive(Args)]
+struct ReportArgs {
+    /// A folder of new experimental trials to score against the Control (batch report).
+    #[arg(long, value_name = "DIR")]
+    trials: Option<PathBuf>,
+    /// Groups of the batch trials: a CSV `trial,group` (trial = file stem).
+    #[arg(long, value_name = "CSV", requires = "trials")]
+    groups: Option<PathBuf>,
+    /// Output folder of the batch report.
+    #[arg(long, value_name = "DIR", requires = "trials")]
+    out: Option<PathBuf>,
+    /// Format of the batch trial files.
+    #[arg(long, default_value = "auto", requires = "trials")]
+    format: String,
+    /// Units of the batch trial files.
+    #[arg(long, default_value = "m", requires = "trials")]
+    units: String,
+    /// Pixels per metre, with --units px.
+    #[arg(long, value_name = "PX_PER_M", requires = "trials")]
+    scale: Option<f64>,
+    /// Frame rate of the batch trial files.
+    #[arg(long, requires = "trials")]
+    fps: Option<f64>,
+    #[command(flatten)]
+    stage: StageArgs,
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    /// First sample.
+    a: PathBuf,
+    /// Second sample.
+    b: PathBuf,
+    /// CSV column to read from both files.
+    #[arg(long)]
+    column: Option<String>,
+    /// two-sided, less or greater.
+    #[arg(long, default_value = "two-sided")]
+    alternative: String,
+    /// auto, exact or asymptotic.
+    #[arg(long, default_value = "auto")]
+    method: String,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Evaluations.
+    #[arg(long, default_value_t = 100)]
+    evals: usize,
+    /// Frames per evaluation.
+    #[arg(long, default_value_t = 27000)]
+    frames: usize,
+}
+
+fn stage_options(name: &str, a: &StageArgs) -> shoal::pipeline::RunOptions {
+    shoal::pipeline::RunOptions {
+        targets: vec![name.to_string()],
+        force: if a.force { vec![name.to_string()] } else { Vec::new() },
+        dry_run: a.dry_run,
+        unit_filter: None,
+    }
+}
+
+fn dispatch(cli: Cli) -> shoal::Result<()> {
+    let verbosity = if cli.quiet {
+        shoal::pipeline::Verbosity::Quiet
+    } else if cli.verbose {
+        shoal::pipeline::Verbosity::Verbose
+    } else {
+        shoal::pipeline::Verbosity::Normal
+    };
+    let global = Global {
+        config: cli.config,
+        profile: cli.profile,
+        overrides: cli.set,
+        jobs: cli.jobs.unwrap_or(0),
+        verbosity,
+    };
+    match cli.command {
+        Command::Run(a) => commands::run_pipeline(
+            &global,
+            &shoal::pipeline::RunOptions {
+                targets: Vec::new(),
+                force: a.force,
+                dry_run: a.dry_run,
+                unit_filter: None,
+            },
+        ),
+        Command::Status => commands::status(&global),
+        Command::Synth(a) => commands::run_pipeline(&global, &stage_options("synth", &a)),
+        Command::Clean(a) => commands::run_pipeline(&global, &stage_options("clean", &a)),
+        Command::Metrics(a) if a.trials.is_empty() => {
+            commands::run_pipeline(&global, &stage_options("metrics", &a.stage))
+        }
+        Command::Metrics(a) => commands::metrics_of_files(
+            &global,
+            &a.trials,
+            &commands::TrialInput {
+                format: a.format,
+                units: a.units,
+                scale: a.scale,
+                fps: a.fps,
+                arena: a.arena,
+            },
+            a.json,
+        ),
+        Command::Score(a) => commands::score_files(
+            &global,
+            &a.trials,
+            &a.control,
+            &commands::TrialInput {
+                format: a.format,
+                units: a.units,
+                scale: a.scale,
+                fps: a.fps,
+                arena: a.arena,
+            },
+            a.json,
+        ),
+        Command::Import(a) => commands::import(
+            &global,
+            &a.files,
+            &commands::ImportOptions {
+                input: commands::TrialInput {
+                    format: a.format,
+                    units: a.units,
+                    scale: a.scale,
+                    fps: a.fps,
+                    arena: a.arena,
+                },
+                columns: a.columns,
+                offset: a.offset,
+                flip_y: a.flip_y,
+            },
+            &a.out,
+        ),
+        Command::Simulate(a) => commands::simulate(
+            &global,
+            &commands::SimulateOptions {
+                genome: a.genome,
+                init: a.init,
+                seed: a.seed,
+                frames: a.frames,
+                agents: a.agents,
+                out: a.out,
+            },
+        ),
+        Command::Calibrate(a) => {
+            let mut options = stage_options("calibrate", &a.stage);
+            options.unit_filter = match (a.method, a.run) {
+                (Some(m), Some(r)) => Some(format!("calibrate/{m}/run-{r}")),
+                (Some(m), None) => Some(format!("calibrate/{m}/")),
+                (None, Some(r)) => Some(format!("/run-{r}")),
+                (None, None) => None,
+            };
+            commands::run_pipeline(&global, &options)
+        }
+        Command::Evaluate(a) => commands::run_pipeline(&global, &stage_options("evaluate", &a)),
+        Command::Stats(a) => commands::run_pipeline(&global, &stage_options("stats", &a)),
+        Command::Figures(a) => commands::run_pipeline(&global, &stage_options("figures", &a)),
+        Command::Report(a) => match a.trials {
+            None => commands::run_pipeline(&global, &stage_options("report", &a.stage)),
+            Some(dir) => commands::batch_report(
+                &global,
+                &dir,
+                a.groups.as_deref(),
+                a.out.as_deref(),
+                &commands::TrialInput {
+                    format: a.format,
+                    units: a.units,
+                    scale: a.scale,
+                    fps: a.fps,
+                    arena: None,
+                },
+            ),
+        },
+        Command::Compare(a) => {
+            commands::compare(&a.a, &a.b, a.column.as_deref(), &a.alternative, &a.method, a.json)
+        }
+        Command::Bench(a) => commands::bench(&global, a.evals, a.frames),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}

@@ -1,2 +1,13 @@
 //! The pipeline: stages, their fingerprints, the content-addressed cache under `derived/`
 //! (`derived/shoal.lock`), atomic writes, status and dry runs.
+//!
+//! This is the only module that touches the cache; the stages in [`stages`] call the library's
+//! data, metrics, simulation, calibration, statistics, figure and report modules.
+
+pub mod atomic;
+pub mod lock;
+pub mod stage;
+pub mod stages;
+pub mod table;
+
+pub use stage::{run, status, Context, RunOptions, RunSummary, Stage, Unit, UnitState, Verbosity};

@@ -1,0 +1,55 @@
+//! `shoal run`, `shoal status` and the per-stage subcommands.
+
+use super::Global;
+use crate::pipeline::{self, stages, RunOptions, UnitState, Verbosity};
+use crate::Result;
+
+/// Runs the stale stages (all, or the targets of `options` and their upstream).
+pub fn run_pipeline(global: &Global, options: &RunOptions) -> Result<()> {
+    let settings = global.settings()?;
+    let ctx = global.context(&settings);
+    let all = stages::all();
+    let summary = pipeline::run(&ctx, &all, options)?;
+    if global.verbosity == Verbosity::Quiet {
+        return Ok(());
+    }
+    if options.dry_run {
+        if summary.would_run.is_empty() {
+            println!("nothing to run: every stage is fresh");
+        }
+        for (id, reasons) in &summary.would_run {
+            println!("would run {id:<28} {}", reasons.join("; "));
+        }
+        return Ok(());
+    }
+    if summary.ran.is_empty() {
+        println!("nothing to run: every stage is fresh (profile {})", settings.profile);
+    } else {
+        let total: f64 = summary.ran.iter().map(|(_, s)| s).sum();
+        println!(
+            "ran {} unit(s) in {total:.1} s (profile {}); outputs in:",
+            summary.ran.len(),
+            settings.profile
+        );
+        for dir in &summary.outputs {
+            println!("  {}", pipeline::stage::display_path(&ctx, dir));
+        }
+    }
+    Ok(())
+}
+
+/// Prints every stage (unit) as fresh, stale with its reasons, or never run.
+pub fn status(global: &Global) -> Result<()> {
+    let settings = global.settings()?;
+    let ctx = global.context(&settings);
+    let all = stages::all();
+    println!("profile {}; lock {}", settings.profile, pipeline::stage::display_path(&ctx, &ctx.lock_path()));
+    for (id, state) in pipeline::status(&ctx, &all)? {
+        match state {
+            UnitState::Fresh => println!("{id:<28} fresh"),
+            UnitState::NeverRun => println!("{id:<28} never run"),
+            UnitState::Stale(reasons) => println!("{id:<28} stale: {}", reasons.join("; ")),
+        }
+    }
+    Ok(())
+}

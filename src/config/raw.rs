@@ -1,0 +1,239 @@
+//! The raw mirror of `pipeline.toml`: plain serde structs with `deny_unknown_fields`, no
+//! validation. Every key is required here because the embedded default `pipeline.toml` is merged
+//! under the user's file first, so the defaults live in exactly one place.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The whole file after merging.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConfig {
+    pub arena: RawArena,
+    pub control: RawControl,
+    pub synth: RawSynth,
+    pub clean: RawClean,
+    pub metrics: RawMetrics,
+    pub sim: RawSim,
+    pub calibrate: RawCalibrate,
+    pub evaluate: RawEvaluate,
+    pub stats: RawStats,
+    pub figures: RawFigures,
+    pub report: RawReport,
+    #[serde(default)]
+    pub profiles: BTreeMap<String, toml::Table>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawArena {
+    pub width: f64,
+    pub height: f64,
+    pub fps: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawControl {
+    pub leave_one_out: bool,
+    pub sources: Vec<RawSource>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSource {
+    pub name: String,
+    pub format: String,
+    pub files: Vec<String>,
+    pub units: String,
+    #[serde(default)]
+    pub px_per_m: Option<f64>,
+    #[serde(default)]
+    pub arena_size: Option<[f64; 2]>,
+    #[serde(default)]
+    pub fps: Option<f64>,
+    #[serde(default)]
+    pub offset: Option<[f64; 2]>,
+    #[serde(default)]
+    pub flip_y: bool,
+    #[serde(default)]
+    pub synthetic: bool,
+    #[serde(default)]
+    pub columns: Option<RawColumns>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawColumns {
+    pub frame: String,
+    pub id: String,
+    pub x: String,
+    pub y: String,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSynth {
+    pub out_dir: String,
+    pub trials: i64,
+    pub agents: i64,
+    pub frames: i64,
+    pub seed: i64,
+    pub drop_fraction: f64,
+    pub noise_sd: f64,
+    pub px_per_m: f64,
+    pub model: RawFishModel,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFishModel {
+    pub median_speed: f64,
+    pub sigma_log_speed: f64,
+    pub tau: f64,
+    pub gamma_wall: f64,
+    pub wall_length: f64,
+    pub gamma_att: f64,
+    pub d_sat: f64,
+    pub r_att: f64,
+    pub gamma_rep: f64,
+    pub d_rep: f64,
+    pub gamma_ali: f64,
+    pub r_ali: f64,
+    pub sigma_heading: f64,
+    pub field_of_view_deg: f64,
+    pub group_variation: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawClean {
+    pub max_speed: f64,
+    pub max_gap: i64,
+    pub min_trial_frames: i64,
+    pub smoothing_window: i64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMetrics {
+    pub s_min: f64,
+    pub bins: RawBins,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+pub struct RawBins {
+    pub D: RawBinSpec,
+    pub L: RawBinSpec,
+    pub P: RawBinSpec,
+    pub E: RawGrid,
+    pub A: RawBinSpec,
+    pub W: RawBinSpec,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBinSpec {
+    pub bins: i64,
+    pub range: [f64; 2],
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawGrid {
+    pub bins: [i64; 2],
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSim {
+    pub agents: i64,
+    pub hidden: i64,
+    pub v_max: f64,
+    pub dv_max: f64,
+    pub omega_max: f64,
+    pub domega_max: f64,
+    pub margin: f64,
+    pub frames: i64,
+    pub precision: String,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCalibrate {
+    pub methods: Vec<String>,
+    pub runs: i64,
+    pub budget: i64,
+    pub batch: i64,
+    pub domain: [f64; 2],
+    pub checkpoint_every_s: f64,
+    pub map_elites: RawMapElites,
+    pub cma_es: RawCmaEs,
+    pub nsga3: RawNsga3,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMapElites {
+    pub initial_batch: i64,
+    pub centroids: i64,
+    pub kmeans_samples: i64,
+    pub kmeans_seed: i64,
+    pub operator: String,
+    pub eta: f64,
+    pub mutation_prob: f64,
+    pub sigma: f64,
+    pub sigma_iso: f64,
+    pub sigma_line: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCmaEs {
+    pub population: i64,
+    pub sigma0: f64,
+    pub ipop: bool,
+    pub bounded: bool,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawNsga3 {
+    pub population: i64,
+    pub divisions: i64,
+    pub crossover_prob: f64,
+    pub crossover_eta: f64,
+    pub mutation_eta: f64,
+    pub mutation_prob: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawEvaluate {
+    pub repeats: i64,
+    pub seed: i64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawStats {
+    pub alternative: String,
+    pub method: String,
+    pub alpha: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFigures {
+    pub formats: Vec<String>,
+    pub trajectory_seconds: f64,
+    pub trajectory_agent: i64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawReport {
+    pub title: String,
+}

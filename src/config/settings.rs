@@ -1,0 +1,719 @@
+//! Validated, typed settings: what the stages receive. Built once from the merged raw
+//! configuration; every out-of-range value is reported with its key path and line.
+
+use super::load::MergedConfig;
+use super::raw::{RawBinSpec, RawConfig, RawSource};
+use crate::data::clean::CleanSettings;
+use crate::data::synth::{FishModelParams, SynthSettings};
+use crate::data::{Arena, Format, LongColumns, SourceSpec, Units};
+use crate::error::ConfigError;
+use crate::metrics::{BinSpec, MetricsSettings};
+use crate::sim::{Precision, SimSettings};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A calibration method (MODEL.md section 7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum MethodName {
+    /// CVT-MAP-Elites (quality diversity).
+    #[serde(rename = "cvt-map-elites")]
+    CvtMapElites,
+    /// CMA-ES with IPOP restarts.
+    #[serde(rename = "cma-es")]
+    CmaEs,
+    /// NSGA-III on the four similarity scores.
+    #[serde(rename = "nsga3")]
+    Nsga3,
+    /// Uniform random search (the floor).
+    #[serde(rename = "random")]
+    Random,
+}
+
+impl MethodName {
+    /// Every method, in the order of the report.
+    pub const ALL: [MethodName; 4] =
+        [MethodName::CvtMapElites, MethodName::CmaEs, MethodName::Nsga3, MethodName::Random];
+
+    /// The name used in pipeline.toml, on the command line and in artefact paths.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            MethodName::CvtMapElites => "cvt-map-elites",
+            MethodName::CmaEs => "cma-es",
+            MethodName::Nsga3 => "nsga3",
+            MethodName::Random => "random",
+        }
+    }
+
+    /// Parses a method name.
+    pub fn parse(name: &str) -> Option<MethodName> {
+        MethodName::ALL.into_iter().find(|m| m.as_str() == name)
+    }
+}
+
+impl std::fmt::Display for MethodName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The variation operator of CVT-MAP-Elites.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum MutationOperator {
+    /// Polynomial bounded mutation (DEAP / QDpy).
+    Polynomial {
+        /// Distribution index eta.
+        eta: f64,
+        /// Per-gene probability.
+        prob: f64,
+    },
+    /// Gaussian mutation.
+    Gaussian {
+        /// Standard deviation.
+        sigma: f64,
+    },
+    /// Iso+line-dd (Vassiliades & Mouret 2018).
+    IsoLineDd {
+        /// Isotropic standard deviation.
+        sigma_iso: f64,
+        /// Directional standard deviation.
+        sigma_line: f64,
+    },
+}
+
+/// CVT-MAP-Elites settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MapElitesSettings {
+    /// Uniform genomes before the first mutation batch.
+    pub initial_batch: usize,
+    /// Number of CVT cells.
+    pub centroids: usize,
+    /// Samples of the feature space for k-means.
+    pub kmeans_samples: usize,
+    /// Seed of the centroids.
+    pub kmeans_seed: u64,
+    /// Variation operator.
+    pub operator: MutationOperator,
+}
+
+/// CMA-ES settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CmaEsSettings {
+    /// Population of the first restart.
+    pub population: usize,
+    /// Initial step size.
+    pub sigma0: f64,
+    /// IPOP restarts.
+    pub ipop: bool,
+    /// Map genomes into the domain.
+    pub bounded: bool,
+}
+
+/// NSGA-III settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Nsga3Settings {
+    /// Population size.
+    pub population: usize,
+    /// Das-Dennis divisions.
+    pub divisions: usize,
+    /// SBX probability.
+    pub crossover_prob: f64,
+    /// SBX distribution index.
+    pub crossover_eta: f64,
+    /// Polynomial mutation distribution index.
+    pub mutation_eta: f64,
+    /// Polynomial mutation per-gene probability.
+    pub mutation_prob: f64,
+}
+
+/// Calibration settings (pipeline.toml `[calibrate]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrateSettings {
+    /// Methods to run.
+    pub methods: Vec<MethodName>,
+    /// Runs per method (seeds 0 .. runs - 1).
+    pub runs: u64,
+    /// Evaluations per run.
+    pub budget: usize,
+    /// Genomes per batch.
+    pub batch: usize,
+    /// Genome domain `[lo, hi]` for every weight.
+    pub domain: (f64, f64),
+    /// Seconds between checkpoints.
+    pub checkpoint_every_s: f64,
+    /// CVT-MAP-Elites.
+    pub map_elites: MapElitesSettings,
+    /// CMA-ES.
+    pub cma_es: CmaEsSettings,
+    /// NSGA-III.
+    pub nsga3: Nsga3Settings,
+}
+
+/// Evaluate-stage settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvaluateSettings {
+    /// Fresh trials per best genome.
+    pub repeats: usize,
+    /// First seed of the fresh trials.
+    pub seed: u64,
+}
+
+/// Statistics settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StatsSettings {
+    /// `two-sided`, `less` or `greater`.
+    pub alternative: String,
+    /// `auto`, `exact` or `asymptotic`.
+    pub method: String,
+    /// Significance level of the marks.
+    pub alpha: f64,
+}
+
+/// Figure settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FigureSettings {
+    /// Write PNG files.
+    pub png: bool,
+    /// Write SVG files.
+    pub svg: bool,
+    /// Seconds of trajectory in figure 1.
+    pub trajectory_seconds: f64,
+    /// Agent shown in figure 1.
+    pub trajectory_agent: usize,
+}
+
+/// One Control data source: the spec (with its file list still to be resolved) and its globs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControlSource {
+    /// The source; `files` is empty until [`ControlSource::resolve`].
+    pub spec: SourceSpec,
+    /// File globs, relative to the configuration's directory.
+    pub patterns: Vec<String>,
+}
+
+impl ControlSource {
+    /// Expands the globs (sorted, deduplicated) into `spec.files`.
+    pub fn resolve(&self, root: &Path) -> crate::Result<SourceSpec> {
+        let mut files = Vec::new();
+        for pattern in &self.patterns {
+            let full = root.join(pattern);
+            let full = full.to_string_lossy();
+            let paths = glob::glob(&full).map_err(|e| {
+                crate::Error::Usage(format!(
+                    "source `{}`: bad file pattern `{pattern}`: {e}",
+                    self.spec.name
+                ))
+            })?;
+            for p in paths.flatten() {
+                if p.is_file() {
+                    files.push(p);
+                }
+            }
+        }
+        files.sort();
+        files.dedup();
+        let mut spec = self.spec.clone();
+        spec.files = files;
+        Ok(spec)
+    }
+}
+
+/// Every validated setting of the pipeline.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// The profile in effect.
+    pub profile: String,
+    /// The configuration file, `None` for the embedded default.
+    pub config_file: Option<PathBuf>,
+    /// Directory that relative paths are resolved against.
+    pub root: PathBuf,
+    /// The arena.
+    pub arena: Arena,
+    /// Frame rate of the pipeline.
+    pub fps: f64,
+    /// Control sources.
+    pub control: Vec<ControlSource>,
+    /// Leave-one-out scoring of the control trials.
+    pub leave_one_out: bool,
+    /// Synthetic Control generator.
+    pub synth: SynthSettings,
+    /// Where the synthetic raw files go (relative to `root`).
+    pub synth_out_dir: PathBuf,
+    /// Cleaning.
+    pub clean: CleanSettings,
+    /// Metrics.
+    pub metrics: MetricsSettings,
+    /// Simulator.
+    pub sim: SimSettings,
+    /// Calibration.
+    pub calibrate: CalibrateSettings,
+    /// Evaluation of the bests.
+    pub evaluate: EvaluateSettings,
+    /// Statistics.
+    pub stats: StatsSettings,
+    /// Figures.
+    pub figures: FigureSettings,
+    /// Report title.
+    pub report_title: String,
+    /// The effective merged configuration (profile applied, without `profiles`), as JSON: the
+    /// values that stage fingerprints are computed from.
+    pub effective: serde_json::Value,
+}
+
+impl Settings {
+    /// Whether any Control source is the synthetic one.
+    pub fn control_is_synthetic(&self) -> bool {
+        self.control.iter().any(|s| s.spec.synthetic)
+    }
+
+    /// The value of a dotted key of the effective configuration (for fingerprints).
+    pub fn effective_value(&self, key: &str) -> Option<&serde_json::Value> {
+        key.split('.').try_fold(&self.effective, |v, k| v.get(k))
+    }
+
+    /// Loads, merges and validates the configuration (see [`super::load::load_merged`]).
+    pub fn load(
+        path: Option<&Path>,
+        profile: Option<&str>,
+        overrides: &[String],
+    ) -> Result<Settings, ConfigError> {
+        let merged = super::load::load_merged(path, profile, overrides)?;
+        Settings::validate(&merged)
+    }
+
+    /// Validates a merged configuration.
+    pub fn validate(merged: &MergedConfig) -> Result<Settings, ConfigError> {
+        Validator { merged }.settings()
+    }
+}
+
+struct Validator<'a> {
+    merged: &'a MergedConfig,
+}
+
+impl Validator<'_> {
+    fn err(&self, key: &str, message: impl Into<String>) -> ConfigError {
+        self.merged.error(key, message)
+    }
+
+    fn positive(&self, key: &str, v: f64) -> Result<f64, ConfigError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("expected a positive finite number, found {v}")))
+        }
+    }
+
+    fn non_negative(&self, key: &str, v: f64) -> Result<f64, ConfigError> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("expected a finite number >= 0, found {v}")))
+        }
+    }
+
+    fn fraction(&self, key: &str, v: f64) -> Result<f64, ConfigError> {
+        if (0.0..=1.0).contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("expected a number in [0, 1], found {v}")))
+        }
+    }
+
+    fn count(&self, key: &str, v: i64, min: i64) -> Result<usize, ConfigError> {
+        if v >= min {
+            Ok(v as usize)
+        } else {
+            Err(self.err(key, format!("expected a whole number >= {min}, found {v}")))
+        }
+    }
+
+    fn one_of<'s>(&self, key: &str, v: &'s str, allowed: &[&str]) -> Result<&'s str, ConfigError> {
+        if allowed.contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("expected one of {allowed:?}, found \"{v}\"")))
+        }
+    }
+
+    fn bin_spec(&self, key: &str, raw: &RawBinSpec) -> Result<BinSpec, ConfigError> {
+        let bins = self.count(&format!("{key}.bins"), raw.bins, 1)?;
+        let [lo, hi] = raw.range;
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(self.err(
+                &format!("{key}.range"),
+                format!("expected [lo, hi] with lo < hi, found [{lo}, {hi}]"),
+            ));
+        }
+        Ok(BinSpec { bins, lo, hi })
+    }
+
+    fn settings(&self) -> Result<Settings, ConfigError> {
+        let raw: &RawConfig = &self.merged.raw;
+        let arena = Arena {
+            width: self.positive("arena.width", raw.arena.width)?,
+            height: self.positive("arena.height", raw.arena.height)?,
+        };
+        let fps = self.positive("arena.fps", raw.arena.fps)?;
+        let root = self
+            .merged
+            .file
+            .as_ref()
+            .and_then(|f| f.parent().map(Path::to_path_buf))
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or_else(|| PathBuf::from("."));
+
+        if raw.control.sources.is_empty() {
+            return Err(self.err("control.sources", "expected at least one Control source"));
+        }
+        let control = raw
+            .control
+            .sources
+            .iter()
+            .enumerate()
+            .map(|(i, s)| self.source(i, s))
+            .collect::<Result<Vec<_>, _>>()?;
+
+        let s = &raw.synth;
+        let m = &s.model;
+        let k = |name: &str| format!("synth.model.{name}");
+        let model = FishModelParams {
+            median_speed: self.positive(&k("median_speed"), m.median_speed)?,
+            sigma_log_speed: self.non_negative(&k("sigma_log_speed"), m.sigma_log_speed)?,
+            tau: self.positive(&k("tau"), m.tau)?,
+            gamma_wall: self.non_negative(&k("gamma_wall"), m.gamma_wall)?,
+            wall_length: self.positive(&k("wall_length"), m.wall_length)?,
+            gamma_att: self.non_negative(&k("gamma_att"), m.gamma_att)?,
+            d_sat: self.positive(&k("d_sat"), m.d_sat)?,
+            r_att: self.non_negative(&k("r_att"), m.r_att)?,
+            gamma_rep: self.non_negative(&k("gamma_rep"), m.gamma_rep)?,
+            d_rep: self.non_negative(&k("d_rep"), m.d_rep)?,
+            gamma_ali: self.non_negative(&k("gamma_ali"), m.gamma_ali)?,
+            r_ali: self.non_negative(&k("r_ali"), m.r_ali)?,
+            sigma_heading: self.non_negative(&k("sigma_heading"), m.sigma_heading)?,
+            field_of_view_deg: {
+                let v = m.field_of_view_deg;
+                if (0.0..=180.0).contains(&v) {
+                    v
+                } else {
+                    return Err(self.err(&k("field_of_view_deg"), "expected degrees in [0, 180]"));
+                }
+            },
+            group_variation: {
+                let v = m.group_variation;
+                if (0.0..1.0).contains(&v) {
+                    v
+                } else {
+                    return Err(self.err(&k("group_variation"), "expected a number in [0, 1)"));
+                }
+            },
+        };
+        let synth = SynthSettings {
+            trials: self.count("synth.trials", s.trials, 1)?,
+            agents: self.count("synth.agents", s.agents, 1)?,
+            frames: self.count("synth.frames", s.frames, 2)?,
+            seed: self.count("synth.seed", s.seed, 0)? as u64,
+            drop_fraction: {
+                let v = s.drop_fraction;
+                if (0.0..0.5).contains(&v) {
+                    v
+                } else {
+                    return Err(self.err("synth.drop_fraction", "expected a fraction in [0, 0.5)"));
+                }
+            },
+            noise_sd: self.non_negative("synth.noise_sd", s.noise_sd)?,
+            px_per_m: self.positive("synth.px_per_m", s.px_per_m)?,
+            model,
+        };
+        if s.out_dir.trim().is_empty() {
+            return Err(self.err("synth.out_dir", "expected a directory path"));
+        }
+
+        let c = &raw.clean;
+        let smoothing_window = self.count("clean.smoothing_window", c.smoothing_window, 0)?;
+        if smoothing_window > 1 && smoothing_window % 2 == 0 {
+            return Err(self.err(
+                "clean.smoothing_window",
+                format!("expected 0 (off) or an odd window, found {smoothing_window}"),
+            ));
+        }
+        let clean = CleanSettings {
+            max_speed: self.positive("clean.max_speed", c.max_speed)?,
+            max_gap: self.count("clean.max_gap", c.max_gap, 0)?,
+            min_trial_frames: self.count("clean.min_trial_frames", c.min_trial_frames, 2)?,
+            smoothing_window,
+        };
+
+        let b = &raw.metrics.bins;
+        let metrics = MetricsSettings {
+            s_min: self.non_negative("metrics.s_min", raw.metrics.s_min)?,
+            distance: self.bin_spec("metrics.bins.D", &b.D)?,
+            speed: self.bin_spec("metrics.bins.L", &b.L)?,
+            polarisation: self.bin_spec("metrics.bins.P", &b.P)?,
+            presence_x: self.count("metrics.bins.E.bins", b.E.bins[0], 1)?,
+            presence_y: self.count("metrics.bins.E.bins", b.E.bins[1], 1)?,
+            angular_speed: self.bin_spec("metrics.bins.A", &b.A)?,
+            wall: self.bin_spec("metrics.bins.W", &b.W)?,
+            leave_one_out: raw.control.leave_one_out,
+        };
+
+        let sm = &raw.sim;
+        let sim = SimSettings {
+            agents: self.count("sim.agents", sm.agents, 2)?,
+            hidden: self.count("sim.hidden", sm.hidden, 1)?,
+            v_max: self.positive("sim.v_max", sm.v_max)?,
+            dv_max: self.positive("sim.dv_max", sm.dv_max)?,
+            omega_max: self.positive("sim.omega_max", sm.omega_max)?,
+            domega_max: self.positive("sim.domega_max", sm.domega_max)?,
+            margin: self.non_negative("sim.margin", sm.margin)?,
+            frames: self.count("sim.frames", sm.frames, 3)?,
+            precision: match self.one_of("sim.precision", &sm.precision, &["f32", "f64"])? {
+                "f64" => Precision::F64,
+                _ => Precision::F32,
+            },
+        };
+        if 2.0 * sim.margin >= arena.width.min(arena.height) {
+            return Err(self.err("sim.margin", "expected a margin smaller than half the arena"));
+        }
+
+        let calibrate = self.calibrate()?;
+
+        let e = &raw.evaluate;
+        let evaluate = EvaluateSettings {
+            repeats: self.count("evaluate.repeats", e.repeats, 1)?,
+            seed: self.count("evaluate.seed", e.seed, 0)? as u64,
+        };
+        let st = &raw.stats;
+        let stats = StatsSettings {
+            alternative: self
+                .one_of("stats.alternative", &st.alternative, &["two-sided", "less", "greater"])?
+                .to_string(),
+            method: self
+                .one_of("stats.method", &st.method, &["auto", "exact", "asymptotic"])?
+                .to_string(),
+            alpha: {
+                let v = st.alpha;
+                if v > 0.0 && v < 1.0 {
+                    v
+                } else {
+                    return Err(self.err("stats.alpha", "expected a level in (0, 1)"));
+                }
+            },
+        };
+        let f = &raw.figures;
+        for (i, fmt) in f.formats.iter().enumerate() {
+            self.one_of(&format!("figures.formats[{i}]"), fmt, &["png", "svg"])?;
+        }
+        if f.formats.is_empty() {
+            return Err(self.err("figures.formats", "expected at least one of \"png\", \"svg\""));
+        }
+        let figures = FigureSettings {
+            png: f.formats.iter().any(|x| x == "png"),
+            svg: f.formats.iter().any(|x| x == "svg"),
+            trajectory_seconds: self.positive("figures.trajectory_seconds", f.trajectory_seconds)?,
+            trajectory_agent: self.count("figures.trajectory_agent", f.trajectory_agent, 0)?,
+        };
+        if figures.trajectory_agent >= sim.agents {
+            return Err(self.err("figures.trajectory_agent", "expected an agent index < sim.agents"));
+        }
+
+        let effective = serde_json::to_value(&self.merged.effective)
+            .map_err(|e| self.err("", format!("cannot represent the configuration: {e}")))?;
+        Ok(Settings {
+            profile: self.merged.profile.clone(),
+            config_file: self.merged.file.clone(),
+            root,
+            arena,
+            fps,
+            control,
+            leave_one_out: raw.control.leave_one_out,
+            synth,
+            synth_out_dir: PathBuf::from(&s.out_dir),
+            clean,
+            metrics,
+            sim,
+            calibrate,
+            evaluate,
+            stats,
+            figures,
+            report_title: raw.report.title.clone(),
+            effective,
+        })
+    }
+
+    fn source(&self, i: usize, s: &RawSource) -> Result<ControlSource, ConfigError> {
+        let key = |name: &str| format!("control.sources[{i}].{name}");
+        if s.name.trim().is_empty() {
+            return Err(self.err(&key("name"), "expected a non-empty name"));
+        }
+        if s.files.is_empty() {
+            return Err(self.err(&key("files"), "expected at least one file or glob"));
+        }
+        let formats = [
+            "long-csv",
+            "idtracker-csv",
+            "idtracker-h5",
+            "idtracker-npy",
+            "trex-csv",
+            "trex-npz",
+            "per-fish-csv",
+            "npy",
+            "auto",
+        ];
+        let format = match self.one_of(&key("format"), &s.format, &formats)? {
+            "long-csv" => Format::LongCsv(match &s.columns {
+                Some(c) => LongColumns {
+                    frame: c.frame.clone(),
+                    id: c.id.clone(),
+                    x: c.x.clone(),
+                    y: c.y.clone(),
+                },
+                None => LongColumns::default(),
+            }),
+            "idtracker-csv" => Format::IdtrackerCsv,
+            "idtracker-h5" => Format::IdtrackerH5,
+            "idtracker-npy" => Format::IdtrackerNpy,
+            "trex-csv" => Format::TrexCsv,
+            "trex-npz" => Format::TrexNpz,
+            "per-fish-csv" => Format::PerFishCsv,
+            "npy" => Format::Npy,
+            _ => Format::Auto,
+        };
+        if s.columns.is_some() && !matches!(format, Format::LongCsv(_)) {
+            return Err(self.err(&key("columns"), "`columns` applies to format \"long-csv\" only"));
+        }
+        let units = match self.one_of(&key("units"), &s.units, &["m", "cm", "px", "arena"])? {
+            "m" => Units::Metres,
+            "cm" => Units::Centimetres,
+            "px" => {
+                let Some(px) = s.px_per_m else {
+                    return Err(self.err(&key("px_per_m"), "units = \"px\" needs px_per_m"));
+                };
+                Units::Pixels { px_per_m: self.positive(&key("px_per_m"), px)? }
+            }
+            _ => {
+                let Some([w, h]) = s.arena_size else {
+                    return Err(self.err(&key("arena_size"), "units = \"arena\" needs arena_size"));
+                };
+                Units::ArenaSize {
+                    width: self.positive(&key("arena_size"), w)?,
+                    height: self.positive(&key("arena_size"), h)?,
+                }
+            }
+        };
+        let fps = match s.fps {
+            Some(v) => Some(self.positive(&key("fps"), v)?),
+            None => None,
+        };
+        let offset = s.offset.unwrap_or([0.0, 0.0]);
+        if !offset.iter().all(|v| v.is_finite()) {
+            return Err(self.err(&key("offset"), "expected two finite numbers"));
+        }
+        Ok(ControlSource {
+            spec: SourceSpec {
+                name: s.name.clone(),
+                format,
+                files: Vec::new(),
+                units,
+                fps,
+                offset: (offset[0], offset[1]),
+                flip_y: s.flip_y,
+                synthetic: s.synthetic,
+            },
+            patterns: s.files.clone(),
+        })
+    }
+
+    fn calibrate(&self) -> Result<CalibrateSettings, ConfigError> {
+        let c = &self.merged.raw.calibrate;
+        let mut methods = Vec::new();
+        for (i, m) in c.methods.iter().enumerate() {
+            let key = format!("calibrate.methods[{i}]");
+            let Some(method) = MethodName::parse(m) else {
+                let names: Vec<&str> = MethodName::ALL.iter().map(|m| m.as_str()).collect();
+                return Err(self.err(&key, format!("expected one of {names:?}, found \"{m}\"")));
+            };
+            if methods.contains(&method) {
+                return Err(self.err(&key, format!("method \"{m}\" is listed twice")));
+            }
+            methods.push(method);
+        }
+        let batch = self.count("calibrate.batch", c.batch, 1)?;
+        let budget = self.count("calibrate.budget", c.budget, 1)?;
+        if budget < batch {
+            return Err(self.err(
+                "calibrate.budget",
+                format!("expected a budget of at least one batch ({batch}), found {budget}"),
+            ));
+        }
+        let [lo, hi] = c.domain;
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(self.err("calibrate.domain", "expected [lo, hi] with lo < hi"));
+        }
+        let me = &c.map_elites;
+        let initial_batch = self.count("calibrate.map_elites.initial_batch", me.initial_batch, 1)?;
+        if initial_batch > budget {
+            return Err(self.err(
+                "calibrate.map_elites.initial_batch",
+                format!("expected at most the budget ({budget}), found {initial_batch}"),
+            ));
+        }
+        let operator = match self.one_of(
+            "calibrate.map_elites.operator",
+            &me.operator,
+            &["polynomial", "gaussian", "iso-line-dd"],
+        )? {
+            "polynomial" => MutationOperator::Polynomial {
+                eta: self.positive("calibrate.map_elites.eta", me.eta)?,
+                prob: self.fraction("calibrate.map_elites.mutation_prob", me.mutation_prob)?,
+            },
+            "gaussian" => MutationOperator::Gaussian {
+                sigma: self.positive("calibrate.map_elites.sigma", me.sigma)?,
+            },
+            _ => MutationOperator::IsoLineDd {
+                sigma_iso: self.non_negative("calibrate.map_elites.sigma_iso", me.sigma_iso)?,
+                sigma_line: self.non_negative("calibrate.map_elites.sigma_line", me.sigma_line)?,
+            },
+        };
+        let centroids = self.count("calibrate.map_elites.centroids", me.centroids, 1)?;
+        let kmeans_samples =
+            self.count("calibrate.map_elites.kmeans_samples", me.kmeans_samples, 1)?;
+        if kmeans_samples < centroids {
+            return Err(self.err(
+                "calibrate.map_elites.kmeans_samples",
+                format!("expected at least as many samples as centroids ({centroids})"),
+            ));
+        }
+        let cm = &c.cma_es;
+        let ns = &c.nsga3;
+        Ok(CalibrateSettings {
+            methods,
+            runs: self.count("calibrate.runs", c.runs, 1)? as u64,
+            budget,
+            batch,
+            domain: (lo, hi),
+            checkpoint_every_s: self.positive("calibrate.checkpoint_every_s", c.checkpoint_every_s)?,
+            map_elites: MapElitesSettings {
+                initial_batch,
+                centroids,
+                kmeans_samples,
+                kmeans_seed: self.count("calibrate.map_elites.kmeans_seed", me.kmeans_seed, 0)?
+                    as u64,
+                operator,
+            },
+            cma_es: CmaEsSettings {
+                population: self.count("calibrate.cma_es.population", cm.population, 2)?,
+                sigma0: self.positive("calibrate.cma_es.sigma0", cm.sigma0)?,
+                ipop: cm.ipop,
+                bounded: cm.bounded,
+            },
+            nsga3: Nsga3Settings {
+                population: self.count("calibrate.nsga3.population", ns.population, 4)?,
+                divisions: self.count("calibrate.nsga3.divisions", ns.divisions, 1)?,
+                crossover_prob: self.fraction("calibrate.nsga3.crossover_prob", ns.crossover_prob)?,
+                crossover_eta: self.positive("calibrate.nsga3.crossover_eta", ns.crossover_eta)?,
+                mutation_eta: self.positive("calibrate.nsga3.mutation_eta", ns.mutation_eta)?,
+                mutation_prob: self.fraction("calibrate.nsga3.mutation_prob", ns.mutation_prob)?,
+            },
+        })
+    }
+}

@@ -1,0 +1,104 @@
+//! Stage `clean`: reads every Control source and turns it into complete trials in metres
+//! (MODEL.md section 6), one canonical CSV and one Parquet file per trial, plus
+//! `derived/clean/report.json` of what was changed.
+
+use crate::data::{clean, import};
+use crate::error::{Error, Result};
+use crate::pipeline::atomic::{write_atomic_with, write_json};
+use crate::pipeline::lock::Lock;
+use crate::pipeline::table::trial_table;
+use crate::pipeline::{Context, Stage, Unit};
+use std::path::PathBuf;
+
+/// The clean stage.
+pub struct Clean;
+
+/// Keys the clean stage reads.
+pub const PARAMS: &[&str] = &["arena", "control.sources", "clean"];
+
+impl Stage for Clean {
+    fn name(&self) -> &'static str {
+        "clean"
+    }
+
+    fn about(&self) -> &'static str {
+        "convert, resample, filter, fill and clip the Control trials (canonical CSV + Parquet)"
+    }
+
+    fn version(&self) -> u32 {
+        1
+    }
+
+    fn upstream(&self) -> &'static [&'static str] {
+        &["synth"]
+    }
+
+    fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
+        let mut inputs = Vec::new();
+        for source in &ctx.settings.control {
+            let spec = source.resolve(&ctx.root)?;
+            if spec.files.is_empty() {
+                return Err(Error::Usage(format!(
+                    "Control source `{}`: no file matches {:?} (relative to {})",
+                    spec.name,
+                    source.patterns,
+                    ctx.root.display()
+                )));
+            }
+            for f in &spec.files {
+                inputs.push(f.clone());
+                // idtracker.ai keeps the frame rate beside the trajectories.
+                if let Some(attributes) = f.parent().map(|d| d.join("attributes.json")) {
+                    if attributes.is_file() && !inputs.contains(&attributes) {
+                        inputs.push(attributes);
+                    }
+                }
+            }
+        }
+        Ok(vec![Unit { id: "clean".into(), inputs, params: ctx.params(PARAMS) }])
+    }
+
+    fn run(&self, ctx: &Context, _unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
+        let s = ctx.settings;
+        let dir = ctx.stage_dir("clean");
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        }
+        let mut outputs = Vec::new();
+        let mut reports = Vec::new();
+        let mut kept = 0usize;
+        for source in &s.control {
+            let spec = source.resolve(&ctx.root)?;
+            for (raw, source_fps) in import::load_source(&spec, s.arena, s.fps)? {
+                let outcome = clean::clean_trial(&raw, source_fps, s.fps, &s.clean)?;
+                for trial in &outcome.trials {
+                    let csv = dir.join(format!("{}.csv", trial.name));
+                    write_atomic_with(&csv, |w| crate::data::canonical::write_csv(trial, w))?;
+                    let parquet = dir.join(format!("{}.parquet", trial.name));
+                    trial_table(trial).write_parquet(&parquet)?;
+                    outputs.push(csv);
+                    outputs.push(parquet);
+                    kept += 1;
+                }
+                if ctx.shows_progress() {
+                    eprintln!("{}", outcome.report.summary());
+                }
+                reports.push(outcome.report);
+            }
+        }
+        if kept == 0 {
+            return Err(Error::Data(crate::DataError::file(
+                &dir,
+                "no Control trial survived cleaning (see the messages above)",
+            )));
+        }
+        let report = dir.join("report.json");
+        write_json(&report, &reports)?;
+        outputs.push(report);
+        if ctx.shows_progress() {
+            let synthetic = if s.control_is_synthetic() { " (SYNTHETIC Control)" } else { "" };
+            eprintln!("clean: {kept} trials{synthetic} written to {}", dir.display());
+        }
+        Ok(outputs)
+    }
+}

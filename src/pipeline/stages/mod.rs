@@ -1,0 +1,19 @@
+//! The stages of the pipeline, one file each, in order:
+//!
+//! `synth -> clean -> metrics -> calibrate -> evaluate -> stats -> figures -> report`.
+
+pub mod clean;
+pub mod metrics;
+pub mod synth;
+
+use super::Stage;
+
+/// Every stage, in pipeline order.
+pub fn all() -> Vec<&'static dyn Stage> {
+    vec![&synth::Synth, &clean::Clean, &metrics::Metrics]
+}
+
+/// The stage named `name`.
+pub fn by_name(name: &str) -> Option<&'static dyn Stage> {
+    all().into_iter().find(|s| s.name() == name)
+}
