@@ -8,6 +8,7 @@
 //! and [`pipeline`] wires them into cached stages driven by [`config`]. The binary `shoal` is a
 //! thin command-line layer over this library.
 
+pub mod atomic;
 pub mod error;
 pub mod seed;
 

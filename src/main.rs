@@ -46,7 +46,9 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run every stale stage in order.
-    #[command(after_help = "Examples:\n  shoal run\n  shoal run --dry-run\n  shoal run --force metrics")]
+    #[command(
+        after_help = "Examples:\n  shoal run\n  shoal run --dry-run\n  shoal run --force metrics"
+    )]
     Run(RunArgs),
     /// Show each stage as fresh, stale (with the reason) or never run.
     #[command(after_help = "Example:\n  shoal status")]
@@ -58,22 +60,32 @@ enum Command {
     #[command(after_help = "Example:\n  shoal clean")]
     Clean(StageArgs),
     /// Stage: histograms and scores of the Control; or, given trials, print their histograms.
-    #[command(after_help = "Examples:\n  shoal metrics\n  shoal metrics derived/clean/synthetic-trial-00.csv --json\n  \
-shoal metrics fish.csv --arena 0.3,0.3 --fps 60")]
+    #[command(
+        after_help = "Examples:\n  shoal metrics\n  shoal metrics derived/clean/synthetic-trial-00.csv --json\n  \
+shoal metrics fish.csv --arena 0.3,0.3 --fps 60"
+    )]
     Metrics(MetricsArgs),
     /// Score trials against the Control reference (or against given control trials).
-    #[command(after_help = "Examples:\n  shoal score new-trial.csv\n  shoal score robot.csv --control ctrl1.csv ctrl2.csv --json")]
+    #[command(
+        after_help = "Examples:\n  shoal score new-trial.csv\n  shoal score robot.csv --control ctrl1.csv ctrl2.csv --json"
+    )]
     Score(ScoreArgs),
     /// Convert tracker output into the canonical trial CSV (frame,agent,x,y in metres).
-    #[command(after_help = "Examples:\n  shoal import 3d_ZebraFish_07.csv --format long-csv --columns frame=frame,id=id,x=3d_x,y=3d_y --units cm --fps 60 --out zf07.csv\n  \
+    #[command(
+        after_help = "Examples:\n  shoal import 3d_ZebraFish_07.csv --format long-csv --columns frame=frame,id=id,x=3d_x,y=3d_y --units cm --fps 60 --out zf07.csv\n  \
 shoal import fish1.csv fish2.csv --format per-fish-csv --units cm --fps 25 --out trial.csv\n  \
-shoal import trajectories.h5 --format auto --units px --scale 2000 --out trial.csv")]
+shoal import trajectories.h5 --format auto --units px --scale 2000 --out trial.csv"
+    )]
     Import(ImportArgs),
     /// Simulate agents driven by a genome and write the trajectory.
-    #[command(after_help = "Example:\n  shoal simulate --genome derived/calibrate/cma-es/run-0/best.json --seed 7 --frames 1500 --out traj.csv")]
+    #[command(
+        after_help = "Example:\n  shoal simulate --genome derived/calibrate/cma-es/run-0/best.json --seed 7 --frames 1500 --out traj.csv"
+    )]
     Simulate(SimulateArgs),
     /// Stage: calibrate every method and run (or one, for a job array).
-    #[command(after_help = "Examples:\n  shoal calibrate\n  shoal calibrate --method cma-es --run 3")]
+    #[command(
+        after_help = "Examples:\n  shoal calibrate\n  shoal calibrate --method cma-es --run 3"
+    )]
     Calibrate(CalibrateArgs),
     /// Stage: re-simulate the best genome of every run on fresh seeds.
     #[command(after_help = "Example:\n  shoal evaluate")]
@@ -85,10 +97,14 @@ shoal import trajectories.h5 --format auto --units px --scale 2000 --out trial.c
     #[command(after_help = "Example:\n  shoal figures")]
     Figures(StageArgs),
     /// Stage: write reports/report.md and report.html; or a batch report for new trials.
-    #[command(after_help = "Examples:\n  shoal report\n  shoal report --trials raw/new-trials --out reports/batch")]
+    #[command(
+        after_help = "Examples:\n  shoal report\n  shoal report --trials raw/new-trials --out reports/batch"
+    )]
     Report(ReportArgs),
     /// Mann-Whitney U test between two samples (files of one number a line, or a CSV column).
-    #[command(after_help = "Examples:\n  shoal compare a.txt b.txt\n  shoal compare runs_a.csv runs_b.csv --column best_s --alternative greater --json")]
+    #[command(
+        after_help = "Examples:\n  shoal compare a.txt b.txt\n  shoal compare runs_a.csv runs_b.csv --column best_s --alternative greater --json"
+    )]
     Compare(CompareArgs),
     /// Measure the simulate-and-score evaluation speed.
     #[command(after_help = "Example:\n  shoal bench --evals 200 --frames 27000 --jobs 2")]

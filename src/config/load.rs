@@ -149,8 +149,9 @@ fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(),
     let parts: Vec<&str> = key.split('.').collect();
     let mut current = table;
     for part in &parts[..parts.len() - 1] {
-        let entry =
-            current.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let entry = current
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         current = match entry {
             toml::Value::Table(t) => t,
             _ => return Err(format!("`{part}` is not a table, so `{key}` cannot be set")),
@@ -265,8 +266,8 @@ pub fn load_merged(
         })?;
         locator.overridden.insert(key);
     }
-    let raw: RawConfig =
-        serde_path_to_error::deserialize(toml::Value::Table(merged.clone())).map_err(|e| {
+    let raw: RawConfig = serde_path_to_error::deserialize(toml::Value::Table(merged.clone()))
+        .map_err(|e| {
             let key = e.path().to_string();
             let message = describe_serde_error(&e.inner().to_string());
             locator.error(if key == "." { "" } else { &key }, message)

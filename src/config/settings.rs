@@ -509,11 +509,14 @@ impl Validator<'_> {
         let figures = FigureSettings {
             png: f.formats.iter().any(|x| x == "png"),
             svg: f.formats.iter().any(|x| x == "svg"),
-            trajectory_seconds: self.positive("figures.trajectory_seconds", f.trajectory_seconds)?,
+            trajectory_seconds: self
+                .positive("figures.trajectory_seconds", f.trajectory_seconds)?,
             trajectory_agent: self.count("figures.trajectory_agent", f.trajectory_agent, 0)?,
         };
         if figures.trajectory_agent >= sim.agents {
-            return Err(self.err("figures.trajectory_agent", "expected an agent index < sim.agents"));
+            return Err(
+                self.err("figures.trajectory_agent", "expected an agent index < sim.agents")
+            );
         }
 
         let effective = serde_json::to_value(&self.merged.effective)
@@ -650,7 +653,8 @@ impl Validator<'_> {
             return Err(self.err("calibrate.domain", "expected [lo, hi] with lo < hi"));
         }
         let me = &c.map_elites;
-        let initial_batch = self.count("calibrate.map_elites.initial_batch", me.initial_batch, 1)?;
+        let initial_batch =
+            self.count("calibrate.map_elites.initial_batch", me.initial_batch, 1)?;
         if initial_batch > budget {
             return Err(self.err(
                 "calibrate.map_elites.initial_batch",
@@ -691,7 +695,8 @@ impl Validator<'_> {
             budget,
             batch,
             domain: (lo, hi),
-            checkpoint_every_s: self.positive("calibrate.checkpoint_every_s", c.checkpoint_every_s)?,
+            checkpoint_every_s: self
+                .positive("calibrate.checkpoint_every_s", c.checkpoint_every_s)?,
             map_elites: MapElitesSettings {
                 initial_batch,
                 centroids,
@@ -709,11 +714,56 @@ impl Validator<'_> {
             nsga3: Nsga3Settings {
                 population: self.count("calibrate.nsga3.population", ns.population, 4)?,
                 divisions: self.count("calibrate.nsga3.divisions", ns.divisions, 1)?,
-                crossover_prob: self.fraction("calibrate.nsga3.crossover_prob", ns.crossover_prob)?,
+                crossover_prob: self
+                    .fraction("calibrate.nsga3.crossover_prob", ns.crossover_prob)?,
                 crossover_eta: self.positive("calibrate.nsga3.crossover_eta", ns.crossover_eta)?,
                 mutation_eta: self.positive("calibrate.nsga3.mutation_eta", ns.mutation_eta)?,
                 mutation_prob: self.fraction("calibrate.nsga3.mutation_prob", ns.mutation_prob)?,
             },
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn repo_config() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("pipeline.toml")
+    }
+
+    #[test]
+    fn shipped_pipeline_toml_validates_for_every_profile() {
+        for profile in ["quick", "paper"] {
+            let s = Settings::load(Some(&repo_config()), Some(profile), &[]).unwrap();
+            assert_eq!(s.profile, profile);
+            assert_eq!(s.sim.genome_len(), 232);
+        }
+        let paper = Settings::load(Some(&repo_config()), Some("paper"), &[]).unwrap();
+        assert_eq!(paper.calibrate.budget, 60000);
+        assert_eq!(paper.synth.frames, 27000);
+        assert_eq!(paper.calibrate.runs, 10);
+    }
+
+    #[test]
+    fn quick_profile_scales_the_budget_down() {
+        let s = Settings::load(Some(&repo_config()), None, &[]).unwrap();
+        assert_eq!(s.profile, "quick");
+        assert!(s.calibrate.budget < 60000);
+        assert!(s.synth.frames < 27000);
+    }
+
+    #[test]
+    fn set_overrides_a_key_after_the_profile() {
+        let s = Settings::load(Some(&repo_config()), None, &["clean.max_gap=7".into()]).unwrap();
+        assert_eq!(s.clean.max_gap, 7);
+        assert_eq!(s.effective_value("clean.max_gap"), Some(&serde_json::json!(7)));
+    }
+
+    #[test]
+    fn method_names_round_trip() {
+        for m in MethodName::ALL {
+            assert_eq!(MethodName::parse(m.as_str()), Some(m));
+        }
     }
 }

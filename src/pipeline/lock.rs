@@ -2,7 +2,7 @@
 //! every input and output, the profile and the shoal version. A unit is fresh when its
 //! fingerprint and every output hash still match.
 
-use super::atomic::write_json;
+use crate::atomic::write_json;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

@@ -4,7 +4,6 @@
 //! This is the only module that touches the cache; the stages in [`stages`] call the library's
 //! data, metrics, simulation, calibration, statistics, figure and report modules.
 
-pub mod atomic;
 pub mod lock;
 pub mod stage;
 pub mod stages;

@@ -62,7 +62,8 @@ impl Context<'_> {
     pub fn params(&self, keys: &[&str]) -> BTreeMap<String, serde_json::Value> {
         keys.iter()
             .map(|k| {
-                let v = self.settings.effective_value(k).cloned().unwrap_or(serde_json::Value::Null);
+                let v =
+                    self.settings.effective_value(k).cloned().unwrap_or(serde_json::Value::Null);
                 (k.to_string(), v)
             })
             .collect()
@@ -195,7 +196,9 @@ fn assess(ctx: &Context, stage: &dyn Stage, unit: &Unit, lock: &Lock) -> Result<
     let paths: BTreeSet<&String> = record.inputs.keys().chain(inputs.keys()).collect();
     for p in paths {
         match (record.inputs.get(p), inputs.get(p)) {
-            (Some(a), Some(b)) if a.blake3 != b.blake3 => reasons.push(format!("input {p} changed")),
+            (Some(a), Some(b)) if a.blake3 != b.blake3 => {
+                reasons.push(format!("input {p} changed"))
+            }
             (None, Some(_)) => reasons.push(format!("input {p} is new")),
             (Some(_), None) if !missing_inputs.contains(p) => {
                 reasons.push(format!("input {p} is no longer used"))
@@ -318,16 +321,18 @@ pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result
     let mut summary = RunSummary::default();
     let mut pending: BTreeSet<&str> = BTreeSet::new();
     for stage in stages {
-        if !stage.enabled(ctx.settings) || wanted.as_ref().is_some_and(|w| !w.contains(stage.name()))
+        if !stage.enabled(ctx.settings)
+            || wanted.as_ref().is_some_and(|w| !w.contains(stage.name()))
         {
             continue;
         }
         if options.dry_run && stage.upstream().iter().any(|u| pending.contains(u)) {
             let waits: Vec<&str> =
                 stage.upstream().iter().copied().filter(|u| pending.contains(u)).collect();
-            summary
-                .would_run
-                .push((stage.name().to_string(), vec![format!("upstream {} will re-run", waits.join(", "))]));
+            summary.would_run.push((
+                stage.name().to_string(),
+                vec![format!("upstream {} will re-run", waits.join(", "))],
+            ));
             pending.insert(stage.name());
             continue;
         }

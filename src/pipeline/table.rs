@@ -2,7 +2,7 @@
 //! Every table artefact of the pipeline goes through here, so the Parquet dependency is in one
 //! place.
 
-use super::atomic::write_atomic_with;
+use crate::atomic::write_atomic_with;
 use crate::error::{Error, Result};
 use polars::prelude::*;
 use std::path::Path;
@@ -127,18 +127,23 @@ impl Table {
         };
         let frame = ParquetReader::new(file).finish().map_err(bad)?;
         let mut table = Table::new();
-        for col in frame.get_columns() {
+        for col in frame.columns() {
             let name = col.name().to_string();
             let series = col.as_materialized_series();
             let data = match series.dtype() {
-                DataType::Float64 => {
-                    ColumnData::F64(series.f64().map_err(bad)?.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
-                }
-                DataType::UInt64 => {
-                    ColumnData::U64(series.u64().map_err(bad)?.iter().map(|v| v.unwrap_or(0)).collect())
-                }
+                DataType::Float64 => ColumnData::F64(
+                    series.f64().map_err(bad)?.iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
+                ),
+                DataType::UInt64 => ColumnData::U64(
+                    series.u64().map_err(bad)?.iter().map(|v| v.unwrap_or(0)).collect(),
+                ),
                 DataType::String => ColumnData::Str(
-                    series.str().map_err(bad)?.iter().map(|v| v.unwrap_or("").to_string()).collect(),
+                    series
+                        .str()
+                        .map_err(bad)?
+                        .iter()
+                        .map(|v| v.unwrap_or("").to_string())
+                        .collect(),
                 ),
                 other => {
                     return Err(Error::Data(crate::DataError::at(

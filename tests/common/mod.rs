@@ -18,3 +18,99 @@ pub fn shared_data() -> Option<PathBuf> {
     eprintln!("skipping: shared tracking data not found at {}", dir.display());
     None
 }
+
+/// A temporary project folder in which the `shoal` binary runs.
+pub struct Project {
+    /// The folder (deleted on drop).
+    pub dir: tempfile::TempDir,
+}
+
+/// What a `shoal` invocation returned.
+pub struct Outcome {
+    /// Exit code.
+    pub code: i32,
+    /// Standard output.
+    pub stdout: String,
+    /// Standard error.
+    pub stderr: String,
+}
+
+impl Outcome {
+    /// Asserts success and returns self, printing both streams on failure.
+    pub fn ok(self) -> Self {
+        assert_eq!(
+            self.code, 0,
+            "shoal failed\nstdout:\n{}\nstderr:\n{}",
+            self.stdout, self.stderr
+        );
+        self
+    }
+
+    /// Asserts the exit code, printing both streams on failure.
+    pub fn code(self, expected: i32) -> Self {
+        assert_eq!(
+            self.code, expected,
+            "unexpected exit code\nstdout:\n{}\nstderr:\n{}",
+            self.stdout, self.stderr
+        );
+        self
+    }
+
+    /// Asserts that stdout or stderr contains every needle.
+    pub fn says(self, needles: &[&str]) -> Self {
+        let all = format!("{}\n{}", self.stdout, self.stderr);
+        for n in needles {
+            assert!(all.contains(n), "expected {n:?} in the output:\n{all}");
+        }
+        self
+    }
+}
+
+/// A tiny configuration that runs the data stages in a second: 2 short synthetic trials.
+pub const TINY_CONFIG: &str = r#"
+[synth]
+trials = 2
+frames = 600
+
+[profiles.quick]
+synth.trials = 2
+synth.frames = 600
+sim.frames = 200
+calibrate.runs = 1
+calibrate.budget = 240
+calibrate.batch = 60
+calibrate.map_elites.initial_batch = 120
+calibrate.map_elites.kmeans_samples = 2000
+calibrate.cma_es.population = 60
+calibrate.nsga3.population = 60
+evaluate.repeats = 2
+"#;
+
+impl Project {
+    /// An empty project with `pipeline.toml` holding `config`.
+    pub fn with_config(config: &str) -> Project {
+        let dir = tempfile::tempdir().expect("temporary folder");
+        std::fs::write(dir.path().join("pipeline.toml"), config).expect("write pipeline.toml");
+        Project { dir }
+    }
+
+    /// A path inside the project.
+    pub fn path(&self, rel: &str) -> PathBuf {
+        self.dir.path().join(rel)
+    }
+
+    /// Runs `shoal ARGS` in the project folder.
+    pub fn shoal(&self, args: &[&str]) -> Outcome {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+            .args(args)
+            .current_dir(self.dir.path())
+            .env_remove("RUST_LOG")
+            .output()
+            .expect("run shoal");
+        Outcome {
+            code: out.status.code().unwrap_or(-1),
+            stdout: String::from_utf8_lossy(&out.stdout).to_string(),
+            stderr: String::from_utf8_lossy(&out.stderr).to_string(),
+        }
+    }
+}

@@ -2,9 +2,9 @@
 //! (MODEL.md section 6), one canonical CSV and one Parquet file per trial, plus
 //! `derived/clean/report.json` of what was changed.
 
+use crate::atomic::{write_atomic_with, write_json};
 use crate::data::{clean, import};
 use crate::error::{Error, Result};
-use crate::pipeline::atomic::{write_atomic_with, write_json};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::trial_table;
 use crate::pipeline::{Context, Stage, Unit};

@@ -1,0 +1,154 @@
+//! Stage `metrics`: the histograms of every cleaned Control trial (MODEL.md sections 2 and 3),
+//! the Control reference and each control trial's scores (section 4).
+
+use crate::atomic::{read_json, write_json};
+use crate::data::{Arena, Trial};
+use crate::error::{Error, Result};
+use crate::metrics::{self, HistogramSet, MetricsSettings, Reference, Scores};
+use crate::pipeline::lock::Lock;
+use crate::pipeline::stage::stage_outputs;
+use crate::pipeline::table::{ColumnData, Table};
+use crate::pipeline::{Context, Stage, Unit};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The metrics stage.
+pub struct Metrics;
+
+/// Keys the metrics stage reads.
+pub const PARAMS: &[&str] = &["metrics", "control.leave_one_out", "arena"];
+
+/// `derived/metrics/reference.json`: the Control reference and what it was computed with, so
+/// that a trial scored against it later is binned the same way.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ReferenceArtefact {
+    /// Mean frequencies of the control trials.
+    pub reference: Reference,
+    /// Bins and `s_min` used.
+    pub metrics: MetricsSettings,
+    /// Arena of the control trials.
+    pub arena: Arena,
+    /// Frame rate of the control trials.
+    pub fps: f64,
+    /// Names of the control trials.
+    pub trials: Vec<String>,
+    /// Whether the Control is the synthetic one (MODEL.md section 9).
+    pub synthetic: bool,
+}
+
+impl ReferenceArtefact {
+    /// Path of the artefact under a project root.
+    pub fn path(ctx: &Context) -> PathBuf {
+        ctx.stage_dir("metrics").join("reference.json")
+    }
+
+    /// Reads the artefact.
+    pub fn read(path: &Path) -> Result<ReferenceArtefact> {
+        read_json(path)
+    }
+}
+
+/// A table of scores, one row per trial: `trial, I_D, I_L, I_P, I_E, I_A, I_W, S`.
+pub fn scores_table(names: &[String], scores: &[Scores]) -> Table {
+    let col = |f: fn(&Scores) -> f64| ColumnData::F64(scores.iter().map(f).collect());
+    Table::new()
+        .with("trial", ColumnData::Str(names.to_vec()))
+        .with("I_D", col(|s| s.d))
+        .with("I_L", col(|s| s.l))
+        .with("I_P", col(|s| s.p))
+        .with("I_E", col(|s| s.e))
+        .with("I_A", col(|s| s.a))
+        .with("I_W", col(|s| s.w))
+        .with("S", col(|s| s.s))
+}
+
+/// The cleaned Control trials listed by the lock, in name order.
+pub fn clean_trials(ctx: &Context, lock: &Lock) -> Vec<PathBuf> {
+    stage_outputs(ctx, lock, "clean")
+        .into_iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "csv"))
+        .collect()
+}
+
+/// Reads a cleaned trial (canonical CSV).
+pub fn read_clean_trial(ctx: &Context, path: &Path) -> Result<Trial> {
+    let mut trial = crate::data::canonical::read_csv(path, ctx.settings.fps, ctx.settings.arena)?;
+    trial.name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    Ok(trial)
+}
+
+impl Stage for Metrics {
+    fn name(&self) -> &'static str {
+        "metrics"
+    }
+
+    fn about(&self) -> &'static str {
+        "histograms D, L, P, E, A, W of the Control, the reference and the control scores"
+    }
+
+    fn version(&self) -> u32 {
+        1
+    }
+
+    fn upstream(&self) -> &'static [&'static str] {
+        &["clean"]
+    }
+
+    fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
+        Ok(vec![Unit {
+            id: "metrics".into(),
+            inputs: clean_trials(ctx, lock),
+            params: ctx.params(PARAMS),
+        }])
+    }
+
+    fn run(&self, ctx: &Context, unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
+        let s = ctx.settings;
+        if unit.inputs.is_empty() {
+            return Err(Error::Other(
+                "metrics: no cleaned Control trial; run `shoal clean`".into(),
+            ));
+        }
+        let sets: Vec<HistogramSet> = crate::parallel::install(ctx.jobs, || {
+            use rayon::prelude::*;
+            unit.inputs
+                .par_iter()
+                .map(|p| {
+                    let trial = read_clean_trial(ctx, p)?;
+                    Ok(metrics::histograms(&trial, &s.metrics)?.with_name(trial.name.clone()))
+                })
+                .collect::<Result<Vec<_>>>()
+        })?;
+        let reference = Reference::from_sets(&sets)?;
+        let scores = metrics::score_controls(&sets, s.leave_one_out)?;
+        let names: Vec<String> = sets.iter().map(|h| h.name.clone()).collect();
+        let dir = ctx.stage_dir("metrics");
+        let artefact = ReferenceArtefact {
+            reference,
+            metrics: s.metrics.clone(),
+            arena: s.arena,
+            fps: s.fps,
+            trials: names.clone(),
+            synthetic: s.control_is_synthetic(),
+        };
+        let reference_path = dir.join("reference.json");
+        write_json(&reference_path, &artefact)?;
+        let histograms_path = dir.join("histograms.json");
+        write_json(&histograms_path, &sets)?;
+        let table = scores_table(&names, &scores);
+        let (csv, parquet) = (dir.join("scores.csv"), dir.join("scores.parquet"));
+        table.write_csv(&csv)?;
+        table.write_parquet(&parquet)?;
+        if ctx.shows_progress() {
+            let mean_s = scores.iter().map(|x| x.s).sum::<f64>() / scores.len() as f64;
+            let how = if s.leave_one_out { "leave-one-out" } else { "including itself" };
+            eprintln!(
+                "metrics: {} Control trials, mean S of a control trial against the reference \
+                 ({how}) {mean_s:.3}; written to {}",
+                sets.len(),
+                dir.display()
+            );
+        }
+        Ok(vec![reference_path, histograms_path, csv, parquet])
+    }
+}
