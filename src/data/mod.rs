@@ -1,7 +1,9 @@
 //! Data in (MODEL.md sections 1, 6 and 9): the trial type, tracker readers, the canonical trial
 //! CSV, cleaning and the synthetic Control.
 
+pub mod canonical;
 pub mod clean;
+pub mod import;
 pub mod readers;
 pub mod source;
 pub mod synth;
