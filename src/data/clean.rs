@@ -520,3 +520,243 @@ fn centred_moving_average(values: &[f64], window: usize) -> Vec<f64> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::trial::Arena;
+    use proptest::prelude::*;
+
+    const NAN: f64 = f64::NAN;
+
+    fn settings() -> CleanSettings {
+        CleanSettings { max_speed: 1.0, max_gap: 3, min_trial_frames: 5, smoothing_window: 0 }
+    }
+
+    /// A one-agent trial with x as given and y = 0.5 (NaN where x is NaN).
+    fn one_agent(xs: &[f64]) -> Trial {
+        let mut t = Trial::new("t", 15.0, Arena { width: 1.0, height: 1.0 }, 1);
+        for &x in xs {
+            t.push_frame(&[x], &[if x.is_nan() { NAN } else { 0.5 }]);
+        }
+        t
+    }
+
+    /// Positions 0.5 everywhere except NaN in `gaps`.
+    fn with_gaps(frames: usize, gaps: &[(usize, usize)]) -> Trial {
+        let xs: Vec<f64> = (0..frames)
+            .map(|t| if gaps.iter().any(|&(a, b)| (a..b).contains(&t)) { NAN } else { 0.5 })
+            .collect();
+        one_agent(&xs)
+    }
+
+    #[test]
+    fn clean_leaves_complete_trial_unchanged() {
+        let mut t = Trial::new("t", 15.0, Arena { width: 1.0, height: 1.0 }, 2);
+        for k in 0..8 {
+            let v = 0.25 + k as f64 / 64.0;
+            t.push_frame(&[v, 1.0 - v], &[0.5, v]);
+        }
+        let out = clean_trial(&t, 15.0, 15.0, &settings()).unwrap();
+        assert_eq!(out.trials, vec![t]);
+        let r = &out.report.trials[0];
+        assert!(!r.resampled && r.cuts.is_empty() && r.rejected.is_empty());
+        assert_eq!(r.agents[1], AgentCleanReport { agent: 1, ..Default::default() });
+    }
+
+    #[test]
+    fn clean_fills_gaps_up_to_max_gap() {
+        let step = 1.0 / 128.0;
+        let xs = [0.5, 0.5 + step, NAN, NAN, NAN, 0.5 + 5.0 * step, 0.5 + 6.0 * step];
+        let out = clean_trial(&one_agent(&xs), 15.0, 15.0, &settings()).unwrap();
+        let want: Vec<f64> = (0..7).map(|k| 0.5 + k as f64 * step).collect();
+        assert_eq!(out.trials[0].x, want);
+        assert_eq!(out.trials[0].y, vec![0.5; 7]);
+        let a = &out.report.trials[0].agents[0];
+        assert_eq!((a.gaps_filled, a.frames_filled, a.longest_gap), (1, 3, 3));
+    }
+
+    #[test]
+    fn clean_splits_at_a_longer_gap_when_both_parts_are_long() {
+        let out = clean_trial(&with_gaps(30, &[(10, 20)]), 15.0, 15.0, &settings()).unwrap();
+        let names: Vec<&str> = out.trials.iter().map(|t| t.name.as_str()).collect();
+        assert_eq!(names, ["t-part1", "t-part2"]);
+        assert_eq!(out.trials.iter().map(Trial::n_frames).collect::<Vec<_>>(), [10, 10]);
+        let r = &out.report.trials[0];
+        assert_eq!((r.cuts[0].start, r.cuts[0].end), (10, 20));
+        assert!(
+            r.cuts[0].reason.contains("agent 0 missing in frames 10..20"),
+            "{}",
+            r.cuts[0].reason
+        );
+        assert_eq!(r.agents[0].longest_gap, 10);
+    }
+
+    #[test]
+    fn clean_rejects_a_short_part_naming_trial_agent_and_frames() {
+        let out = clean_trial(&with_gaps(30, &[(3, 15)]), 15.0, 15.0, &settings()).unwrap();
+        assert_eq!(out.trials.len(), 1);
+        assert_eq!((out.trials[0].name.as_str(), out.trials[0].n_frames()), ("t", 15));
+        let r = &out.report.trials[0];
+        assert_eq!((r.rejected[0].start, r.rejected[0].end), (0, 3));
+        let why = &r.rejected[0].reason;
+        assert!(
+            why.contains("trial t") && why.contains("agent 0") && why.contains("3..15"),
+            "{why}"
+        );
+        assert_eq!((r.kept[0].start, r.kept[0].end), (15, 30));
+    }
+
+    #[test]
+    fn clean_keeps_parts_of_more_than_min_trial_frames_only() {
+        // Parts of exactly min_trial_frames (5) are rejected, of 6 kept.
+        let out = clean_trial(&with_gaps(20, &[(5, 14)]), 15.0, 15.0, &settings()).unwrap();
+        assert_eq!(out.trials.iter().map(Trial::n_frames).collect::<Vec<_>>(), [6]);
+        assert_eq!(out.report.trials[0].rejected.len(), 1);
+    }
+
+    #[test]
+    fn clean_trims_edge_gaps_even_when_short() {
+        let out =
+            clean_trial(&with_gaps(20, &[(0, 2), (19, 20)]), 15.0, 15.0, &settings()).unwrap();
+        assert_eq!(out.trials[0].n_frames(), 17);
+        let r = &out.report.trials[0];
+        assert!(r.cuts[0].reason.contains("at the start"), "{}", r.cuts[0].reason);
+        assert!(r.cuts[1].reason.contains("at the end"), "{}", r.cuts[1].reason);
+        assert_eq!(r.agents[0].gaps_filled, 0);
+    }
+
+    #[test]
+    fn clean_drops_detections_faster_than_max_speed_relative_to_last_kept() {
+        // 0.25 m in one frame at 15 fps is 3.75 m/s. Frame 3 is compared with frame 1 (the last
+        // kept), two frames back, and is also too far; frame 4 is back at 0.5.
+        let xs = [0.5, 0.5, 0.75, 0.75, 0.5, 0.5, 0.5, 0.5];
+        let out = clean_trial(&one_agent(&xs), 15.0, 15.0, &settings()).unwrap();
+        let a = &out.report.trials[0].agents[0];
+        assert_eq!((a.dropped_for_speed, a.gaps_filled, a.frames_filled), (2, 1, 2));
+        assert_eq!(out.trials[0].x, vec![0.5; 8]);
+    }
+
+    #[test]
+    fn clean_clips_positions_into_the_arena() {
+        let xs = [-0.015625, 0.0, 0.5, 1.0, 1.015625, 1.0];
+        let s = CleanSettings { max_speed: 100.0, min_trial_frames: 1, ..settings() };
+        let out = clean_trial(&one_agent(&xs), 15.0, 15.0, &s).unwrap();
+        assert_eq!(out.trials[0].x, vec![0.0, 0.0, 0.5, 1.0, 1.0, 1.0]);
+        assert_eq!(out.report.trials[0].agents[0].positions_clipped, 2);
+    }
+
+    #[test]
+    fn clean_smooths_with_a_centred_window_shrinking_at_the_ends() {
+        let xs = [0.5, 0.5, 0.875, 0.5, 0.5];
+        let s = CleanSettings {
+            max_speed: 10.0,
+            min_trial_frames: 1,
+            smoothing_window: 3,
+            ..settings()
+        };
+        let out = clean_trial(&one_agent(&xs), 15.0, 15.0, &s).unwrap();
+        assert_eq!(out.trials[0].x, vec![0.5, 0.625, 0.625, 0.625, 0.5]);
+    }
+
+    #[test]
+    fn clean_resamples_linearly_in_time() {
+        // 9 frames at 20 fps span 0.4 s: 7 frames at 15 fps, frame k at source frame 4k/3.
+        let xs: Vec<f64> = (0..9).map(|i| 0.5 + i as f64 / 128.0).collect();
+        let mut t = one_agent(&xs);
+        t.fps = 20.0;
+        let s = CleanSettings { min_trial_frames: 1, ..settings() };
+        let out = clean_trial(&t, 20.0, 15.0, &s).unwrap();
+        let got = &out.trials[0];
+        assert_eq!((got.n_frames(), got.fps), (7, 15.0));
+        for k in 0..7 {
+            let want = 0.5 + (4.0 * k as f64 / 3.0) / 128.0;
+            assert!((got.x[k] - want).abs() < 1e-12, "frame {k}: {} vs {want}", got.x[k]);
+        }
+        let r = &out.report.trials[0];
+        assert!(r.resampled);
+        assert_eq!((r.source_frames, r.frames, r.agents[0].frames_resampled), (9, 7, 4));
+    }
+
+    #[test]
+    fn resampling_next_to_a_gap_gives_a_gap() {
+        let track = Track { x: vec![0.5, NAN, 0.5], y: vec![0.5, NAN, 0.5] };
+        let (out, interpolated) = track.resampled(30.0, 20.0);
+        // Output frame 1 sits at source frame 1.5, between the gap and frame 2.
+        assert_eq!(out.x.len(), 2);
+        assert!(out.x[1].is_nan());
+        assert_eq!(interpolated, 0);
+    }
+
+    #[test]
+    fn fps_within_tolerance_is_not_resampled() {
+        let t = with_gaps(10, &[]);
+        let out = clean_trial(&t, 15.00015, 15.0, &settings()).unwrap();
+        assert!(!out.report.trials[0].resampled);
+        assert_eq!(out.trials[0].x, t.x);
+    }
+
+    #[test]
+    fn agent_never_detected_rejects_everything_with_reason() {
+        let mut t = Trial::new("t", 15.0, Arena { width: 1.0, height: 1.0 }, 2);
+        for _ in 0..10 {
+            t.push_frame(&[0.5, NAN], &[0.5, NAN]);
+        }
+        let out = clean_trial(&t, 15.0, 15.0, &settings()).unwrap();
+        assert!(out.trials.is_empty());
+        assert!(out.report.trials[0].cuts[0].reason.contains("agent 1"));
+        assert!(out.report.summary().contains("never detected"));
+    }
+
+    #[test]
+    fn clean_refuses_even_smoothing_window_and_bad_fps() {
+        let t = with_gaps(10, &[]);
+        let s = CleanSettings { smoothing_window: 4, ..settings() };
+        assert!(clean_trial(&t, 15.0, 15.0, &s).is_err());
+        assert!(clean_trial(&t, 0.0, 15.0, &settings()).is_err());
+        assert!(clean_trial(&t, 15.0, f64::NAN, &settings()).is_err());
+    }
+
+    #[test]
+    fn summary_names_trials_cuts_and_rejections() {
+        let out = clean_trial(&with_gaps(30, &[(3, 15)]), 15.0, 15.0, &settings()).unwrap();
+        let s = out.report.summary();
+        assert!(s.contains("1 trial(s) in, 1 clean trial(s) out, 1 part(s) rejected"), "{s}");
+        assert!(s.contains("cut frames 3..15") && s.contains("rejected frames 0..3"), "{s}");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// Whatever the input, clean trials are complete, inside the arena, longer than
+        /// min_trial_frames, and kept + cut + rejected frames account for every frame.
+        #[test]
+        fn clean_output_is_complete_inside_and_accounted_for(
+            cells in proptest::collection::vec(prop_oneof![3 => -0.2f64..1.2, 1 => Just(f64::NAN)], 2..240),
+            max_gap in 0usize..6,
+            min_trial_frames in 0usize..10,
+            smoothing in prop_oneof![Just(0usize), Just(3), Just(5)],
+        ) {
+            let n = 2;
+            let frames = cells.len() / (2 * n);
+            let mut t = Trial::new("p", 15.0, Arena { width: 1.0, height: 1.0 }, n);
+            for f in 0..frames {
+                let k = f * 2 * n;
+                t.push_frame(&cells[k..k + n], &cells[k + n..k + 2 * n]);
+            }
+            let s = CleanSettings { max_speed: 3.0, max_gap, min_trial_frames, smoothing_window: smoothing };
+            let out = clean_trial(&t, 15.0, 15.0, &s).unwrap();
+            let r = &out.report.trials[0];
+            let span = |a: usize, b: usize| b - a;
+            let accounted: usize = r.kept.iter().map(|p| span(p.start, p.end)).sum::<usize>()
+                + r.cuts.iter().map(|c| span(c.start, c.end)).sum::<usize>()
+                + r.rejected.iter().map(|c| span(c.start, c.end)).sum::<usize>();
+            prop_assert_eq!(accounted, frames);
+            for trial in &out.trials {
+                prop_assert!(!trial.has_gaps());
+                prop_assert!(trial.n_frames() > min_trial_frames);
+                prop_assert!(trial.x.iter().zip(&trial.y).all(|(&x, &y)| trial.arena.contains(x, y)));
+            }
+        }
+    }
+}

@@ -23,7 +23,7 @@ impl NpyHeader {
             return Err("no NumPy magic `\\x93NUMPY` at the start".into());
         }
         let major = *bytes.get(6).ok_or("truncated header")?;
-        let (len, start) = match major {
+        let (len, start): (usize, usize) = match major {
             1 => {
                 let b = bytes.get(8..10).ok_or("truncated header")?;
                 (u16::from_le_bytes([b[0], b[1]]) as usize, 10)

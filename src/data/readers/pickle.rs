@@ -367,8 +367,8 @@ impl Machine<'_> {
             }
             0x8a | 0x8b => {
                 let n = if op == 0x8a { self.take(1)?[0] as usize } else { self.length(4)? };
-                let bytes = self.take(n)?;
-                self.push(long_from_le(bytes));
+                let value = long_from_le(self.take(n)?);
+                self.push(value);
             }
             b'I' | b'L' => {
                 let line = self.line()?;
@@ -399,8 +399,10 @@ impl Machine<'_> {
                     b'X' => self.length(4)?,
                     _ => self.length(8)?,
                 };
-                let text = std::str::from_utf8(self.take(n)?).map_err(|_| "string is not UTF-8")?;
-                self.push(Object::Str(text.to_owned()));
+                let text = std::str::from_utf8(self.take(n)?)
+                    .map_err(|_| "string is not UTF-8")?
+                    .to_owned();
+                self.push(Object::Str(text));
             }
             b'V' => {
                 let line = self.line()?;
