@@ -1,5 +1,25 @@
 //! Behavioural metrics (MODEL.md sections 2 to 4): per-frame quantities, histograms and the
 //! similarity scores that make up the biomimetism score.
+//!
+//! - [`quantities`]: the per-frame quantities of section 2, computed plainly (figures, tests);
+//! - [`histogram`]: the one histogram type and its bins (section 3);
+//! - [`accumulator`]: the one implementation of a trial's six histograms, incremental so that the
+//!   simulator feeds it frame by frame without storing a trajectory;
+//! - [`score`]: Hellinger distance, similarity, the Control reference and `S` (section 4);
+//! - [`json`]: the histograms as `shoal metrics` prints them.
+
+pub mod accumulator;
+pub mod histogram;
+pub mod json;
+pub mod quantities;
+pub mod score;
+
+pub use accumulator::{histograms, HistogramAccumulator, HistogramSet};
+pub use histogram::{Edges, Histogram};
+pub use json::histograms_json;
+pub use score::{
+    biomimetism_score, hellinger, score, score_controls, similarity, Reference, Scores,
+};
 
 /// Bins of one histogram: `bins` equal bins over `[lo, hi]`; values outside go to the edge bins.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]

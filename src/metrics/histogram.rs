@@ -1,0 +1,271 @@
+//! Fixed-bin histograms (MODEL.md section 3): the one histogram type of shoal, 1-D for the
+//! per-frame quantities and 2-D for the presence grid `E`.
+
+use serde::{Deserialize, Serialize};
+
+use super::BinSpec;
+
+impl BinSpec {
+    /// The `bins + 1` bin edges, `edge_k = (lo * (bins - k) + hi * k) / bins`.
+    ///
+    /// This form gives `lo` and `hi` exactly at the ends and an exact 0 in the middle of a
+    /// symmetric range such as the angular speed's `[-2 pi, 2 pi]`, so a stationary agent's
+    /// `omega = 0` lands on a known edge (and thus in the upper bin).
+    pub fn edges(&self) -> Vec<f64> {
+        let bins = self.bins.max(1);
+        let n = bins as f64;
+        (0..=bins)
+            .map(|k| {
+                if k == bins {
+                    self.hi
+                } else {
+                    (self.lo * (n - k as f64) + self.hi * k as f64) / n
+                }
+            })
+            .collect()
+    }
+
+    /// The bin of `value`: `k` with `edges[k] <= value < edges[k + 1]`; a value below `lo` goes
+    /// to the first bin, a value at or above `hi` to the last one. A NaN goes to the first bin
+    /// (callers refuse NaN before binning).
+    ///
+    /// This is the plain definition, for tests and one-off use; the hot loop uses [`Binner`],
+    /// which gives the same bin.
+    pub fn bin_of(&self, value: f64) -> usize {
+        let edges = self.edges();
+        let inner = &edges[1..edges.len() - 1];
+        inner.iter().take_while(|&&e| value >= e).count()
+    }
+}
+
+/// A precomputed [`BinSpec`] that bins by one multiply, a truncating cast and a clamp, then
+/// corrects the rounding against the exact edges, so it agrees with [`BinSpec::bin_of`].
+#[derive(Debug, Clone)]
+pub(crate) struct Binner {
+    lo: f64,
+    scale: f64,
+    last: usize,
+    edges: Vec<f64>,
+}
+
+impl Binner {
+    /// Precomputes the bins of `spec` (a `bins` of 0, which validated settings never hold, is
+    /// taken as 1 so that the hot loop cannot index out of bounds).
+    pub(crate) fn new(spec: &BinSpec) -> Self {
+        debug_assert!(spec.bins >= 1 && spec.hi > spec.lo, "invalid bins {spec:?}");
+        let bins = spec.bins.max(1);
+        Binner {
+            lo: spec.lo,
+            scale: bins as f64 / (spec.hi - spec.lo),
+            last: bins - 1,
+            edges: spec.edges(),
+        }
+    }
+
+    /// Number of bins.
+    pub(crate) fn len(&self) -> usize {
+        self.last + 1
+    }
+
+    /// The bin of `value`, as [`BinSpec::bin_of`].
+    #[inline(always)]
+    pub(crate) fn index(&self, value: f64) -> usize {
+        // The float-to-int cast saturates: negative values and NaN give 0, +inf gives usize::MAX.
+        let mut k = (((value - self.lo) * self.scale) as usize).min(self.last);
+        // The product can be an ulp off near an edge; the edges decide.
+        while k < self.last && value >= self.edges[k + 1] {
+            k += 1;
+        }
+        while k > 0 && value < self.edges[k] {
+            k -= 1;
+        }
+        k
+    }
+}
+
+/// The bin edges of a histogram: one list for 1-D, one per axis for the 2-D presence grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Edges {
+    /// Edges of a 1-D histogram (`bins + 1` values).
+    OneD(Vec<f64>),
+    /// Edges of a 2-D histogram along x (columns) and y (rows).
+    TwoD {
+        /// Edges along x.
+        x: Vec<f64>,
+        /// Edges along y.
+        y: Vec<f64>,
+    },
+}
+
+/// Counts of one quantity in fixed bins. A 2-D histogram (the presence grid) is row-major:
+/// `counts[iy * x_bins + ix]`, y rows then x columns.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Histogram {
+    x: BinSpec,
+    y: Option<BinSpec>,
+    counts: Vec<u64>,
+}
+
+impl Histogram {
+    /// An empty 1-D histogram over `bins`.
+    pub fn new(bins: BinSpec) -> Self {
+        Histogram { x: bins, y: None, counts: vec![0; bins.bins] }
+    }
+
+    /// An empty 2-D histogram over `x` columns and `y` rows.
+    pub fn new_2d(x: BinSpec, y: BinSpec) -> Self {
+        Histogram { x, y: Some(y), counts: vec![0; x.bins * y.bins] }
+    }
+
+    /// A histogram with the given counts; `None` when their number does not match the bins.
+    pub fn with_counts(x: BinSpec, y: Option<BinSpec>, counts: Vec<u64>) -> Option<Self> {
+        let expected = x.bins * y.map_or(1, |y| y.bins);
+        (counts.len() == expected).then_some(Histogram { x, y, counts })
+    }
+
+    /// A histogram from parts known to agree (`counts.len()` is the number of bins).
+    pub(crate) fn from_parts(x: BinSpec, y: Option<BinSpec>, counts: Vec<u64>) -> Self {
+        debug_assert_eq!(counts.len(), x.bins * y.map_or(1, |y| y.bins));
+        Histogram { x, y, counts }
+    }
+
+    /// Bins along x (the only axis of a 1-D histogram).
+    pub fn x_bins(&self) -> &BinSpec {
+        &self.x
+    }
+
+    /// Bins along y, for a 2-D histogram.
+    pub fn y_bins(&self) -> Option<&BinSpec> {
+        self.y.as_ref()
+    }
+
+    /// The counts, row-major for 2-D.
+    pub fn counts(&self) -> &[u64] {
+        &self.counts
+    }
+
+    /// The bin edges.
+    pub fn edges(&self) -> Edges {
+        match &self.y {
+            None => Edges::OneD(self.x.edges()),
+            Some(y) => Edges::TwoD { x: self.x.edges(), y: y.edges() },
+        }
+    }
+
+    /// Total number of samples.
+    pub fn total(&self) -> u64 {
+        self.counts.iter().sum()
+    }
+
+    /// Whether the histogram holds no sample.
+    pub fn is_empty(&self) -> bool {
+        self.total() == 0
+    }
+
+    /// Counts divided by the total; `None` for an empty histogram, which has no frequencies.
+    pub fn frequencies(&self) -> Option<Vec<f64>> {
+        let total = self.total();
+        if total == 0 {
+            return None;
+        }
+        let total = total as f64;
+        Some(self.counts.iter().map(|&c| c as f64 / total).collect())
+    }
+
+    /// Adds one sample to the bin of `value` (1-D histograms).
+    pub fn add(&mut self, value: f64) {
+        debug_assert!(self.y.is_none());
+        let k = self.x.bin_of(value);
+        self.counts[k] += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(bins: usize, lo: f64, hi: f64) -> BinSpec {
+        BinSpec { bins, lo, hi }
+    }
+
+    #[test]
+    fn edges_hit_both_ends_and_zero_of_a_symmetric_range() {
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let edges = spec(40, -two_pi, two_pi).edges();
+        assert_eq!(edges.len(), 41);
+        assert_eq!(edges[0], -two_pi);
+        assert_eq!(edges[20], 0.0);
+        assert_eq!(edges[40], two_pi);
+        assert_eq!(spec(4, 0.0, 1.0).edges(), vec![0.0, 0.25, 0.5, 0.75, 1.0]);
+    }
+
+    #[test]
+    fn value_on_an_inner_edge_goes_to_the_upper_bin() {
+        let s = spec(10, 0.0, 1.0);
+        let b = Binner::new(&s);
+        for k in 1..10 {
+            let edge = s.edges()[k];
+            assert_eq!(s.bin_of(edge), k);
+            assert_eq!(b.index(edge), k, "edge {edge}");
+        }
+        assert_eq!(b.index(0.3), 3);
+        assert_eq!(b.index(0.29999999999999993), 2);
+    }
+
+    #[test]
+    fn value_equal_to_hi_goes_to_the_last_bin() {
+        let s = spec(30, 0.0, 0.3);
+        assert_eq!(s.bin_of(0.3), 29);
+        assert_eq!(Binner::new(&s).index(0.3), 29);
+    }
+
+    #[test]
+    fn out_of_range_values_go_to_the_edge_bins() {
+        let s = spec(5, -1.0, 1.0);
+        let b = Binner::new(&s);
+        for v in [-1e300, -1.5, -1.0000001, f64::NEG_INFINITY] {
+            assert_eq!(b.index(v), 0);
+            assert_eq!(s.bin_of(v), 0);
+        }
+        for v in [1.0, 1.5, 1e300, f64::INFINITY] {
+            assert_eq!(b.index(v), 4);
+            assert_eq!(s.bin_of(v), 4);
+        }
+    }
+
+    #[test]
+    fn frequencies_divide_by_the_total_and_are_none_when_empty() {
+        let mut h = Histogram::new(spec(4, 0.0, 1.0));
+        assert_eq!(h.frequencies(), None);
+        for v in [0.1, 0.1, 0.6, 0.9] {
+            h.add(v);
+        }
+        assert_eq!(h.counts(), &[2, 0, 1, 1]);
+        assert_eq!(h.total(), 4);
+        assert_eq!(h.frequencies(), Some(vec![0.5, 0.0, 0.25, 0.25]));
+    }
+
+    #[test]
+    fn two_d_histogram_reports_edges_per_axis() {
+        let h = Histogram::new_2d(spec(2, 0.0, 1.0), spec(3, 0.0, 3.0));
+        assert_eq!(h.counts().len(), 6);
+        assert_eq!(h.edges(), Edges::TwoD { x: vec![0.0, 0.5, 1.0], y: vec![0.0, 1.0, 2.0, 3.0] });
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(200))]
+        #[test]
+        fn binner_agrees_with_the_plain_definition(
+            bins in 1usize..50, lo in -10.0f64..10.0, width in 1e-3f64..10.0, t in -0.2f64..1.2
+        ) {
+            let s = spec(bins, lo, lo + width);
+            let v = lo + t * width;
+            proptest::prop_assert_eq!(Binner::new(&s).index(v), s.bin_of(v));
+            // Edges themselves too, where rounding is most likely to bite.
+            let k = ((t.clamp(0.0, 1.0)) * bins as f64) as usize;
+            let e = s.edges()[k.min(bins)];
+            proptest::prop_assert_eq!(Binner::new(&s).index(e), s.bin_of(e));
+        }
+    }
+}
