@@ -1,1 +1,34 @@
-//! Statistics (MODEL.md section 8): the Mann-Whitney U test and per-method summaries.
+//! Statistics (MODEL.md section 8): the Mann-Whitney U test between the results of two methods,
+//! per-sample summaries, reading a sample from a file (`shoal compare`) and the pairwise
+//! comparison of groups that the stats stage reports.
+
+mod compare;
+mod mann_whitney;
+mod sample;
+mod summary;
+
+pub use compare::{compare_groups, Comparison};
+pub use mann_whitney::{mann_whitney, Alternative, MannWhitney, Method};
+pub use sample::read_sample;
+pub use summary::Summary;
+
+use crate::{DataError, Error, Result};
+
+/// Refuses an empty sample or one holding NaN (which has no rank); `label` names the sample in
+/// the error ("first sample", a method's name...).
+fn check_sample(sample: &[f64], label: &str) -> Result<()> {
+    if sample.is_empty() {
+        return Err(Error::Data(DataError::file(
+            label,
+            "the sample is empty; expected at least one value",
+        )));
+    }
+    if let Some(index) = sample.iter().position(|v| v.is_nan()) {
+        return Err(Error::Data(DataError::at(
+            label,
+            format!("value {}", index + 1),
+            "NaN has no rank; expected a number",
+        )));
+    }
+    Ok(())
+}

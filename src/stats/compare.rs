@@ -1,0 +1,81 @@
+//! Pairwise comparison of groups (the runs of each method, MODEL.md section 8).
+
+use serde::{Deserialize, Serialize};
+
+use super::check_sample;
+use super::mann_whitney::{mann_whitney, Alternative, MannWhitney, Method};
+use crate::Result;
+
+/// The Mann-Whitney test of one group (`first`) against another (`second`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Comparison {
+    /// Name of the first group (its U is reported).
+    pub first: String,
+    /// Name of the second group.
+    pub second: String,
+    /// The test of `first` against `second`.
+    pub test: MannWhitney,
+}
+
+/// Tests every pair of groups `a` before `b` in the given order (`(0, 1), (0, 2), ..., (1, 2)...`),
+/// `a` as the first sample. No correction for multiple comparisons is applied: the report shows
+/// each p-value as it is. An empty group or one holding NaN is an error naming the group.
+pub fn compare_groups(
+    groups: &[(String, Vec<f64>)],
+    alternative: Alternative,
+    method: Method,
+) -> Result<Vec<Comparison>> {
+    for (name, values) in groups {
+        check_sample(values, name)?;
+    }
+    let mut comparisons = Vec::with_capacity(groups.len() * groups.len().saturating_sub(1) / 2);
+    for (a, (first, first_values)) in groups.iter().enumerate() {
+        for (second, second_values) in &groups[a + 1..] {
+            comparisons.push(Comparison {
+                first: first.clone(),
+                second: second.clone(),
+                test: mann_whitney(first_values, second_values, alternative, method)?,
+            });
+        }
+    }
+    Ok(comparisons)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn group(name: &str, values: &[f64]) -> (String, Vec<f64>) {
+        (name.to_string(), values.to_vec())
+    }
+
+    #[test]
+    fn every_pair_in_order_with_the_first_as_first_sample() {
+        let groups = [
+            group("cvt", &[4.0, 5.0, 6.0]),
+            group("cmaes", &[1.0, 2.0, 3.0]),
+            group("random", &[7.0, 8.0, 9.0]),
+        ];
+        let result = compare_groups(&groups, Alternative::TwoSided, Method::Auto).unwrap();
+        let pairs: Vec<(&str, &str)> =
+            result.iter().map(|c| (c.first.as_str(), c.second.as_str())).collect();
+        assert_eq!(pairs, [("cvt", "cmaes"), ("cvt", "random"), ("cmaes", "random")]);
+        // cvt beats all of cmaes: U = 9 = n1 n2; loses to all of random: U = 0.
+        let us: Vec<f64> = result.iter().map(|c| c.test.u).collect();
+        assert_eq!(us, [9.0, 0.0, 0.0]);
+        assert!((result[0].test.p - 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn fewer_than_two_groups_give_no_comparison() {
+        let one = [group("cvt", &[1.0])];
+        assert!(compare_groups(&one, Alternative::TwoSided, Method::Auto).unwrap().is_empty());
+    }
+
+    #[test]
+    fn an_empty_group_is_an_error_naming_it() {
+        let groups = [group("cvt", &[1.0]), group("nsga3", &[])];
+        let err = compare_groups(&groups, Alternative::TwoSided, Method::Auto).unwrap_err();
+        assert!(err.to_string().contains("nsga3"), "{err}");
+    }
+}
