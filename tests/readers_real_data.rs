@@ -11,6 +11,11 @@ use shoal::data::import::{load_source, to_trial, Conversion};
 use shoal::data::readers::{detect_format, read, RawRecording};
 use shoal::data::{Arena, Format, LongColumns, SourceSpec, Trial, Units};
 
+/// Reads a single-file trial.
+fn read_one(path: &Path, format: &Format) -> shoal::Result<RawRecording> {
+    read(&[path.to_path_buf()], format)
+}
+
 fn files(dir: &Path, names: &[&str]) -> Vec<PathBuf> {
     names.iter().map(|n| dir.join(n)).collect()
 }
@@ -53,7 +58,7 @@ fn zef_long_csv_has_5_fish_900_frames_in_cm() {
     let Some(data) = common::shared_data() else { return };
     let file = data.join("3dzef20_cscan/3d_ZebraFish_07.csv");
     assert_eq!(detect_format(&file).unwrap(), Format::LongCsv(zef_columns()));
-    let raw = read(&[file.clone()], &Format::LongCsv(zef_columns())).unwrap();
+    let raw = read_one(&file, &Format::LongCsv(zef_columns())).unwrap();
     assert_eq!((raw.n_agents, raw.n_frames(), raw.first_frame), (5, 900, 1));
     let trial = in_metres(
         &raw,

@@ -104,6 +104,8 @@ pub struct FrameStretch {
     pub start: usize,
     /// One past the last frame.
     pub end: usize,
+    /// The agents whose gaps caused it.
+    pub agents: Vec<usize>,
     /// Why, naming the trial, the agents and their frames.
     pub reason: String,
 }
@@ -216,21 +218,26 @@ pub fn clean_trial(
         if end - start > settings.min_trial_frames {
             kept_ranges.push((start, end));
         } else {
-            let around: Vec<String> = cuts
-                .iter()
-                .filter(|c| c.end == start || c.start == end)
-                .map(|c| format!("frames {}..{} ({})", c.start, c.end, c.reason))
-                .collect();
+            let beside: Vec<&FrameStretch> =
+                cuts.iter().filter(|c| c.end == start || c.start == end).collect();
+            let mut agents: Vec<usize> = beside.iter().flat_map(|c| c.agents.clone()).collect();
+            agents.sort_unstable();
+            agents.dedup();
+            let at: Vec<String> =
+                beside.iter().map(|c| format!("{}..{}", c.start, c.end)).collect();
             rejected.push(FrameStretch {
                 start,
                 end,
                 reason: format!(
-                    "trial {}: part of {} frames, not more than min_trial_frames = {}, beside the cut {}",
+                    "trial {}: frames {start}..{end} ({} frames) are not more than \
+                     min_trial_frames = {}; cut off by gaps of agent(s) {} at frames {}",
                     trial.name,
                     end - start,
                     settings.min_trial_frames,
-                    around.join(" and ")
+                    list(&agents),
+                    at.join(" and ")
                 ),
+                agents,
             });
         }
     }
@@ -462,27 +469,34 @@ fn cut_at_gaps(
             parts.push((start, t));
             continue;
         }
-        let reasons: Vec<String> = unfilled
-            .iter()
-            .enumerate()
-            .flat_map(|(agent, gaps)| {
-                gaps.iter()
-                    .filter(move |&&(a, b)| a < t && b > start)
-                    .map(move |&(a, b)| describe_gap(agent, a, b, frames, max_gap))
-            })
-            .collect();
+        let mut agents = Vec::new();
+        let mut reasons = Vec::new();
+        for (agent, gaps) in unfilled.iter().enumerate() {
+            for &(a, b) in gaps.iter().filter(|&&(a, b)| a < t && b > start) {
+                if agents.last() != Some(&agent) {
+                    agents.push(agent);
+                }
+                reasons.push(describe_gap(agent, a, b, frames, max_gap));
+            }
+        }
         cuts.push(FrameStretch {
             start,
             end: t,
+            agents,
             reason: format!("trial {trial}: {}", reasons.join("; ")),
         });
     }
     (cuts, parts)
 }
 
+/// Numbers as `0, 4`.
+fn list(values: &[usize]) -> String {
+    values.iter().map(usize::to_string).collect::<Vec<_>>().join(", ")
+}
+
 /// Why agent `agent`'s gap `a..b` could not be filled.
 fn describe_gap(agent: usize, a: usize, b: usize, frames: usize, max_gap: usize) -> String {
-    let what = format!("agent {agent} missing in frames {a}..{b} ({} frames)", b - a);
+    let what = format!("agent {agent} missing in frames {a}..{b} ({} frame(s))", b - a);
     if a == 0 && b == frames {
         format!("{what}: never detected")
     } else if a == 0 {
@@ -601,9 +615,11 @@ mod tests {
         assert_eq!((r.rejected[0].start, r.rejected[0].end), (0, 3));
         let why = &r.rejected[0].reason;
         assert!(
-            why.contains("trial t") && why.contains("agent 0") && why.contains("3..15"),
+            why.contains("trial t") && why.contains("agent(s) 0") && why.contains("0..3"),
             "{why}"
         );
+        assert_eq!(r.rejected[0].agents, vec![0]);
+        assert_eq!((r.cuts[0].start, r.cuts[0].end, r.cuts[0].agents.clone()), (3, 15, vec![0]));
         assert_eq!((r.kept[0].start, r.kept[0].end), (15, 30));
     }
 

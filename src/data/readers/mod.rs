@@ -232,7 +232,7 @@ fn frame_count(path: &Path, first: i64, last: i64, n_agents: usize) -> Result<us
 fn fps_from_times(frames: &[i64], times: &[f64]) -> Option<f64> {
     let mut timed = frames.iter().zip(times).filter(|(_, t)| t.is_finite());
     let (&f0, &t0) = timed.next()?;
-    let (&f1, &t1) = timed.last()?;
+    let (&f1, &t1) = timed.next_back()?;
     let fps = (f1 - f0) as f64 / (t1 - t0);
     (fps.is_finite() && fps > 0.0).then_some(fps)
 }
