@@ -13,10 +13,14 @@
 //! - A gap touching the first or last frame cannot be interpolated, whatever its length, so it
 //!   is trimmed like a long gap.
 //! - Frame numbers in the report count frames at the target fps, from 0.
+//! - The speed filter compares each detection with the last one KEPT, as specified; the first
+//!   detection of a track is always kept, and a track whose first detection is wrong recovers
+//!   once the elapsed time allows the distance at `max_speed`.
+//! - `source_fps` is the argument, not `trial.fps` (the caller knows the source's rate).
 //! - Smoothing uses a centred window that shrinks symmetrically near the ends of a part, so it
 //!   stays centred and the end points are kept.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::data::trial::Trial;
 use crate::error::{DataError, Error, Result};
@@ -47,14 +51,14 @@ pub struct CleanOutcome {
 }
 
 /// What cleaning changed, per trial and agent (serialised to `derived/clean/report.json`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct CleanReport {
     /// One entry per input trial.
     pub trials: Vec<TrialCleanReport>,
 }
 
 /// What cleaning changed in one input trial. Frames are counted at the target fps, from 0.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialCleanReport {
     /// The input trial's name.
     pub trial: String,
@@ -79,7 +83,7 @@ pub struct TrialCleanReport {
 }
 
 /// Counts of changes to one agent's track.
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct AgentCleanReport {
     /// Agent index.
     pub agent: usize,
@@ -98,7 +102,7 @@ pub struct AgentCleanReport {
 }
 
 /// A frame range `start..end` (end exclusive) and why it was removed.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FrameStretch {
     /// First frame.
     pub start: usize,
@@ -111,7 +115,7 @@ pub struct FrameStretch {
 }
 
 /// A part of the input kept as a clean trial.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct KeptPart {
     /// Name of the clean trial.
     pub name: String,
@@ -339,16 +343,15 @@ struct Track {
 }
 
 impl Track {
-    /// Agent `i` of `trial`; infinite values count as missing.
+    /// Agent `i` of `trial`; a position with a NaN or infinite coordinate is missing.
     fn of_agent(trial: &Trial, i: usize) -> Track {
-        let gap = |v: f64| if v.is_finite() { v } else { f64::NAN };
         let frames = trial.n_frames();
         let mut track = Track { x: Vec::with_capacity(frames), y: Vec::with_capacity(frames) };
         for t in 0..frames {
             let (x, y) = trial.position(t, i);
-            let missing = !(x.is_finite() && y.is_finite());
-            track.x.push(if missing { f64::NAN } else { gap(x) });
-            track.y.push(if missing { f64::NAN } else { gap(y) });
+            let detected = x.is_finite() && y.is_finite();
+            track.x.push(if detected { x } else { f64::NAN });
+            track.y.push(if detected { y } else { f64::NAN });
         }
         track
     }

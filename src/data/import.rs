@@ -55,6 +55,21 @@ pub fn to_trial(
         )
         .into());
     }
+    if raw.n_agents == 0 {
+        return Err(DataError::file(name, "holds no individuals").into());
+    }
+    if raw.x.len() != raw.y.len() || raw.x.len() % raw.n_agents != 0 {
+        return Err(DataError::file(
+            name,
+            format!(
+                "{} x and {} y values for {} individuals: not a frames x individuals grid",
+                raw.x.len(),
+                raw.y.len(),
+                raw.n_agents
+            ),
+        )
+        .into());
+    }
     let scale = conversion.units.metres_per_unit(arena.width, arena.height);
     if !(scale.is_finite() && scale > 0.0) {
         return Err(DataError::file(

@@ -77,16 +77,19 @@ pub(super) struct NdArray {
 }
 
 impl NdArray {
-    /// Number of elements.
-    pub fn len(&self) -> usize {
-        self.shape.iter().product()
+    /// Number of elements, `None` if the shape's product overflows.
+    pub fn len(&self) -> Option<usize> {
+        self.shape.iter().try_fold(1usize, |acc, &d| acc.checked_mul(d))
     }
 
     /// The elements of a float or integer array as f64, in C (row-major) order.
     pub fn to_f64(&self) -> Result<Vec<f64>, String> {
-        let n = self.len();
         let size = self.dtype.size;
-        if size == 0 || self.bytes.len() != n * size {
+        if !matches!(size, 4 | 8) {
+            return Err(format!("{size}-byte elements are not a supported number type"));
+        }
+        let n = self.len().ok_or("array shape overflows")?;
+        if n.checked_mul(size) != Some(self.bytes.len()) {
             return Err(format!(
                 "array data hold {} bytes, expected {n} elements of {size} bytes",
                 self.bytes.len()
@@ -721,6 +724,29 @@ mod tests {
         let p = Pickle::parse(b"\x80\x02cos\nsystem\nX\x02\x00\x00\x00hi\x85R.").unwrap();
         assert!(matches!(p.object(p.root()), Object::Call { .. }));
         assert!(p.ndarray(p.root()).is_err());
+    }
+
+    proptest::proptest! {
+        /// Arbitrary bytes, and a valid array pickle with one byte changed, give a value or an
+        /// error, never a panic.
+        #[test]
+        fn garbage_never_panics(
+            bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..300),
+            at in 0usize..400,
+            value in proptest::num::u8::ANY,
+        ) {
+            let mut valid = numpy_array_pickle(&[2, 2], &[1.0, 2.0, 3.0, 4.0]);
+            let k = at % valid.len();
+            valid[k] = value;
+            for input in [bytes, valid] {
+                if let Ok(p) = Pickle::parse(&input) {
+                    if let Ok(a) = p.ndarray(p.root()) {
+                        let _ = a.to_f64();
+                    }
+                    let _ = p.number(p.root());
+                }
+            }
+        }
     }
 
     #[test]
