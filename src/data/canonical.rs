@@ -45,7 +45,8 @@ pub fn read_csv(path: &Path, fps: f64, arena: Arena) -> Result<Trial> {
             ),
         ))
     })?;
-    let mut lines = text.lines();
+    // A byte-order mark (spreadsheet programs write one) is not part of the header.
+    let mut lines = text.strip_prefix('\u{feff}').unwrap_or(text).lines();
     let header = lines.next().unwrap_or("");
     if header.trim_end_matches('\r') != HEADER {
         return Err(DataError::line(
@@ -192,6 +193,12 @@ mod tests {
         let path = dir.path().join("t.csv");
         std::fs::write(&path, text).unwrap();
         read_csv(&path, 15.0, arena())
+    }
+
+    #[test]
+    fn canonical_reader_accepts_a_byte_order_mark() {
+        let t = read_text("\u{feff}frame,agent,x,y\n0,0,0.5,0.25\n").unwrap();
+        assert_eq!((t.x.clone(), t.y.clone()), (vec![0.5], vec![0.25]));
     }
 
     #[test]

@@ -48,6 +48,7 @@ pub fn detect_format(path: &Path) -> Result<Format> {
     }
     check_text(path, &head, "a text (CSV) file")?;
     let text = String::from_utf8_lossy(&head);
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let first_line = text.lines().next().unwrap_or("").trim();
     if first_line.is_empty() {
         return Err(DataError::file(path, "file is empty; cannot guess its format").into());

@@ -137,6 +137,13 @@ mod tests {
     }
 
     #[test]
+    fn long_csv_header_may_start_with_a_byte_order_mark() {
+        let f = write("\u{feff}frame,id,x,y\n0,1,2,3\n");
+        let r = read(f.path(), &LongColumns::default()).unwrap();
+        assert_eq!((r.x[0], r.y[0]), (2.0, 3.0));
+    }
+
+    #[test]
     fn long_csv_custom_columns() {
         let cols = LongColumns {
             frame: "f".into(),
