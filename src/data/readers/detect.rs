@@ -4,7 +4,8 @@
 //! when its dtype is `|O` (a pickled dict), else npy; a text file is read by its header:
 //! `time,x1,y1,...` (or `time,trajectories1,...`) is idtracker-csv, a header with `X (unit)`
 //! and `frame` and more than three columns is trex-csv, exactly `frame,x,y` is per-fish-csv, and
-//! `frame` + `id` + an x and a y column (`x` or ending in `_x`) is long-csv with those names.
+//! `frame` + an identity column (`id`, `individual`, `track_id` or `agent`) + an x and a y
+//! column (`x` or ending in `_x`, likewise for y) is long-csv with those names.
 
 use std::io::Read;
 use std::path::Path;
