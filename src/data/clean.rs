@@ -13,10 +13,14 @@
 //! - A gap touching the first or last frame cannot be interpolated, whatever its length, so it
 //!   is trimmed like a long gap.
 //! - Frame numbers in the report count frames at the target fps, from 0.
+//! - The speed filter compares each detection with the last one KEPT, as specified; the first
+//!   detection of a track is always kept, and a track whose first detection is wrong recovers
+//!   once the elapsed time allows the distance at `max_speed`.
+//! - `source_fps` is the argument, not `trial.fps` (the caller knows the source's rate).
 //! - Smoothing uses a centred window that shrinks symmetrically near the ends of a part, so it
 //!   stays centred and the end points are kept.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::data::trial::Trial;
 use crate::error::{DataError, Error, Result};
@@ -47,14 +51,14 @@ pub struct CleanOutcome {
 }
 
 /// What cleaning changed, per trial and agent (serialised to `derived/clean/report.json`).
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct CleanReport {
     /// One entry per input trial.
     pub trials: Vec<TrialCleanReport>,
 }
 
 /// What cleaning changed in one input trial. Frames are counted at the target fps, from 0.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialCleanReport {
     /// The input trial's name.
     pub trial: String,
@@ -79,7 +83,7 @@ pub struct TrialCleanReport {
 }
 
 /// Counts of changes to one agent's track.
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct AgentCleanReport {
     /// Agent index.
     pub agent: usize,
@@ -98,18 +102,20 @@ pub struct AgentCleanReport {
 }
 
 /// A frame range `start..end` (end exclusive) and why it was removed.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FrameStretch {
     /// First frame.
     pub start: usize,
     /// One past the last frame.
     pub end: usize,
+    /// The agents whose gaps caused it.
+    pub agents: Vec<usize>,
     /// Why, naming the trial, the agents and their frames.
     pub reason: String,
 }
 
 /// A part of the input kept as a clean trial.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct KeptPart {
     /// Name of the clean trial.
     pub name: String,
@@ -216,21 +222,26 @@ pub fn clean_trial(
         if end - start > settings.min_trial_frames {
             kept_ranges.push((start, end));
         } else {
-            let around: Vec<String> = cuts
-                .iter()
-                .filter(|c| c.end == start || c.start == end)
-                .map(|c| format!("frames {}..{} ({})", c.start, c.end, c.reason))
-                .collect();
+            let beside: Vec<&FrameStretch> =
+                cuts.iter().filter(|c| c.end == start || c.start == end).collect();
+            let mut agents: Vec<usize> = beside.iter().flat_map(|c| c.agents.clone()).collect();
+            agents.sort_unstable();
+            agents.dedup();
+            let at: Vec<String> =
+                beside.iter().map(|c| format!("{}..{}", c.start, c.end)).collect();
             rejected.push(FrameStretch {
                 start,
                 end,
                 reason: format!(
-                    "trial {}: part of {} frames, not more than min_trial_frames = {}, beside the cut {}",
+                    "trial {}: frames {start}..{end} ({} frames) are not more than \
+                     min_trial_frames = {}; cut off by gaps of agent(s) {} at frames {}",
                     trial.name,
                     end - start,
                     settings.min_trial_frames,
-                    around.join(" and ")
+                    list(&agents),
+                    at.join(" and ")
                 ),
+                agents,
             });
         }
     }
@@ -332,16 +343,15 @@ struct Track {
 }
 
 impl Track {
-    /// Agent `i` of `trial`; infinite values count as missing.
+    /// Agent `i` of `trial`; a position with a NaN or infinite coordinate is missing.
     fn of_agent(trial: &Trial, i: usize) -> Track {
-        let gap = |v: f64| if v.is_finite() { v } else { f64::NAN };
         let frames = trial.n_frames();
         let mut track = Track { x: Vec::with_capacity(frames), y: Vec::with_capacity(frames) };
         for t in 0..frames {
             let (x, y) = trial.position(t, i);
-            let missing = !(x.is_finite() && y.is_finite());
-            track.x.push(if missing { f64::NAN } else { gap(x) });
-            track.y.push(if missing { f64::NAN } else { gap(y) });
+            let detected = x.is_finite() && y.is_finite();
+            track.x.push(if detected { x } else { f64::NAN });
+            track.y.push(if detected { y } else { f64::NAN });
         }
         track
     }
@@ -462,27 +472,34 @@ fn cut_at_gaps(
             parts.push((start, t));
             continue;
         }
-        let reasons: Vec<String> = unfilled
-            .iter()
-            .enumerate()
-            .flat_map(|(agent, gaps)| {
-                gaps.iter()
-                    .filter(move |&&(a, b)| a < t && b > start)
-                    .map(move |&(a, b)| describe_gap(agent, a, b, frames, max_gap))
-            })
-            .collect();
+        let mut agents = Vec::new();
+        let mut reasons = Vec::new();
+        for (agent, gaps) in unfilled.iter().enumerate() {
+            for &(a, b) in gaps.iter().filter(|&&(a, b)| a < t && b > start) {
+                if agents.last() != Some(&agent) {
+                    agents.push(agent);
+                }
+                reasons.push(describe_gap(agent, a, b, frames, max_gap));
+            }
+        }
         cuts.push(FrameStretch {
             start,
             end: t,
+            agents,
             reason: format!("trial {trial}: {}", reasons.join("; ")),
         });
     }
     (cuts, parts)
 }
 
+/// Numbers as `0, 4`.
+fn list(values: &[usize]) -> String {
+    values.iter().map(usize::to_string).collect::<Vec<_>>().join(", ")
+}
+
 /// Why agent `agent`'s gap `a..b` could not be filled.
 fn describe_gap(agent: usize, a: usize, b: usize, frames: usize, max_gap: usize) -> String {
-    let what = format!("agent {agent} missing in frames {a}..{b} ({} frames)", b - a);
+    let what = format!("agent {agent} missing in frames {a}..{b} ({} frame(s))", b - a);
     if a == 0 && b == frames {
         format!("{what}: never detected")
     } else if a == 0 {
@@ -601,9 +618,11 @@ mod tests {
         assert_eq!((r.rejected[0].start, r.rejected[0].end), (0, 3));
         let why = &r.rejected[0].reason;
         assert!(
-            why.contains("trial t") && why.contains("agent 0") && why.contains("3..15"),
+            why.contains("trial t") && why.contains("agent(s) 0") && why.contains("0..3"),
             "{why}"
         );
+        assert_eq!(r.rejected[0].agents, vec![0]);
+        assert_eq!((r.cuts[0].start, r.cuts[0].end, r.cuts[0].agents.clone()), (3, 15, vec![0]));
         assert_eq!((r.kept[0].start, r.kept[0].end), (15, 30));
     }
 
