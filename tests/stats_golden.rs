@@ -164,3 +164,21 @@ fn groups_compare_pairwise_with_summaries_beside() {
     let summary = Summary::of(&groups[2].1).unwrap();
     assert_eq!((summary.min, summary.median, summary.max), (0.60, 0.71, 0.74));
 }
+
+#[test]
+fn exact_distribution_stays_accurate_beyond_integer_precision() {
+    // scipy 1.12.0, method="exact", x = 0.1 + 1.37 i (50 values), y = 0.71 i (50 values), no
+    // ties: C(100, 50) ~ 1e29 orderings, far beyond the 2^53 that f64 counts exactly.
+    let x: Vec<f64> = (0..50).map(|i| f64::from(i) * 1.37 + 0.1).collect();
+    let y: Vec<f64> = (0..50).map(|i| f64::from(i) * 0.71).collect();
+    check(
+        &x,
+        &y,
+        1844.0,
+        &[
+            (TWO, Method::Exact, 2.8480254841848038e-05),
+            (LESS, Method::Exact, 0.9999862211563214),
+            (GREATER, Method::Exact, 1.4240127420924019e-05),
+        ],
+    );
+}

@@ -54,13 +54,13 @@ pub struct FishModelParams {
 /// Validated settings of the synth stage (pipeline.toml `[synth]`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SynthSettings {
-    /// Number of trials (seeds `seed .. seed + trials`).
+    /// Number of trials; trial k (0-based) is generated from `seed` and k.
     pub trials: usize,
     /// Agents per trial.
     pub agents: usize,
     /// Frames per trial.
     pub frames: usize,
-    /// Seed of the first trial.
+    /// Seed of the synthetic Control: trial k draws from `rng_for("synth", [seed, k])`.
     pub seed: u64,
     /// Fraction of detections dropped in the written raw file.
     pub drop_fraction: f64,
@@ -273,6 +273,8 @@ impl TurningWalker {
     fn wall_turning(&self, state: &FishState, i: usize) -> f64 {
         let (distance, direction) = nearest_wall(self.arena, state.x[i], state.y[i]);
         let psi = wrap(direction - state.heading[i]);
+        // sign(0) = 0: heading straight at the wall, neither side is preferred (f64::signum
+        // would say +1 and always turn right).
         let sign = if psi > 0.0 {
             1.0
         } else if psi < 0.0 {

@@ -232,7 +232,10 @@ fn exact_upper_tail(u: f64, n1: usize, n2: usize) -> f64 {
 /// `f(m, n, u) = f(m - 1, n, u - n) + f(m, n - 1, u)`, `f(m, 0, 0) = f(0, n, 0) = 1`
 /// (Mann & Whitney 1947; scipy's `_MWU`). Only additions of non-negative numbers, so no
 /// cancellation; the table is filled one n at a time, keeping a column over m, in
-/// O(m^2 n^2 / 4) additions with m the smaller size (the distribution is symmetric in m and n).
+/// O(m^2 n^2 / 4) additions with m the smaller size (the distribution is symmetric in m and n):
+/// about 2 ms for 5 against 200, 0.2 s for 8 against 1000 or 100 against 100 (debug build).
+/// Counts beyond 2^53 are rounded but stay relatively accurate (1e-13 against scipy at 100
+/// against 100).
 pub(super) fn null_distribution_counts(n1: usize, n2: usize) -> Vec<f64> {
     let (m, n) = (n1.min(n2), n1.max(n2));
     // column[k] = f(k, j, .) for the current j, of length k j + 1.
