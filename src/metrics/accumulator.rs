@@ -9,7 +9,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::histogram::{Binner, Histogram};
+use super::histogram::{
+    clear_slots, correct_bin, count_in, round_clamped, slot_counts, slots, BinCounter, Histogram,
+    Slot,
+};
 use super::{BinSpec, MetricsSettings};
 use crate::data::trial::{Arena, Trial};
 use crate::error::{DataError, Error, Result};
@@ -58,23 +61,22 @@ impl HistogramSet {
 }
 
 /// Number of cells of the turn lookup table over the pseudo-angle range `[-2, 2]`; fine enough
-/// that a cell rarely holds a bin edge, so the correction loop rarely runs.
+/// that a cell rarely holds a bin edge, so the correction rarely runs.
 const TURN_TABLE_CELLS: usize = 2048;
 
-/// Bins the angular speed `wrap(phi1 - phi0) * fps` of a turn between two direction vectors
+/// Counts the angular speeds `wrap(phi1 - phi0) * fps` of turns between two direction vectors
 /// without `atan2`.
 ///
 /// The turn angle of `(dot, cross)` is ordered like its *pseudo-angle* `1 - r` (cross >= 0) or
 /// `r - 1` (cross < 0), `r = dot / (|dot| + |cross|)`, a monotone map of `(-pi, pi]` onto
 /// `(-2, 2]`. The angular-speed edges are mapped once through it; a sample is then located by a
-/// lookup table and compared against the mapped edges.
+/// lookup table and checked against the mapped edges.
 #[derive(Debug, Clone)]
-struct TurnBinner {
-    last: usize,
-    /// Pseudo-angles of the edges (only the inner ones are compared).
-    edges: Vec<f64>,
+struct TurnCounter {
+    /// Bounds in pseudo-angle, and counts.
+    slots: Box<[Slot]>,
     /// Bin of the lower end of each table cell.
-    table: Vec<u32>,
+    table: Box<[u32]>,
     /// Bin of a zero turn (an agent that keeps its direction).
     zero: usize,
 }
@@ -88,9 +90,8 @@ fn pseudo_angle(dot: f64, cross: f64) -> f64 {
     }
 }
 
-impl TurnBinner {
+impl TurnCounter {
     fn new(spec: &BinSpec, fps: f64) -> Self {
-        let bins = spec.bins.max(1);
         let pi = std::f64::consts::PI;
         let edges: Vec<f64> = spec
             .edges()
@@ -113,28 +114,33 @@ impl TurnBinner {
                 }
             })
             .collect();
-        let last = bins - 1;
-        let locate = |q: f64| edges[1..bins].iter().take_while(|&&e| q >= e).count();
+        let slots = slots(&edges);
+        let locate = |q: f64| correct_bin(&slots, 0, q);
         let table = (0..TURN_TABLE_CELLS)
             .map(|c| locate(-2.0 + 4.0 * c as f64 / TURN_TABLE_CELLS as f64) as u32)
             .collect();
         let zero = locate(0.0);
-        TurnBinner { last, edges, table, zero }
+        TurnCounter { slots, table, zero }
     }
 
+    /// Counts the turn from direction `(px, py)` to `(ux, uy)`.
     #[inline(always)]
-    fn index(&self, dot: f64, cross: f64) -> usize {
-        let q = pseudo_angle(dot, cross);
-        let cell =
-            (((q + 2.0) * (TURN_TABLE_CELLS as f64 / 4.0)) as usize).min(TURN_TABLE_CELLS - 1);
-        let mut k = self.table[cell] as usize;
-        while k < self.last && q >= self.edges[k + 1] {
-            k += 1;
-        }
-        while k > 0 && q < self.edges[k] {
-            k -= 1;
-        }
-        k
+    fn add(&mut self, (px, py): (f64, f64), (ux, uy): (f64, f64)) {
+        let q = pseudo_angle(px * ux + py * uy, px * uy - py * ux);
+        // The cell whose lower end is nearest below q (rounding to nearest after -0.5); an ulp
+        // off only costs a correction step.
+        let cell = round_clamped(
+            (q + 2.0) * (TURN_TABLE_CELLS as f64 / 4.0) - 0.5,
+            (TURN_TABLE_CELLS - 1) as f64,
+        );
+        let guess = self.table.get(cell).map_or(0, |&k| k as usize);
+        count_in(&mut self.slots, guess, q);
+    }
+
+    /// Counts a turn of exactly 0.
+    #[inline(always)]
+    fn add_zero(&mut self) {
+        count_in(&mut self.slots, self.zero, 0.0);
     }
 }
 
@@ -148,28 +154,37 @@ pub struct HistogramAccumulator {
     settings: MetricsSettings,
     arena: Arena,
     fps: f64,
-    agents: usize,
-    distance: Binner,
-    speed: Binner,
-    polarisation: Binner,
-    presence_x: Binner,
-    presence_y: Binner,
-    wall: Binner,
-    turn: TurnBinner,
-    count_d: Vec<u64>,
-    count_l: Vec<u64>,
-    count_p: Vec<u64>,
-    count_e: Vec<u64>,
-    count_a: Vec<u64>,
-    count_w: Vec<u64>,
-    prev_x: Vec<f64>,
-    prev_y: Vec<f64>,
-    /// Last defined direction of each agent as a unit vector.
-    dir_x: Vec<f64>,
-    dir_y: Vec<f64>,
-    has_dir: Vec<bool>,
+    counters: Counters,
+    agents: Vec<AgentMotion>,
+    /// Number of agents with a direction.
     with_dir: usize,
     frames: usize,
+}
+
+/// The bins and counts of the six histograms.
+#[derive(Debug, Clone)]
+struct Counters {
+    distance: BinCounter,
+    speed: BinCounter,
+    polarisation: BinCounter,
+    /// Bins of the presence grid's columns and rows (their own counts unused).
+    presence_x: BinCounter,
+    presence_y: BinCounter,
+    /// Counts of the presence grid, row-major.
+    presence: Vec<u64>,
+    turn: TurnCounter,
+    wall: BinCounter,
+}
+
+/// What carries over from one frame to the next for one agent.
+#[derive(Debug, Clone, Copy, Default)]
+struct AgentMotion {
+    prev_x: f64,
+    prev_y: f64,
+    /// Last defined direction as a unit vector (meaningless without `has_dir`).
+    dir_x: f64,
+    dir_y: f64,
+    has_dir: bool,
 }
 
 fn presence_bins(cells: usize, side: f64) -> BinSpec {
@@ -179,37 +194,24 @@ fn presence_bins(cells: usize, side: f64) -> BinSpec {
 impl HistogramAccumulator {
     /// An accumulator for `n_agents` agents in `arena` recorded at `fps`, with validated settings.
     pub fn new(settings: &MetricsSettings, arena: Arena, fps: f64, n_agents: usize) -> Self {
-        let n = n_agents;
-        let presence_x = Binner::new(&presence_bins(settings.presence_x, arena.width));
-        let presence_y = Binner::new(&presence_bins(settings.presence_y, arena.height));
-        let distance = Binner::new(&settings.distance);
-        let speed = Binner::new(&settings.speed);
-        let polarisation = Binner::new(&settings.polarisation);
-        let wall = Binner::new(&settings.wall);
-        let turn = TurnBinner::new(&settings.angular_speed, fps);
+        let presence_x = BinCounter::new(&presence_bins(settings.presence_x, arena.width));
+        let presence_y = BinCounter::new(&presence_bins(settings.presence_y, arena.height));
+        let counters = Counters {
+            distance: BinCounter::new(&settings.distance),
+            speed: BinCounter::new(&settings.speed),
+            polarisation: BinCounter::new(&settings.polarisation),
+            presence: vec![0; presence_x.len() * presence_y.len()],
+            presence_x,
+            presence_y,
+            turn: TurnCounter::new(&settings.angular_speed, fps),
+            wall: BinCounter::new(&settings.wall),
+        };
         HistogramAccumulator {
             settings: settings.clone(),
             arena,
             fps,
-            agents: n,
-            count_d: vec![0; distance.len()],
-            count_l: vec![0; speed.len()],
-            count_p: vec![0; polarisation.len()],
-            count_e: vec![0; presence_x.len() * presence_y.len()],
-            count_a: vec![0; turn.last + 1],
-            count_w: vec![0; wall.len()],
-            distance,
-            speed,
-            polarisation,
-            presence_x,
-            presence_y,
-            wall,
-            turn,
-            prev_x: vec![0.0; n],
-            prev_y: vec![0.0; n],
-            dir_x: vec![0.0; n],
-            dir_y: vec![0.0; n],
-            has_dir: vec![false; n],
+            counters,
+            agents: vec![AgentMotion::default(); n_agents],
             with_dir: 0,
             frames: 0,
         }
@@ -217,17 +219,13 @@ impl HistogramAccumulator {
 
     /// Forgets every frame, keeping the bins, to accumulate a new trial.
     pub fn reset(&mut self) {
-        for counts in [
-            &mut self.count_d,
-            &mut self.count_l,
-            &mut self.count_p,
-            &mut self.count_e,
-            &mut self.count_a,
-            &mut self.count_w,
-        ] {
-            counts.fill(0);
+        let c = &mut self.counters;
+        for counter in [&mut c.distance, &mut c.speed, &mut c.polarisation, &mut c.wall] {
+            counter.clear();
         }
-        self.has_dir.fill(false);
+        clear_slots(&mut c.turn.slots);
+        c.presence.fill(0);
+        self.agents.fill(AgentMotion::default());
         self.with_dir = 0;
         self.frames = 0;
     }
@@ -242,87 +240,122 @@ impl HistogramAccumulator {
     /// # Panics
     /// When `x` or `y` does not hold one value per agent (a bug in the caller).
     pub fn push_frame(&mut self, x: &[f64], y: &[f64]) {
-        let n = self.agents;
+        let n = self.agents.len();
         assert!(x.len() == n && y.len() == n, "push_frame needs {n} x and y values");
         debug_assert!(x.iter().chain(y).all(|v| v.is_finite()), "non-finite position");
         if self.frames > 0 {
-            self.push_velocities(x, y);
-        }
-        for i in 0..n {
-            let (xi, yi) = (x[i], y[i]);
-            for j in i + 1..n {
-                let (dx, dy) = (xi - x[j], yi - y[j]);
-                self.count_d[self.distance.index((dx * dx + dy * dy).sqrt())] += 1;
+            self.with_dir = count_motion(
+                &mut self.counters,
+                &mut self.agents,
+                self.with_dir,
+                (self.fps, self.settings.s_min),
+                x,
+                y,
+            );
+        } else {
+            for (agent, (&xi, &yi)) in self.agents.iter_mut().zip(x.iter().zip(y)) {
+                (agent.prev_x, agent.prev_y) = (xi, yi);
             }
-            self.count_w[self.wall.index(self.arena.wall_distance(xi, yi))] += 1;
-            let cell =
-                self.presence_y.index(yi) * self.presence_x.len() + self.presence_x.index(xi);
-            self.count_e[cell] += 1;
         }
-        self.prev_x.copy_from_slice(x);
-        self.prev_y.copy_from_slice(y);
+        count_positions(&mut self.counters, self.arena, x, y);
         self.frames += 1;
-    }
-
-    /// Speed, direction and angular speed of each agent between the previous frame and this one,
-    /// then the polarisation.
-    #[inline(always)]
-    fn push_velocities(&mut self, x: &[f64], y: &[f64]) {
-        let n = self.agents;
-        let s_min = self.settings.s_min;
-        let (mut sum_x, mut sum_y) = (0.0, 0.0);
-        for i in 0..n {
-            let vx = (x[i] - self.prev_x[i]) * self.fps;
-            let vy = (y[i] - self.prev_y[i]) * self.fps;
-            let s = (vx * vx + vy * vy).sqrt();
-            self.count_l[self.speed.index(s)] += 1;
-            // A zero velocity never defines a direction, even with s_min = 0.
-            if s > 0.0 && s >= s_min {
-                let (ux, uy) = (vx / s, vy / s);
-                if self.has_dir[i] {
-                    let (px, py) = (self.dir_x[i], self.dir_y[i]);
-                    self.count_a[self.turn.index(px * ux + py * uy, px * uy - py * ux)] += 1;
-                } else {
-                    self.has_dir[i] = true;
-                    self.with_dir += 1;
-                }
-                self.dir_x[i] = ux;
-                self.dir_y[i] = uy;
-            } else if self.has_dir[i] {
-                // The kept direction: a turn of exactly 0.
-                self.count_a[self.turn.zero] += 1;
-            }
-            sum_x += self.dir_x[i];
-            sum_y += self.dir_y[i];
-        }
-        if self.with_dir == n && n > 0 {
-            let p = ((sum_x * sum_x + sum_y * sum_y).sqrt() / n as f64).min(1.0);
-            self.count_p[self.polarisation.index(p)] += 1;
-        }
     }
 
     /// The histograms of the frames pushed so far (unnamed).
     pub fn finish(&self) -> HistogramSet {
-        let s = &self.settings;
-        // The bin counts come from the binners, which take a (never validated) 0 bins as 1.
-        let hist = |spec: BinSpec, counts: &[u64]| {
-            Histogram::from_parts(BinSpec { bins: counts.len(), ..spec }, None, counts.to_vec())
+        let (s, c) = (&self.settings, &self.counters);
+        // The bin counts come from the counters, which take a (never validated) 0 bins as 1.
+        let hist = |spec: BinSpec, counts: Vec<u64>| {
+            Histogram::from_parts(BinSpec { bins: counts.len(), ..spec }, None, counts)
         };
-        let ex = presence_bins(self.presence_x.len(), self.arena.width);
-        let ey = presence_bins(self.presence_y.len(), self.arena.height);
-        let e = Histogram::from_parts(ex, Some(ey), self.count_e.clone());
+        let ex = presence_bins(c.presence_x.len(), self.arena.width);
+        let ey = presence_bins(c.presence_y.len(), self.arena.height);
         HistogramSet {
             name: String::new(),
-            d: hist(s.distance, &self.count_d),
-            l: hist(s.speed, &self.count_l),
-            p: hist(s.polarisation, &self.count_p),
-            e,
-            a: hist(s.angular_speed, &self.count_a),
-            w: hist(s.wall, &self.count_w),
+            d: hist(s.distance, c.distance.counts()),
+            l: hist(s.speed, c.speed.counts()),
+            p: hist(s.polarisation, c.polarisation.counts()),
+            e: Histogram::from_parts(ex, Some(ey), c.presence.clone()),
+            a: hist(s.angular_speed, slot_counts(&c.turn.slots)),
+            w: hist(s.wall, c.wall.counts()),
             frames: self.frames,
-            agents: self.agents,
+            agents: self.agents.len(),
         }
     }
+}
+
+/// `min(x, W - x, y, H - y)` as [`Arena::wall_distance`], by comparisons: one instruction per
+/// minimum, where `f64::min` adds NaN handling that finite positions do not need.
+#[inline(always)]
+fn wall_distance(arena: Arena, x: f64, y: f64) -> f64 {
+    let min = |a: f64, b: f64| if a < b { a } else { b };
+    min(min(x, arena.width - x), min(y, arena.height - y))
+}
+
+/// Counts the pair distances, wall distances and presence cells of one frame.
+///
+/// Not inlined: as a function of its own, its `&mut` argument tells the compiler that nothing
+/// else changes the counters, so it keeps their constants in registers instead of reloading
+/// them after every count; the call is once per frame.
+#[inline(never)]
+fn count_positions(c: &mut Counters, arena: Arena, x: &[f64], y: &[f64]) {
+    let columns = c.presence_x.len();
+    for (i, (&xi, &yi)) in x.iter().zip(y).enumerate() {
+        for (&xj, &yj) in x[i + 1..].iter().zip(&y[i + 1..]) {
+            let (dx, dy) = (xi - xj, yi - yj);
+            c.distance.add((dx * dx + dy * dy).sqrt());
+        }
+        c.wall.add(wall_distance(arena, xi, yi));
+        let cell = c.presence_y.bin_of(yi) * columns + c.presence_x.bin_of(xi);
+        if let Some(count) = c.presence.get_mut(cell) {
+            *count += 1;
+        }
+    }
+}
+
+/// Counts the speed, direction and angular speed of each agent between the previous frame and
+/// this one, then the polarisation; returns the new number of agents with a direction. Not
+/// inlined, as [`count_positions`].
+#[inline(never)]
+fn count_motion(
+    c: &mut Counters,
+    agents: &mut [AgentMotion],
+    mut with_dir: usize,
+    (fps, s_min): (f64, f64),
+    x: &[f64],
+    y: &[f64],
+) -> usize {
+    let (mut sum_x, mut sum_y) = (0.0, 0.0);
+    for (agent, (&xi, &yi)) in agents.iter_mut().zip(x.iter().zip(y)) {
+        let vx = (xi - agent.prev_x) * fps;
+        let vy = (yi - agent.prev_y) * fps;
+        (agent.prev_x, agent.prev_y) = (xi, yi);
+        let s = (vx * vx + vy * vy).sqrt();
+        c.speed.add(s);
+        // A zero velocity never defines a direction, even with s_min = 0.
+        if s > 0.0 && s >= s_min {
+            let inv = 1.0 / s;
+            let (ux, uy) = (vx * inv, vy * inv);
+            if agent.has_dir {
+                c.turn.add((agent.dir_x, agent.dir_y), (ux, uy));
+            } else {
+                agent.has_dir = true;
+                with_dir += 1;
+            }
+            (agent.dir_x, agent.dir_y) = (ux, uy);
+        } else if agent.has_dir {
+            // The kept direction: a turn of exactly 0.
+            c.turn.add_zero();
+        }
+        sum_x += agent.dir_x;
+        sum_y += agent.dir_y;
+    }
+    let n = agents.len();
+    if with_dir == n && n > 0 {
+        let p = (sum_x * sum_x + sum_y * sum_y).sqrt() / n as f64;
+        c.polarisation.add(if p < 1.0 { p } else { 1.0 });
+    }
+    with_dir
 }
 
 /// The six histograms of a stored trial, named after it.

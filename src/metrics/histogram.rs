@@ -29,7 +29,7 @@ impl BinSpec {
     /// to the first bin, a value at or above `hi` to the last one. A NaN goes to the first bin
     /// (callers refuse NaN before binning).
     ///
-    /// This is the plain definition, for tests and one-off use; the hot loop uses [`Binner`],
+    /// This is the plain definition, for tests and one-off use; the hot loop uses `BinCounter`,
     /// which gives the same bin.
     pub fn bin_of(&self, value: f64) -> usize {
         let edges = self.edges();
@@ -38,48 +38,152 @@ impl BinSpec {
     }
 }
 
-/// A precomputed [`BinSpec`] that bins by one multiply, a truncating cast and a clamp, then
-/// corrects the rounding against the exact edges, so it agrees with [`BinSpec::bin_of`].
-#[derive(Debug, Clone)]
-pub(crate) struct Binner {
-    lo: f64,
-    scale: f64,
-    last: usize,
-    edges: Vec<f64>,
+/// One bin of a [`BinCounter`]: its inner bounds and its count, side by side so that finding
+/// the bin and counting in it touch one cache line and check one index.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Slot {
+    /// Lower edge, NaN for the first bin (which holds everything below).
+    lower: f64,
+    /// Upper edge, NaN for the last bin (which holds everything above).
+    upper: f64,
+    /// Samples counted.
+    count: u64,
 }
 
-impl Binner {
-    /// Precomputes the bins of `spec` (a `bins` of 0, which validated settings never hold, is
-    /// taken as 1 so that the hot loop cannot index out of bounds).
+/// Slots for `edges`, the outermost two edges replaced by NaN so that the bin search stops at
+/// the first and last bins without a separate test.
+pub(crate) fn slots(edges: &[f64]) -> Box<[Slot]> {
+    let bins = edges.len().saturating_sub(1).max(1);
+    let edge = |k: usize| if k == 0 || k >= bins { f64::NAN } else { edges[k] };
+    (0..bins).map(|k| Slot { lower: edge(k), upper: edge(k + 1), count: 0 }).collect()
+}
+
+/// The counts of `slots`.
+pub(crate) fn slot_counts(slots: &[Slot]) -> Vec<u64> {
+    slots.iter().map(|s| s.count).collect()
+}
+
+/// Sets every count of `slots` to 0.
+pub(crate) fn clear_slots(slots: &mut [Slot]) {
+    slots.iter_mut().for_each(|s| s.count = 0);
+}
+
+/// Moves a first guess `k` of the bin of `value` to the slot whose bounds hold it:
+/// `lower <= value < upper` (a NaN bound always holds).
+///
+/// The guess comes from a product that can be an ulp off near an edge: the check is one load
+/// and two compares, and the rare correction is out of line.
+#[inline(always)]
+pub(crate) fn correct_bin(slots: &[Slot], k: usize, value: f64) -> usize {
+    let slot = &slots[k];
+    if value >= slot.upper || value < slot.lower {
+        walk_to_bin(slots, k, value)
+    } else {
+        k
+    }
+}
+
+/// The correction of [`correct_bin`], as loops so that no bins, however narrow, give a wrong
+/// bin.
+#[cold]
+#[inline(never)]
+fn walk_to_bin(slots: &[Slot], mut k: usize, value: f64) -> usize {
+    while value >= slots[k].upper {
+        k += 1;
+    }
+    while value < slots[k].lower {
+        k -= 1;
+    }
+    k
+}
+
+/// Adds one sample to bin `k` of `slots`, found from the guess `k` as by [`correct_bin`].
+#[inline(always)]
+pub(crate) fn count_in(slots: &mut [Slot], k: usize, value: f64) {
+    let slot = &mut slots[k];
+    if value >= slot.upper || value < slot.lower {
+        let k = walk_to_bin(slots, k, value);
+        slots[k].count += 1;
+    } else {
+        slot.count += 1;
+    }
+}
+
+/// `1.5 * 2^52`: adding it to a float in `[0, 2^51)` leaves the nearest integer in the low
+/// bits of the sum, a float-to-int conversion without the saturation checks of `as`.
+const ROUNDING_MAGIC: f64 = 6_755_399_441_055_744.0;
+
+/// The nearest integer to `v` clamped into `[0, max]` (`max < 2^31`); NaN gives 0.
+#[inline(always)]
+pub(crate) fn round_clamped(v: f64, max: f64) -> usize {
+    // Comparisons, not f64::max/min, so that each clamp is one instruction.
+    let v = if v > 0.0 { v } else { 0.0 };
+    let v = if v < max { v } else { max };
+    (v + ROUNDING_MAGIC).to_bits() as u32 as usize
+}
+
+/// A [`BinSpec`] prepared for the hot loop, with its counts: the bin of a value is guessed by a
+/// multiply-add, a clamp and a rounding, then checked against the exact edges, so that it agrees
+/// with [`BinSpec::bin_of`] bit for bit.
+#[derive(Debug, Clone)]
+pub(crate) struct BinCounter {
+    /// `bins / (hi - lo)`.
+    scale: f64,
+    /// `-lo * scale - 0.5`: rounding `value * scale + offset` to nearest gives about
+    /// `floor((value - lo) * scale)`.
+    offset: f64,
+    /// Index of the last bin, as a float for the clamp.
+    last: f64,
+    slots: Box<[Slot]>,
+}
+
+impl BinCounter {
+    /// Empty counts over the bins of `spec` (a `bins` of 0, which validated settings never
+    /// hold, is taken as 1 so that the hot loop cannot index out of bounds).
     pub(crate) fn new(spec: &BinSpec) -> Self {
         debug_assert!(spec.bins >= 1 && spec.hi > spec.lo, "invalid bins {spec:?}");
+        debug_assert!(spec.bins < 1 << 31, "too many bins {spec:?}");
         let bins = spec.bins.max(1);
-        Binner {
-            lo: spec.lo,
-            scale: bins as f64 / (spec.hi - spec.lo),
-            last: bins - 1,
-            edges: spec.edges(),
+        let scale = bins as f64 / (spec.hi - spec.lo);
+        BinCounter {
+            scale,
+            offset: -spec.lo * scale - 0.5,
+            last: (bins - 1) as f64,
+            slots: slots(&spec.edges()),
         }
     }
 
     /// Number of bins.
     pub(crate) fn len(&self) -> usize {
-        self.last + 1
+        self.slots.len()
     }
 
-    /// The bin of `value`, as [`BinSpec::bin_of`].
     #[inline(always)]
-    pub(crate) fn index(&self, value: f64) -> usize {
-        // The float-to-int cast saturates: negative values and NaN give 0, +inf gives usize::MAX.
-        let mut k = (((value - self.lo) * self.scale) as usize).min(self.last);
-        // The product can be an ulp off near an edge; the edges decide.
-        while k < self.last && value >= self.edges[k + 1] {
-            k += 1;
-        }
-        while k > 0 && value < self.edges[k] {
-            k -= 1;
-        }
-        k
+    fn guess(&self, value: f64) -> usize {
+        round_clamped(value * self.scale + self.offset, self.last)
+    }
+
+    /// The bin of `value`, as [`BinSpec::bin_of`] (counting nothing).
+    #[inline(always)]
+    pub(crate) fn bin_of(&self, value: f64) -> usize {
+        correct_bin(&self.slots, self.guess(value), value)
+    }
+
+    /// Counts `value` in its bin.
+    #[inline(always)]
+    pub(crate) fn add(&mut self, value: f64) {
+        let k = self.guess(value);
+        count_in(&mut self.slots, k, value);
+    }
+
+    /// The counts.
+    pub(crate) fn counts(&self) -> Vec<u64> {
+        slot_counts(&self.slots)
+    }
+
+    /// Sets every count to 0.
+    pub(crate) fn clear(&mut self) {
+        clear_slots(&mut self.slots);
     }
 }
 
@@ -203,33 +307,33 @@ mod tests {
     #[test]
     fn value_on_an_inner_edge_goes_to_the_upper_bin() {
         let s = spec(10, 0.0, 1.0);
-        let b = Binner::new(&s);
+        let b = BinCounter::new(&s);
         for k in 1..10 {
             let edge = s.edges()[k];
             assert_eq!(s.bin_of(edge), k);
-            assert_eq!(b.index(edge), k, "edge {edge}");
+            assert_eq!(b.bin_of(edge), k, "edge {edge}");
         }
-        assert_eq!(b.index(0.3), 3);
-        assert_eq!(b.index(0.29999999999999993), 2);
+        assert_eq!(b.bin_of(0.3), 3);
+        assert_eq!(b.bin_of(0.29999999999999993), 2);
     }
 
     #[test]
     fn value_equal_to_hi_goes_to_the_last_bin() {
         let s = spec(30, 0.0, 0.3);
         assert_eq!(s.bin_of(0.3), 29);
-        assert_eq!(Binner::new(&s).index(0.3), 29);
+        assert_eq!(BinCounter::new(&s).bin_of(0.3), 29);
     }
 
     #[test]
     fn out_of_range_values_go_to_the_edge_bins() {
         let s = spec(5, -1.0, 1.0);
-        let b = Binner::new(&s);
+        let b = BinCounter::new(&s);
         for v in [-1e300, -1.5, -1.0000001, f64::NEG_INFINITY] {
-            assert_eq!(b.index(v), 0);
+            assert_eq!(b.bin_of(v), 0);
             assert_eq!(s.bin_of(v), 0);
         }
         for v in [1.0, 1.5, 1e300, f64::INFINITY] {
-            assert_eq!(b.index(v), 4);
+            assert_eq!(b.bin_of(v), 4);
             assert_eq!(s.bin_of(v), 4);
         }
     }
@@ -261,11 +365,18 @@ mod tests {
         ) {
             let s = spec(bins, lo, lo + width);
             let v = lo + t * width;
-            proptest::prop_assert_eq!(Binner::new(&s).index(v), s.bin_of(v));
+            proptest::prop_assert_eq!(BinCounter::new(&s).bin_of(v), s.bin_of(v));
+            let mut counter = BinCounter::new(&s);
+            counter.add(v);
+            let mut expected = vec![0; bins];
+            expected[s.bin_of(v)] = 1;
+            proptest::prop_assert_eq!(counter.counts(), expected);
+            counter.clear();
+            proptest::prop_assert_eq!(counter.counts(), vec![0; bins]);
             // Edges themselves too, where rounding is most likely to bite.
             let k = ((t.clamp(0.0, 1.0)) * bins as f64) as usize;
             let e = s.edges()[k.min(bins)];
-            proptest::prop_assert_eq!(Binner::new(&s).index(e), s.bin_of(e));
+            proptest::prop_assert_eq!(BinCounter::new(&s).bin_of(e), s.bin_of(e));
         }
     }
 }
