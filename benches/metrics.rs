@@ -64,8 +64,9 @@ fn cpu_time_ns() -> Option<u64> {
     stat.split_whitespace().next()?.parse().ok()
 }
 
-/// Median wall and on-CPU seconds of `repeats` runs of `run`.
-fn time(repeats: usize, mut run: impl FnMut()) -> (f64, Option<f64>) {
+/// Median wall and on-CPU seconds, and the fastest on-CPU run (the least disturbed by other
+/// processes), of `repeats` runs of `run`.
+fn time(repeats: usize, mut run: impl FnMut()) -> (f64, Option<(f64, f64)>) {
     let (mut wall, mut cpu) = (Vec::new(), Vec::new());
     for _ in 0..repeats {
         let (start, cpu_start) = (Instant::now(), cpu_time_ns());
@@ -75,21 +76,27 @@ fn time(repeats: usize, mut run: impl FnMut()) -> (f64, Option<f64>) {
             cpu.push((b - a) as f64 * 1e-9);
         }
     }
-    (median(wall), (cpu.len() == repeats).then(|| median(cpu)))
+    let fastest = cpu.iter().copied().fold(f64::INFINITY, f64::min);
+    (median(wall), (cpu.len() == repeats && repeats > 0).then(|| (median(cpu), fastest)))
 }
 
-fn report(what: &str, (wall, cpu): (f64, Option<f64>)) {
+fn report(what: &str, (wall, cpu): (f64, Option<(f64, f64)>)) {
     let per = |t: f64| t * 1e9 / (FRAMES * AGENTS) as f64;
     print!("{what}: wall {:.3} ms per trial ({:.2} ns per agent-frame)", wall * 1e3, per(wall));
-    if let Some(cpu) = cpu {
-        print!(", on-CPU {:.3} ms ({:.2} ns per agent-frame)", cpu * 1e3, per(cpu));
+    if let Some((cpu, fastest)) = cpu {
+        print!(
+            ", on-CPU {:.3} ms ({:.2} ns per agent-frame; fastest {:.2})",
+            cpu * 1e3,
+            per(cpu),
+            per(fastest)
+        );
     }
     println!(", median of {}", repeats());
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 fn main() {

@@ -370,7 +370,10 @@ pub fn histograms(trial: &Trial, settings: &MetricsSettings) -> Result<Histogram
             DataError::file(name, format!("fps must be positive, got {}", trial.fps)).into()
         );
     }
-    if n == 0 || trial.x.len() % n != 0 || trial.x.len() != trial.y.len() {
+    if n == 0 {
+        return Err(DataError::file(name, "a trial needs at least one agent").into());
+    }
+    if trial.x.len() % n != 0 || trial.x.len() != trial.y.len() {
         return Err(Error::from(DataError::file(
             name,
             format!(
@@ -602,6 +605,28 @@ pub(crate) mod tests {
             err.contains("trial-07") && err.contains("frame 1") && err.contains("agent 0"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn bad_layout_and_fps_are_errors_naming_the_trial() {
+        let mut t = trial_from(2, 10.0, &[(0.2, 0.2), (0.5, 0.5)]);
+        t.name = "trial-02".into();
+        t.x.pop();
+        let err = histograms(&t, &test_settings()).unwrap_err().to_string();
+        assert!(err.contains("trial-02") && err.contains("1 x and 2 y"), "{err}");
+        let mut t = trial_from(2, 0.0, &[(0.2, 0.2), (0.5, 0.5)]);
+        t.name = "trial-02".into();
+        assert!(histograms(&t, &test_settings()).unwrap_err().to_string().contains("fps"));
+        t.n_agents = 0;
+        assert!(histograms(&t, &test_settings()).is_err());
+    }
+
+    #[test]
+    fn histogram_set_round_trips_through_json() {
+        let t = trial_from(2, 10.0, &[(0.2, 0.2), (0.5, 0.5), (0.25, 0.2), (0.5, 0.6)]);
+        let set = histograms(&t, &test_settings()).unwrap();
+        let text = serde_json::to_string(&set).unwrap();
+        assert_eq!(serde_json::from_str::<HistogramSet>(&text).unwrap(), set);
     }
 
     #[test]

@@ -114,9 +114,14 @@ pub fn wall_distances(trial: &Trial) -> Vec<f64> {
 /// Presence cells in a grid of `gx x gy` equal cells over the arena, t = 0 .. T-1, as the
 /// row-major index `iy * gx + ix`; positions on or outside the border go to the edge cells.
 pub fn presence_cells(trial: &Trial, gx: usize, gy: usize) -> Vec<usize> {
-    let xs = super::BinSpec { bins: gx, lo: 0.0, hi: trial.arena.width };
-    let ys = super::BinSpec { bins: gy, lo: 0.0, hi: trial.arena.height };
-    trial.x.iter().zip(&trial.y).map(|(x, y)| ys.bin_of(*y) * gx + xs.bin_of(*x)).collect()
+    // The plain rule of BinSpec::bin_of, with the edges computed once.
+    let inner_edges = |cells: usize, side: f64| {
+        let edges = super::BinSpec { bins: cells, lo: 0.0, hi: side }.edges();
+        edges[1..edges.len() - 1].to_vec()
+    };
+    let bin = |inner: &[f64], v: f64| inner.iter().take_while(|&&e| v >= e).count();
+    let (ex, ey) = (inner_edges(gx, trial.arena.width), inner_edges(gy, trial.arena.height));
+    trial.x.iter().zip(&trial.y).map(|(x, y)| bin(&ey, *y) * gx + bin(&ex, *x)).collect()
 }
 
 #[cfg(test)]
