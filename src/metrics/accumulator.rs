@@ -4,7 +4,7 @@
 //! not allocate per frame.
 //!
 //! Directions are kept as unit vectors `v / |v|`, so the polarisation needs no trigonometry, and
-//! the angular speed is binned through a pseudo-angle of the turn (see [`TurnBinner`]) rather than
+//! the angular speed is binned through a pseudo-angle of the turn (see `TurnCounter`) rather than
 //! an `atan2`; both give the bins of the definitions up to the last ulp.
 
 use serde::{Deserialize, Serialize};

@@ -5,7 +5,7 @@
 //! - [`histogram`]: the one histogram type and its bins (section 3);
 //! - [`accumulator`]: the one implementation of a trial's six histograms, incremental so that the
 //!   simulator feeds it frame by frame without storing a trajectory;
-//! - [`score`]: Hellinger distance, similarity, the Control reference and `S` (section 4);
+//! - [`score`](mod@score): Hellinger distance, similarity, the Control reference and `S` (section 4);
 //! - [`json`]: the histograms as `shoal metrics` prints them.
 
 pub mod accumulator;
