@@ -13,6 +13,7 @@ pub mod error;
 pub mod seed;
 
 pub mod calibrate;
+pub mod commands;
 pub mod config;
 pub mod data;
 pub mod figures;

@@ -31,8 +31,17 @@ pub fn run_pipeline(global: &Global, options: &RunOptions) -> Result<()> {
             summary.ran.len(),
             settings.profile
         );
-        for dir in &summary.outputs {
-            println!("  {}", pipeline::stage::display_path(&ctx, dir));
+        // One line per top folder (`raw/synthetic`, `derived/clean`, `reports/figures`).
+        let tops: std::collections::BTreeSet<String> = summary
+            .outputs
+            .iter()
+            .map(|dir| {
+                let rel = pipeline::stage::display_path(&ctx, dir);
+                rel.split('/').take(2).collect::<Vec<_>>().join("/")
+            })
+            .collect();
+        for top in tops {
+            println!("  {}", ctx.root.join(top).display());
         }
     }
     Ok(())

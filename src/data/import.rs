@@ -143,8 +143,8 @@ fn check_inside(trial: &Trial, conversion: &Conversion, scale: f64) -> Result<()
 /// it is returned beside each trial (and is the trial's `fps`).
 ///
 /// Trials are named `<source>-<file stem>` (single-file) or `<source>-<directory name>`
-/// (per-individual); where two would share a name, the parent directory is put in front
-/// (`<source>-<parent>-<stem>`), then a counter.
+/// (per-individual); where two would share a name, the parent directory names the trial instead
+/// (`<source>-<parent>`), then a counter.
 pub fn load_source(spec: &SourceSpec, arena: Arena, default_fps: f64) -> Result<Vec<(Trial, f64)>> {
     if spec.files.is_empty() {
         return Err(Error::Usage(format!("source `{}` lists no files", spec.name)));
@@ -230,7 +230,9 @@ fn trial_names(source: &str, groups: &[FileGroup]) -> Vec<String> {
                 return s.clone();
             }
             match g.named_by.parent().and_then(Path::file_name) {
-                Some(parent) => format!("{}-{s}", parent.to_string_lossy()),
+                // Trackers write one generic file name per session folder
+                // (idtracker.ai's `trajectories.csv`): the folder names the trial.
+                Some(parent) => parent.to_string_lossy().into_owned(),
                 None => s.clone(),
             }
         })
@@ -308,6 +310,6 @@ mod tests {
             .map(PathBuf::from)
             .collect();
         let groups = group_files(&files, &Format::IdtrackerCsv).unwrap();
-        assert_eq!(trial_names("s", &groups), vec!["s-x-trajectories", "s-y-trajectories", "s-z"]);
+        assert_eq!(trial_names("s", &groups), vec!["s-x", "s-y", "s-z"]);
     }
 }

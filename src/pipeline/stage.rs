@@ -161,6 +161,29 @@ fn short(v: &serde_json::Value) -> String {
     }
 }
 
+/// Describes every leaf key whose value differs between `old` and `new`.
+fn diff_values(
+    key: &str,
+    old: Option<&serde_json::Value>,
+    new: Option<&serde_json::Value>,
+    out: &mut Vec<String>,
+) {
+    use serde_json::Value;
+    match (old, new) {
+        (Some(Value::Object(a)), Some(Value::Object(b))) => {
+            let keys: BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+            for k in keys {
+                diff_values(&format!("{key}.{k}"), a.get(k), b.get(k), out);
+            }
+        }
+        (a, b) if a != b => {
+            let show = |v: Option<&Value>| v.map(short).unwrap_or_else(|| "unset".into());
+            out.push(format!("key `{key}` changed ({} -> {})", show(a), show(b)));
+        }
+        _ => {}
+    }
+}
+
 fn assess(ctx: &Context, stage: &dyn Stage, unit: &Unit, lock: &Lock) -> Result<Assessment> {
     let record = lock.units.get(&unit.id);
     let mut inputs = BTreeMap::new();
@@ -187,11 +210,7 @@ fn assess(ctx: &Context, stage: &dyn Stage, unit: &Unit, lock: &Lock) -> Result<
     }
     let keys: BTreeSet<&String> = record.params.keys().chain(unit.params.keys()).collect();
     for k in keys {
-        let (old, new) = (record.params.get(k), unit.params.get(k));
-        if old != new {
-            let show = |v: Option<&serde_json::Value>| v.map(short).unwrap_or("unset".into());
-            reasons.push(format!("key `{k}` changed ({} -> {})", show(old), show(new)));
-        }
+        diff_values(k, record.params.get(k), unit.params.get(k), &mut reasons);
     }
     let paths: BTreeSet<&String> = record.inputs.keys().chain(inputs.keys()).collect();
     for p in paths {

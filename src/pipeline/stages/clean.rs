@@ -65,7 +65,7 @@ impl Stage for Clean {
             std::fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         }
         let mut outputs = Vec::new();
-        let mut reports = Vec::new();
+        let mut report = clean::CleanReport::default();
         let mut kept = 0usize;
         for source in &s.control {
             let spec = source.resolve(&ctx.root)?;
@@ -80,10 +80,7 @@ impl Stage for Clean {
                     outputs.push(parquet);
                     kept += 1;
                 }
-                if ctx.shows_progress() {
-                    eprintln!("{}", outcome.report.summary());
-                }
-                reports.push(outcome.report);
+                report.extend(outcome.report);
             }
         }
         if kept == 0 {
@@ -92,10 +89,11 @@ impl Stage for Clean {
                 "no Control trial survived cleaning (see the messages above)",
             )));
         }
-        let report = dir.join("report.json");
-        write_json(&report, &reports)?;
-        outputs.push(report);
+        let report_path = dir.join("report.json");
+        write_json(&report_path, &report)?;
+        outputs.push(report_path);
         if ctx.shows_progress() {
+            eprintln!("{}", report.summary());
             let synthetic = if s.control_is_synthetic() { " (SYNTHETIC Control)" } else { "" };
             eprintln!("clean: {kept} trials{synthetic} written to {}", dir.display());
         }
