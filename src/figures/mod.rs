@@ -1,1 +1,42 @@
-//! The paper's figures, drawn with plotters into PNG and SVG with an embedded font.
+//! The paper's figures (Cazenille, Bredeche & Halloy 2019), drawn with plotters into a PNG
+//! (300 dpi) and an SVG each, with an embedded font so that no system font is needed.
+//!
+//! Every figure is a function taking plain data, so it knows nothing of artefacts or the cache:
+//! trajectories and presence (MODEL.md sections 1 to 3), scores with significance (sections 4
+//! and 8), the histograms behind the scores (section 3), convergence and the CVT-MAP-Elites
+//! archive (section 7). Each writes `dir/stem.png` and `dir/stem.svg` and returns their paths.
+//! Cases take the Okabe-Ito colours in order (the first, conventionally the Control, is black);
+//! values use viridis. Both palettes are colour-blind-safe.
+
+mod archive;
+mod convergence;
+mod histograms;
+mod presence;
+mod scores;
+mod style;
+mod trajectories;
+
+pub use archive::{archive, ArchiveInput, Elite, FEATURE_NAMES};
+pub use convergence::{convergence, ConvergenceInput, ConvergenceMethod};
+pub use histograms::{histograms, HistogramCase, HistogramPanel, HistogramsInput, Spread};
+pub use presence::{presence, PresenceCase, PresenceInput};
+pub use scores::{scores, significance_stars, ScoreCase, ScoresInput, SignificanceMark};
+pub use style::{case_colour, viridis, FigureFiles, DPI, OKABE_ITO};
+pub(crate) use style::{quantile, sorted_finite};
+pub use trajectories::{trajectories, TrajectoriesInput, TrajectoryCase};
+
+use crate::Error;
+
+/// An error about the input of figure `figure`.
+fn invalid(figure: &str, message: impl std::fmt::Display) -> Error {
+    Error::Other(format!("figure `{figure}`: {message}"))
+}
+
+/// Refuses a figure without any case to draw.
+fn check_cases(figure: &str, cases: usize) -> crate::Result<()> {
+    if cases == 0 {
+        Err(invalid(figure, "no case to draw; give at least one"))
+    } else {
+        Ok(())
+    }
+}

@@ -1,0 +1,216 @@
+//! The batch report: new experimental trials scored against the Control reference (MODEL.md
+//! section 4), per trial and per group, with tests between groups and a box-plot figure.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::document::{fixed3, Align, Block, Document, SYNTHETIC_CONTROL_WARNING};
+use super::experiment::{figure_blocks, tests_table, ReportFigure, TestRow};
+use crate::figures::{self, FigureFiles, ScoreCase, ScoresInput, SignificanceMark};
+use crate::Result;
+
+/// Everything the batch report shows, as plain data.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BatchReportData {
+    /// Report title.
+    pub title: String,
+    /// What the trials were scored against (the Control reference and its source).
+    pub reference: String,
+    /// Whether that Control is the embedded synthetic one (said first when it is).
+    pub synthetic_control: bool,
+    /// One row per scored trial.
+    pub trials: Vec<TrialRow>,
+    /// Mann-Whitney U tests between groups.
+    pub tests: Vec<TestRow>,
+    /// Figures, in order.
+    pub figures: Vec<ReportFigure>,
+}
+
+/// The scores of one trial against the reference.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialRow {
+    /// Trial name.
+    pub name: String,
+    /// Its experimental group, if any.
+    pub group: Option<String>,
+    /// `I_D`: inter-individual distance.
+    pub d: f64,
+    /// `I_L`: linear speed.
+    pub l: f64,
+    /// `I_P`: polarisation.
+    pub p: f64,
+    /// `I_E`: presence.
+    pub e: f64,
+    /// `I_A`: angular speed (informative).
+    pub a: f64,
+    /// `I_W`: distance to the wall (informative).
+    pub w: f64,
+    /// Biomimetism score S.
+    pub s: f64,
+}
+
+/// The score names of a trial row, in column order.
+pub const BATCH_SCORES: [&str; 7] = ["I_D", "I_L", "I_P", "I_E", "I_A", "I_W", "S"];
+
+/// The group shown for trials without one.
+const UNGROUPED: &str = "(no group)";
+
+impl TrialRow {
+    /// The scores in the order of [`BATCH_SCORES`].
+    pub fn scores(&self) -> [f64; 7] {
+        [self.d, self.l, self.p, self.e, self.a, self.w, self.s]
+    }
+
+    fn group_label(&self) -> &str {
+        self.group.as_deref().unwrap_or(UNGROUPED)
+    }
+}
+
+/// The groups of `trials` in order of first appearance, each with its trials.
+fn groups(trials: &[TrialRow]) -> Vec<(&str, Vec<&TrialRow>)> {
+    let mut out: Vec<(&str, Vec<&TrialRow>)> = Vec::new();
+    for trial in trials {
+        match out.iter_mut().find(|(g, _)| *g == trial.group_label()) {
+            Some((_, members)) => members.push(trial),
+            None => out.push((trial.group_label(), vec![trial])),
+        }
+    }
+    out
+}
+
+/// Median of the finite values; NaN when there is none.
+fn median(values: impl IntoIterator<Item = f64>) -> f64 {
+    let values: Vec<f64> = values.into_iter().collect();
+    figures::quantile(&figures::sorted_finite(&values), 0.5).unwrap_or(f64::NAN)
+}
+
+/// Box plots of every score by group (the `scores` figure, one case per group), with the tests
+/// of `data` between groups as significance marks, to `dir/stem.png` and `dir/stem.svg`. Tests on
+/// a score or group the figure does not show are left out.
+pub fn batch_scores_figure(dir: &Path, stem: &str, data: &BatchReportData) -> Result<FigureFiles> {
+    let groups = groups(&data.trials);
+    let cases = groups
+        .iter()
+        .map(|(label, members)| ScoreCase {
+            label: label.to_string(),
+            values: (0..BATCH_SCORES.len())
+                .map(|k| members.iter().map(|t| t.scores()[k]).collect())
+                .collect(),
+        })
+        .collect();
+    let shown = |group: &str| groups.iter().any(|(g, _)| *g == group);
+    let marks = data
+        .tests
+        .iter()
+        .filter(|t| BATCH_SCORES.contains(&t.score.as_str()) && shown(&t.a) && shown(&t.b))
+        .map(|t| SignificanceMark {
+            case_a: t.a.clone(),
+            case_b: t.b.clone(),
+            score: t.score.clone(),
+            p: t.p,
+        })
+        .collect();
+    let input = ScoresInput {
+        title: format!("{}: scores against the Control by group", data.title),
+        scores: BATCH_SCORES.iter().map(|s| s.to_string()).collect(),
+        cases,
+        marks,
+    };
+    figures::scores(dir, stem, &input)
+}
+
+/// The batch report as blocks.
+pub(crate) fn document(data: &BatchReportData) -> Document {
+    let mut blocks = Vec::new();
+    if data.synthetic_control {
+        blocks.push(Block::Warning(SYNTHETIC_CONTROL_WARNING.into()));
+    }
+    blocks.push(Block::Heading { level: 2, text: "Reference".into() });
+    blocks.push(Block::Paragraph(data.reference.clone()));
+    blocks.push(Block::Paragraph(
+        "I_D, I_L, I_P, I_E: similarities (1 - Hellinger distance) of the inter-individual \
+         distance, linear speed, polarisation and presence histograms to the Control's; S: their \
+         geometric mean. I_A (angular speed) and I_W (distance to the wall) are informative and \
+         take no part in S."
+            .into(),
+    ));
+
+    let score_columns = || BATCH_SCORES.iter().map(|s| (s.to_string(), Align::Right));
+    blocks.push(Block::Heading { level: 2, text: "Groups".into() });
+    let mut columns = vec![("Group".to_string(), Align::Left), ("Trials".to_string(), Align::Right)];
+    columns.extend(score_columns());
+    blocks.push(Block::Paragraph("Medians over each group's trials.".into()));
+    blocks.push(Block::Table {
+        columns,
+        rows: groups(&data.trials)
+            .into_iter()
+            .map(|(group, members)| {
+                let mut row = vec![group.to_string(), members.len().to_string()];
+                row.extend(
+                    (0..BATCH_SCORES.len())
+                        .map(|k| fixed3(median(members.iter().map(|t| t.scores()[k])))),
+                );
+                row
+            })
+            .collect(),
+    });
+
+    blocks.push(Block::Heading { level: 2, text: "Trials".into() });
+    let mut columns = vec![("Trial".to_string(), Align::Left), ("Group".to_string(), Align::Left)];
+    columns.extend(score_columns());
+    blocks.push(Block::Table {
+        columns,
+        rows: data
+            .trials
+            .iter()
+            .map(|t| {
+                let mut row = vec![t.name.clone(), t.group_label().to_string()];
+                row.extend(t.scores().iter().map(|&v| fixed3(v)));
+                row
+            })
+            .collect(),
+    });
+
+    blocks.push(Block::Heading { level: 2, text: "Tests between groups".into() });
+    if data.tests.is_empty() {
+        blocks.push(Block::Paragraph("No test was run.".into()));
+    } else {
+        blocks.push(Block::Paragraph(
+            "Two-sided Mann-Whitney U tests; U is that of the first group; * p < 0.05, \
+             ** p < 0.01, *** p < 0.001."
+                .into(),
+        ));
+        blocks.push(tests_table(&data.tests, "Group A", "Group B"));
+    }
+
+    if !data.figures.is_empty() {
+        blocks.push(Block::Heading { level: 2, text: "Figures".into() });
+        blocks.extend(figure_blocks(&data.figures));
+    }
+    Document { title: data.title.clone(), blocks }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(name: &str, group: Option<&str>, s: f64) -> TrialRow {
+        TrialRow { name: name.into(), group: group.map(Into::into), d: s, l: s, p: s, e: s, a: s, w: s, s }
+    }
+
+    #[test]
+    fn groups_keep_first_appearance_order_and_collect_ungrouped() {
+        let trials = [row("t1", Some("b"), 0.1), row("t2", None, 0.2), row("t3", Some("b"), 0.3)];
+        let g = groups(&trials);
+        let names: Vec<(&str, usize)> = g.iter().map(|(n, m)| (*n, m.len())).collect();
+        assert_eq!(names, vec![("b", 2), (UNGROUPED, 1)]);
+    }
+
+    #[test]
+    fn median_skips_nan_and_averages_the_middle_pair() {
+        assert_eq!(median([3.0, f64::NAN, 1.0, 2.0, 4.0]), 2.5);
+        assert_eq!(median([5.0, 1.0, 3.0]), 3.0);
+        assert!(median([f64::NAN]).is_nan());
+    }
+}

@@ -1,0 +1,280 @@
+//! The calibration experiment's report: protocol, results per method, statistical tests, figures
+//! and provenance (MODEL.md sections 7 to 9).
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use super::document::{
+    fixed3, p_value, seed_list, stars, u_statistic, Align, Block, Document,
+    SYNTHETIC_CONTROL_WARNING,
+};
+
+/// Everything the experiment report shows, as plain data.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReportData {
+    /// Report title.
+    pub title: String,
+    /// Whether the Control is the embedded synthetic one (MODEL.md section 9); the report then
+    /// says so first, before anything else.
+    pub synthetic_control: bool,
+    /// How the experiment was run.
+    pub protocol: Protocol,
+    /// One row per calibration method.
+    pub results: Vec<MethodRow>,
+    /// Mann-Whitney U tests between methods (and against the Control).
+    pub tests: Vec<TestRow>,
+    /// Figures, in order.
+    pub figures: Vec<ReportFigure>,
+    /// Where the numbers come from.
+    pub provenance: Provenance,
+}
+
+/// How the experiment was run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Protocol {
+    /// The configuration profile (`paper`, `quick`...).
+    pub profile: String,
+    /// What the Control is (e.g. "10 trials of 5 agents, 30 min at 15 fps").
+    pub control: String,
+    /// The tracking data sources (paths or descriptions).
+    pub data_sources: Vec<String>,
+    /// The calibration methods, in report order.
+    pub methods: Vec<String>,
+    /// Evaluation budget of one run, per method: `(method, evaluations)`.
+    pub budgets: Vec<(String, u64)>,
+    /// Seeds of the runs.
+    pub seeds: Vec<u64>,
+    /// Any other setting worth stating, as `(name, value)` (agents, frames, genome domain...).
+    pub settings: Vec<(String, String)>,
+}
+
+/// One calibration method's results over its runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MethodRow {
+    /// Method name.
+    pub method: String,
+    /// Number of runs.
+    pub runs: usize,
+    /// Median over runs of the best S.
+    pub best_s_median: f64,
+    /// First quartile over runs of the best S.
+    pub best_s_q1: f64,
+    /// Third quartile over runs of the best S.
+    pub best_s_q3: f64,
+    /// Median over runs of the best genome's `I_D`.
+    pub median_d: f64,
+    /// Median over runs of the best genome's `I_L`.
+    pub median_l: f64,
+    /// Median over runs of the best genome's `I_P`.
+    pub median_p: f64,
+    /// Median over runs of the best genome's `I_E`.
+    pub median_e: f64,
+    /// Median over runs of the best genome's S.
+    pub median_s: f64,
+}
+
+/// One two-sided Mann-Whitney U test (MODEL.md section 8).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TestRow {
+    /// The first sample (its U is reported).
+    pub a: String,
+    /// The second sample.
+    pub b: String,
+    /// The score compared (`S`, `I_D`...).
+    pub score: String,
+    /// U statistic of the first sample.
+    pub u: f64,
+    /// Two-sided p-value.
+    pub p: f64,
+    /// Rank-biserial correlation.
+    pub effect_size: f64,
+    /// Median of the first sample.
+    pub median_a: f64,
+    /// Median of the second sample.
+    pub median_b: f64,
+    /// How p was computed (`exact` or `normal approximation`).
+    pub method: String,
+}
+
+/// A figure of a report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReportFigure {
+    /// Caption.
+    pub caption: String,
+    /// The PNG, relative to the report's folder.
+    pub path: PathBuf,
+}
+
+/// Where the numbers come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// Content hash of the configuration.
+    pub config_hash: String,
+    /// Version of shoal that produced the results.
+    pub shoal_version: String,
+    /// When the report was made.
+    pub date: String,
+    /// Wall time of each stage: `(stage, seconds)`.
+    pub stage_times: Vec<(String, f64)>,
+}
+
+/// The tests table, shared by both reports.
+pub(crate) fn tests_table(tests: &[TestRow], first: &str, second: &str) -> Block {
+    let columns = vec![
+        (first.to_string(), Align::Left),
+        (second.to_string(), Align::Left),
+        ("Score".to_string(), Align::Left),
+        (format!("Median {first}"), Align::Right),
+        (format!("Median {second}"), Align::Right),
+        ("U".to_string(), Align::Right),
+        ("p".to_string(), Align::Right),
+        ("".to_string(), Align::Left),
+        ("Effect size (rank-biserial)".to_string(), Align::Right),
+        ("p from".to_string(), Align::Left),
+    ];
+    let rows = tests
+        .iter()
+        .map(|t| {
+            vec![
+                t.a.clone(),
+                t.b.clone(),
+                t.score.clone(),
+                fixed3(t.median_a),
+                fixed3(t.median_b),
+                u_statistic(t.u),
+                p_value(t.p),
+                stars(t.p),
+                fixed3(t.effect_size),
+                t.method.clone(),
+            ]
+        })
+        .collect();
+    Block::Table { columns, rows }
+}
+
+/// The numbered figure blocks of a report.
+pub(crate) fn figure_blocks(figures: &[ReportFigure]) -> Vec<Block> {
+    figures
+        .iter()
+        .enumerate()
+        .map(|(k, f)| Block::Figure { number: k + 1, caption: f.caption.clone(), path: f.path.clone() })
+        .collect()
+}
+
+fn heading(text: &str) -> Block {
+    Block::Heading { level: 2, text: text.into() }
+}
+
+fn key_value_table(rows: Vec<(String, String)>) -> Block {
+    Block::Table {
+        columns: vec![("Setting".into(), Align::Left), ("Value".into(), Align::Left)],
+        rows: rows.into_iter().map(|(k, v)| vec![k, v]).collect(),
+    }
+}
+
+/// The experiment report as blocks.
+pub(crate) fn document(data: &ReportData) -> Document {
+    let mut blocks = Vec::new();
+    if data.synthetic_control {
+        blocks.push(Block::Warning(SYNTHETIC_CONTROL_WARNING.into()));
+    }
+
+    let protocol = &data.protocol;
+    blocks.push(heading("Protocol"));
+    let budgets = protocol
+        .budgets
+        .iter()
+        .map(|(method, evaluations)| format!("{method}: {evaluations} evaluations"))
+        .collect::<Vec<_>>()
+        .join("; ");
+    let mut rows = vec![
+        ("Profile".to_string(), protocol.profile.clone()),
+        ("Control".to_string(), protocol.control.clone()),
+        ("Data sources".to_string(), protocol.data_sources.join("; ")),
+        ("Methods".to_string(), protocol.methods.join(", ")),
+        ("Budget per run".to_string(), budgets),
+        ("Run seeds".to_string(), seed_list(&protocol.seeds)),
+    ];
+    rows.extend(protocol.settings.iter().cloned());
+    blocks.push(key_value_table(rows));
+
+    blocks.push(heading("Results"));
+    blocks.push(Block::Paragraph(
+        "Best S: median [first quartile, third quartile] over runs of each run's best \
+         biomimetism score. Score columns: medians over runs of the scores of each run's best \
+         genome."
+            .into(),
+    ));
+    let right = |name: &str| (name.to_string(), Align::Right);
+    blocks.push(Block::Table {
+        columns: vec![
+            ("Method".into(), Align::Left),
+            right("Runs"),
+            right("Best S"),
+            right("I_D"),
+            right("I_L"),
+            right("I_P"),
+            right("I_E"),
+            right("S"),
+        ],
+        rows: data
+            .results
+            .iter()
+            .map(|r| {
+                vec![
+                    r.method.clone(),
+                    r.runs.to_string(),
+                    format!(
+                        "{} [{}, {}]",
+                        fixed3(r.best_s_median),
+                        fixed3(r.best_s_q1),
+                        fixed3(r.best_s_q3)
+                    ),
+                    fixed3(r.median_d),
+                    fixed3(r.median_l),
+                    fixed3(r.median_p),
+                    fixed3(r.median_e),
+                    fixed3(r.median_s),
+                ]
+            })
+            .collect(),
+    });
+
+    blocks.push(heading("Statistical tests"));
+    if data.tests.is_empty() {
+        blocks.push(Block::Paragraph("No test was run.".into()));
+    } else {
+        blocks.push(Block::Paragraph(
+            "Two-sided Mann-Whitney U tests with tie and continuity corrections (exact p for \
+             small samples without ties). U is that of the first sample; * p < 0.05, \
+             ** p < 0.01, *** p < 0.001."
+                .into(),
+        ));
+        blocks.push(tests_table(&data.tests, "A", "B"));
+    }
+
+    if !data.figures.is_empty() {
+        blocks.push(heading("Figures"));
+        blocks.extend(figure_blocks(&data.figures));
+    }
+
+    let provenance = &data.provenance;
+    blocks.push(heading("Provenance"));
+    blocks.push(key_value_table(vec![
+        ("Configuration hash".into(), provenance.config_hash.clone()),
+        ("shoal version".into(), provenance.shoal_version.clone()),
+        ("Date".into(), provenance.date.clone()),
+    ]));
+    if !provenance.stage_times.is_empty() {
+        blocks.push(Block::Table {
+            columns: vec![("Stage".into(), Align::Left), ("Wall time (s)".into(), Align::Right)],
+            rows: provenance
+                .stage_times
+                .iter()
+                .map(|(stage, seconds)| vec![stage.clone(), format!("{seconds:.1}")])
+                .collect(),
+        });
+    }
+    Document { title: data.title.clone(), blocks }
+}
