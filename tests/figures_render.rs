@@ -11,8 +11,8 @@ use shoal::data::trial::Arena;
 use shoal::figures::{
     archive, convergence, histograms, presence, scores, trajectories, ArchiveInput,
     ConvergenceInput, ConvergenceMethod, Elite, FigureFiles, HistogramCase, HistogramPanel,
-    HistogramsInput, PresenceCase, PresenceInput, ScoreCase, ScoresInput, SignificanceMark,
-    Spread, TrajectoriesInput, TrajectoryCase,
+    HistogramsInput, PresenceCase, PresenceInput, ScoreCase, ScoresInput, SignificanceMark, Spread,
+    TrajectoriesInput, TrajectoryCase,
 };
 
 const CASES: [&str; 5] = ["Control", "CVT-MAP-Elites", "CMA-ES", "NSGA-III", "Random search"];
@@ -81,11 +81,8 @@ fn trajectories_render_one_panel_per_case() {
         CASES.iter().enumerate().map(|(i, l)| trajectory_case(i, l)).collect();
     // A tracking gap breaks the line instead of failing.
     cases[1].xs[100] = f64::NAN;
-    let input = TrajectoriesInput {
-        title: "One agent over one minute".into(),
-        arena: arena(),
-        cases,
-    };
+    let input =
+        TrajectoriesInput { title: "One agent over one minute".into(), arena: arena(), cases };
     let files = trajectories(&dir, "trajectories", &input).expect("figure drawn");
     assert_figure(&files, &dir, "trajectories", &input.title, 6);
 }
@@ -171,7 +168,9 @@ fn score_cases() -> Vec<ScoreCase> {
             values: (0..5)
                 .map(|s| {
                     (0..10)
-                        .map(|t| 0.9 - 0.06 * k as f64 - 0.01 * s as f64 + 0.004 * ((t * 7) % 10) as f64)
+                        .map(|t| {
+                            0.9 - 0.06 * k as f64 - 0.01 * s as f64 + 0.004 * ((t * 7) % 10) as f64
+                        })
                         .collect()
                 })
                 .collect(),
@@ -209,7 +208,7 @@ fn scores_render_boxes_and_significance_marks() {
     let files = scores(&dir, "scores", &input).expect("figure drawn");
     assert_figure(&files, &dir, "scores", &input.title, 6);
     let svg = std::fs::read_to_string(&files.svg).expect("svg");
-    assert!(svg.contains(">***<") && svg.contains(">*<"), "stars in the SVG");
+    assert!(svg.contains("\n***\n") && svg.contains("\n*\n"), "stars in the SVG");
 }
 
 #[test]
@@ -300,7 +299,8 @@ fn convergence_renders_median_and_band() {
                     (0..=50)
                         .map(|b| {
                             let e = 6000 + 1080 * b as u64;
-                            let s = 0.8 - 0.1 * m as f64 - 0.4 * (-(b as f64) / (8.0 + r as f64)).exp();
+                            let s =
+                                0.8 - 0.1 * m as f64 - 0.4 * (-(b as f64) / (8.0 + r as f64)).exp();
                             (e, s)
                         })
                         .collect()

@@ -1,6 +1,8 @@
 //! Both reports render in Markdown and in self-contained HTML from small inputs: the sections
 //! and tables are there, the synthetic Control is said first, figures are linked or embedded, and
 //! every user string is escaped.
+//!
+//! Set `SHOAL_KEEP_FIGURES=<dir>` to keep the batch figure in `<dir>` for a look.
 
 use std::path::{Path, PathBuf};
 
@@ -88,12 +90,17 @@ fn markdown_report_has_every_section_and_says_synthetic_first() {
     let md = render_markdown(&report(PathBuf::from("figures/scores.png")));
     assert!(md.starts_with("# Calibration \\<quick\\> &amp; co\n"), "{md}");
     assert!(in_order(&md, "Synthetic Control", "## Protocol"), "warning first:\n{md}");
-    for section in ["## Protocol", "## Results", "## Statistical tests", "## Figures", "## Provenance"] {
+    for section in
+        ["## Protocol", "## Results", "## Statistical tests", "## Figures", "## Provenance"]
+    {
         assert!(md.contains(section), "missing {section}:\n{md}");
     }
     assert!(md.contains("| Run seeds | 0 .. 9 (10 seeds) |"), "{md}");
-    assert!(md.contains("| CMA-ES\\|\\<b\\> | 10 | 0.812 [0.800, 0.830] |"), "{md}");
-    assert!(md.contains("| CMA-ES | Random search | S | 0.812 | 0.600 | 12.5 | 1.0e-5 | *** |"), "{md}");
+    assert!(md.contains("| CMA-ES\\|\\<b\\> | 10 | 0.812 (0.800–0.830) |"), "{md}");
+    assert!(
+        md.contains("| CMA-ES | Random search | S | 0.812 | 0.600 | 12.5 | 1.0e-5 | \\*\\*\\* |"),
+        "{md}"
+    );
     assert!(md.contains("![Scores \"best\"](<figures/scores.png>)"), "{md}");
     assert!(md.contains("| calibrate | 12.3 |"), "{md}");
 }
@@ -173,7 +180,10 @@ fn batch_markdown_has_groups_trials_and_tests() {
     }
     assert!(md.contains("Control: 10 synthetic trials \\<default\\>"), "{md}");
     // Medians per group: S of wild type is the median of 0.8 and 0.9.
-    assert!(md.contains("| wild type | 2 | 0.900 | 0.800 | 0.850 | 0.860 | 0.500 | 0.600 | 0.850 |"), "{md}");
+    assert!(
+        md.contains("| wild type | 2 | 0.900 | 0.800 | 0.850 | 0.860 | 0.500 | 0.600 | 0.850 |"),
+        "{md}"
+    );
     assert!(md.contains("| lone | (no group) |"), "{md}");
     assert!(md.contains("| wild type | mutant &amp; co | S |"), "{md}");
     assert!(!md.contains("## Figures"), "no figure section without figures");
@@ -185,10 +195,13 @@ fn batch_html_embeds_the_group_box_plots() {
     let mut data = batch();
     let files = batch_scores_figure(&dir.path().join("figures"), "batch-scores", &data)
         .expect("figure drawn");
+    if let Some(keep) = std::env::var_os("SHOAL_KEEP_FIGURES") {
+        std::fs::copy(&files.png, Path::new(&keep).join("batch-scores.png")).expect("copied");
+    }
     assert!(files.png.is_file() && files.svg.is_file());
     let svg = std::fs::read_to_string(&files.svg).expect("svg");
     assert!(svg.contains("mutant &amp; co") && svg.contains("(no group)"), "groups in legend");
-    assert!(svg.contains(">*<"), "the test's mark is drawn");
+    assert!(svg.contains("\n*\n"), "the test's mark is drawn");
     data.figures.push(ReportFigure {
         caption: "Scores by group".into(),
         path: PathBuf::from("figures/batch-scores.png"),

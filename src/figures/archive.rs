@@ -7,11 +7,11 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::invalid;
 use super::style::{
     draw_colour_bar, padded_range, render, text, titled, viridis, DrawResult, Figure, FigureFiles,
-    HEADER_H, LABEL_PX, THIN_PX, TICK_PX,
+    HEADER_H, LABEL_PX, THIN_PX, TICK_MARK_PX, TICK_PX,
 };
-use super::invalid;
 use crate::Result;
 
 /// Names of the four features, in the order of [`Elite::features`].
@@ -79,9 +79,11 @@ impl ArchiveFigure<'_> {
             .margin_right(40)
             .x_label_area_size(130)
             .y_label_area_size(150)
-            .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+            // Room for the markers of elites on the edges of the feature space.
+            .build_cartesian_2d(-0.05..1.05, -0.05..1.05)?;
         chart
             .configure_mesh()
+            .set_all_tick_mark_size(TICK_MARK_PX)
             .x_labels(6)
             .y_labels(6)
             .x_label_formatter(&|v| format!("{v:.1}"))

@@ -5,13 +5,15 @@ use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::{Deserialize, Serialize};
 
-use super::style::{
-    case_colour, decimals_for, draw_legend, padded_range, quantile, render, sorted_finite, text,
-    titled, DrawResult, Figure, FigureFiles, Swatch, HEADER_H, LABEL_PX, LINE_PX, NOTE_PX, TICK_PX,
-};
 use super::check_cases;
+use super::style::{
+    case_colour, decimals_for, draw_legend, inches, padded_range, quantile, render, sorted_finite,
+    text, titled, DrawResult, Figure, FigureFiles, Swatch, LABEL_PX, LINE_PX, NOTE_PX,
+    TICK_MARK_PX, TICK_PX,
+};
 use crate::Result;
 
 /// One calibration method's runs.
@@ -53,7 +55,8 @@ impl Summary {
         let runs: Vec<Vec<(u64, f64)>> = runs
             .iter()
             .map(|run| {
-                let mut run: Vec<(u64, f64)> = run.iter().copied().filter(|(_, s)| s.is_finite()).collect();
+                let mut run: Vec<(u64, f64)> =
+                    run.iter().copied().filter(|(_, s)| s.is_finite()).collect();
                 // Sorted by evaluations; a later record at the same count wins (stable sort).
                 run.sort_by_key(|&(e, _)| e);
                 run
@@ -92,6 +95,11 @@ fn steps(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
     out
 }
 
+/// Methods keep the colours they have in the figures where the Control comes first (black).
+fn method_colour(index: usize) -> RGBColor {
+    case_colour(index + 1)
+}
+
 struct ConvergenceFigure<'a> {
     input: &'a ConvergenceInput,
     summaries: Vec<Summary>,
@@ -101,7 +109,7 @@ const FOOTER_H: u32 = 170;
 
 impl Figure for ConvergenceFigure<'_> {
     fn size(&self) -> (u32, u32) {
-        (1800, 1200)
+        inches(6.0, 4.0)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
@@ -114,13 +122,14 @@ impl Figure for ConvergenceFigure<'_> {
         let (y_lo, y_hi) = padded_range(all().flat_map(|p| [p.2, p.3]), 0.05, (0.0, 1.0));
         let mut chart = ChartBuilder::on(&area)
             .margin(20)
-            .margin_right(60)
+            .margin_right(100)
             .x_label_area_size(130)
             .y_label_area_size(180)
             .build_cartesian_2d(0.0..x_hi, y_lo..y_hi)?;
         let y_dec = decimals_for((y_hi - y_lo) / 5.0);
         chart
             .configure_mesh()
+            .set_all_tick_mark_size(TICK_MARK_PX)
             .x_labels(7)
             .y_labels(6)
             .x_label_formatter(&|v| format!("{v:.0}"))
@@ -136,7 +145,7 @@ impl Figure for ConvergenceFigure<'_> {
             if summary.points.is_empty() {
                 continue;
             }
-            let colour = case_colour(index);
+            let colour = method_colour(index);
             let mut band = steps(summary.points.iter().map(|p| (p.0, p.3)));
             // The lower edge, walked backwards, closes the band.
             band.extend(steps(summary.points.iter().map(|p| (p.0, p.2))).into_iter().rev());
@@ -145,7 +154,10 @@ impl Figure for ConvergenceFigure<'_> {
             if median.len() == 1 {
                 chart.draw_series(std::iter::once(Circle::new(median[0], 10, colour.filled())))?;
             } else {
-                chart.draw_series(std::iter::once(PathElement::new(median, colour.stroke_width(LINE_PX))))?;
+                chart.draw_series(std::iter::once(PathElement::new(
+                    median,
+                    colour.stroke_width(LINE_PX),
+                )))?;
             }
         }
         let (legend, note) = footer.split_vertically(FOOTER_H / 2);
@@ -154,7 +166,7 @@ impl Figure for ConvergenceFigure<'_> {
             .methods
             .iter()
             .enumerate()
-            .map(|(i, m)| (m.label.clone(), case_colour(i), Swatch::Line))
+            .map(|(i, m)| (m.label.clone(), method_colour(i), Swatch::Line))
             .collect();
         draw_legend(&legend, &entries)?;
         let (w, h) = note.dim_in_pixel();
@@ -179,7 +191,10 @@ mod tests {
         for (got, want) in s.points.iter().zip(expected) {
             let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
             assert!(
-                close(got.0, want.0) && close(got.1, want.1) && close(got.2, want.2) && close(got.3, want.3),
+                close(got.0, want.0)
+                    && close(got.1, want.1)
+                    && close(got.2, want.2)
+                    && close(got.3, want.3),
                 "{got:?} != {want:?}"
             );
         }

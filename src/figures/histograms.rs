@@ -6,11 +6,13 @@ use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::{Deserialize, Serialize};
 
 use super::style::{
     case_colour, decimals_for, draw_legend, grid_shape, quantile, render, sorted_finite, text,
-    titled, DrawResult, Figure, FigureFiles, Swatch, HEADER_H, LABEL_PX, LINE_PX, NOTE_PX, TICK_PX,
+    titled, DrawResult, Figure, FigureFiles, Swatch, HEADER_H, LABEL_PX, LINE_PX, NOTE_PX,
+    TICK_MARK_PX, TICK_PX,
 };
 use super::{check_cases, invalid};
 use crate::Result;
@@ -110,7 +112,7 @@ pub fn histograms(dir: &Path, stem: &str, input: &HistogramsInput) -> Result<Fig
                     labels.len() - 1
                 }
             };
-            curves.push(Curve::of(case, bins, input.spread, colour_index));
+            curves.push(Curve::of(case, edges, input.spread, colour_index));
         }
         panels.push(curves);
     }
@@ -118,16 +120,24 @@ pub fn histograms(dir: &Path, stem: &str, input: &HistogramsInput) -> Result<Fig
     render(dir, stem, &HistogramsFigure { input, labels, panels })
 }
 
-/// Summary of one case in one panel: per bin the mean and the band, `None` where no trial has a
-/// finite value.
+/// One bin of a curve, at its centre `x`: the mean over trials and the band.
+#[derive(Clone, Copy)]
+struct BinSummary {
+    x: f64,
+    mean: f64,
+    low: f64,
+    high: f64,
+}
+
+/// Summary of one case in one panel: per bin, `None` where no trial has a finite value.
 struct Curve {
     colour_index: usize,
-    bins: Vec<Option<(f64, f64, f64)>>,
+    bins: Vec<Option<BinSummary>>,
 }
 
 impl Curve {
-    fn of(case: &HistogramCase, bins: usize, spread: Spread, colour_index: usize) -> Curve {
-        let bins = (0..bins)
+    fn of(case: &HistogramCase, edges: &[f64], spread: Spread, colour_index: usize) -> Curve {
+        let bins = (0..edges.len() - 1)
             .map(|b| {
                 let column: Vec<f64> = case.trials.iter().map(|t| t[b]).collect();
                 let sorted = sorted_finite(&column);
@@ -136,7 +146,7 @@ impl Curve {
                     Spread::MinMax => (sorted.first().copied()?, sorted.last().copied()?),
                     Spread::Quartiles => (quantile(&sorted, 0.25)?, quantile(&sorted, 0.75)?),
                 };
-                Some((mean, low, high))
+                Some(BinSummary { x: 0.5 * (edges[b] + edges[b + 1]), mean, low, high })
             })
             .collect();
         Curve { colour_index, bins }
@@ -162,10 +172,9 @@ impl HistogramsFigure<'_> {
     ) -> DrawResult<DB> {
         let edges = &panel.edges;
         let (x_lo, x_hi) = (edges[0], edges[edges.len() - 1]);
-        let centres: Vec<f64> = edges.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
         let largest = curves
             .iter()
-            .flat_map(|c| c.bins.iter().flatten().map(|&(m, _, h)| m.max(h)))
+            .flat_map(|c| c.bins.iter().flatten().map(|b| b.mean.max(b.high)))
             .filter(|v| v.is_finite())
             .fold(0.0_f64, f64::max);
         let y_hi = if largest > 0.0 { 1.08 * largest } else { 1.0 };
@@ -175,7 +184,6 @@ impl HistogramsFigure<'_> {
             format!("{} ({})", panel.quantity, panel.unit)
         };
         let mut chart = ChartBuilder::on(area)
-            .caption(&panel.quantity, text(LABEL_PX))
             .margin(20)
             .margin_right(40)
             .x_label_area_size(130)
@@ -185,6 +193,7 @@ impl HistogramsFigure<'_> {
         let y_dec = decimals_for(y_hi / 5.0);
         chart
             .configure_mesh()
+            .set_all_tick_mark_size(TICK_MARK_PX)
             .x_labels(6)
             .y_labels(5)
             .x_label_formatter(&|v| format!("{v:.x_dec$}"))
@@ -199,17 +208,16 @@ impl HistogramsFigure<'_> {
         for curve in curves {
             let colour = case_colour(curve.colour_index);
             // Bins without any finite value split the curve into runs.
-            let points: Vec<Option<(f64, (f64, f64, f64))>> =
-                centres.iter().zip(&curve.bins).map(|(&x, b)| b.map(|b| (x, b))).collect();
-            for run in points.split(Option::is_none) {
-                let run: Vec<(f64, (f64, f64, f64))> = run.iter().flatten().copied().collect();
+            for run in curve.bins.split(Option::is_none) {
+                let run: Vec<BinSummary> = run.iter().flatten().copied().collect();
                 if run.is_empty() {
                     continue;
                 }
-                let mut band: Vec<(f64, f64)> = run.iter().map(|&(x, (_, _, h))| (x, h)).collect();
-                band.extend(run.iter().rev().map(|&(x, (_, l, _))| (x, l)));
-                chart.draw_series(std::iter::once(Polygon::new(band, colour.mix(0.22).filled())))?;
-                let mean: Vec<(f64, f64)> = run.iter().map(|&(x, (m, _, _))| (x, m)).collect();
+                let mut band: Vec<(f64, f64)> = run.iter().map(|b| (b.x, b.high)).collect();
+                band.extend(run.iter().rev().map(|b| (b.x, b.low)));
+                chart
+                    .draw_series(std::iter::once(Polygon::new(band, colour.mix(0.22).filled())))?;
+                let mean: Vec<(f64, f64)> = run.iter().map(|b| (b.x, b.mean)).collect();
                 if mean.len() == 1 {
                     chart.draw_series(std::iter::once(Circle::new(mean[0], 8, colour.filled())))?;
                 } else {

@@ -8,8 +8,8 @@ use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::style::{
-    decimals_for, draw_colour_bar, grid_shape, render, text, titled, viridis, DrawResult, Figure,
-    FigureFiles, HEADER_H, LABEL_PX, THIN_PX, TICK_PX,
+    decimals_for, draw_colour_bar, grid_shape, panel_caption, render, text, titled, viridis,
+    DrawResult, Figure, FigureFiles, CAPTION_H, HEADER_H, LABEL_PX, THIN_PX, TICK_MARK_PX, TICK_PX,
 };
 use super::{check_cases, invalid};
 use crate::data::trial::Arena;
@@ -90,8 +90,7 @@ struct PresenceFigure<'a> {
 
 const PANEL_W: u32 = 720;
 const Y_AREA: u32 = 150;
-const X_AREA: u32 = 130;
-const CAPTION_H: u32 = 80;
+const X_AREA: u32 = 110;
 const BAR_W: u32 = 380;
 
 impl PresenceFigure<'_> {
@@ -108,17 +107,21 @@ impl PresenceFigure<'_> {
     ) -> DrawResult<DB> {
         let Arena { width, height } = self.input.arena;
         let (gx, gy) = (self.input.cells_x, self.input.cells_y);
-        let mut chart = ChartBuilder::on(area)
-            .caption(&case.label, text(LABEL_PX))
+        let pad = 0.02 * width.max(height);
+        let area = panel_caption(area, &case.label, 15 + Y_AREA, 30)?;
+        let mut chart = ChartBuilder::on(&area)
             .margin(15)
+            .margin_top(5)
             .margin_right(30)
             .x_label_area_size(X_AREA)
             .y_label_area_size(Y_AREA)
-            .build_cartesian_2d(0.0..width, 0.0..height)?;
+            // A little room around the map keeps the corner ticks off the cells.
+            .build_cartesian_2d(-pad..width + pad, -pad..height + pad)?;
         let x_dec = decimals_for(width / 4.0);
         let y_dec = decimals_for(height / 4.0);
         chart
             .configure_mesh()
+            .set_all_tick_mark_size(TICK_MARK_PX)
             .disable_mesh()
             .x_labels(5)
             .y_labels(5)
@@ -130,16 +133,16 @@ impl PresenceFigure<'_> {
             .y_desc("y (m)")
             .draw()?;
         let (cell_w, cell_h) = (width / gx as f64, height / gy as f64);
-        chart.draw_series(case.frequencies.iter().enumerate().filter(|(_, v)| v.is_finite()).map(
-            |(k, &v)| {
+        chart.draw_series(
+            case.frequencies.iter().enumerate().filter(|(_, v)| v.is_finite()).map(|(k, &v)| {
                 let (row, col) = (k / gx, k % gx);
                 let (x0, y0) = (col as f64 * cell_w, row as f64 * cell_h);
                 Rectangle::new(
                     [(x0, y0), (x0 + cell_w, y0 + cell_h)],
                     viridis(v / self.scale_max).filled(),
                 )
-            },
-        ))?;
+            }),
+        )?;
         chart.draw_series(std::iter::once(Rectangle::new(
             [(0.0, 0.0), (width, height)],
             BLACK.stroke_width(THIN_PX),

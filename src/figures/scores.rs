@@ -6,12 +6,13 @@ use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::{Deserialize, Serialize};
 
 use super::style::{
-    bold, case_colour, decimals_for, draw_legend, grid_shape, padded_range, quantile, render,
-    sorted_finite, text, titled, DrawResult, Figure, FigureFiles, Swatch, HEADER_H, LABEL_PX,
-    LINE_PX, NOTE_PX, THIN_PX, TICK_PX,
+    bold, case_colour, decimals_for, draw_legend, grid_shape, padded_range, panel_caption,
+    quantile, render, sorted_finite, text, titled, DrawResult, Figure, FigureFiles, Swatch,
+    HEADER_H, LABEL_PX, LINE_PX, NOTE_PX, THIN_PX, TICK_MARK_PX, TICK_PX,
 };
 use super::{check_cases, invalid};
 use crate::Result;
@@ -93,11 +94,17 @@ pub fn scores(dir: &Path, stem: &str, input: &ScoresInput) -> Result<FigureFiles
         let (Some(a), Some(b)) = (case_index(&mark.case_a), case_index(&mark.case_b)) else {
             return Err(invalid(
                 "scores",
-                format!("a mark names case `{}` or `{}`, which is not drawn", mark.case_a, mark.case_b),
+                format!(
+                    "a mark names case `{}` or `{}`, which is not drawn",
+                    mark.case_a, mark.case_b
+                ),
             ));
         };
         let Some(score) = input.scores.iter().position(|s| *s == mark.score) else {
-            return Err(invalid("scores", format!("a mark names score `{}`, which is not drawn", mark.score)));
+            return Err(invalid(
+                "scores",
+                format!("a mark names score `{}`, which is not drawn", mark.score),
+            ));
         };
         if let (Some(stars), true) = (significance_stars(mark.p), a != b) {
             marks.push(Bracket { score, left: a.min(b), right: a.max(b), stars });
@@ -142,8 +149,8 @@ struct ScoresFigure<'a> {
     marks: Vec<Bracket>,
 }
 
-const Y_AREA: u32 = 150;
-const PANEL_H: u32 = 950;
+const Y_AREA: u32 = 140;
+const PANEL_H: u32 = 820;
 const FOOTER_H: u32 = 170;
 const BOX_HALF_WIDTH: f64 = 0.32;
 /// Height of one bracket level as a fraction of the data range.
@@ -151,20 +158,26 @@ const LEVEL: f64 = 0.1;
 
 impl ScoresFigure<'_> {
     fn panel_width(&self) -> u32 {
-        (Y_AREA + 60 + 120 * self.input.cases.len() as u32).max(520)
+        (Y_AREA + 40 + 70 * self.input.cases.len() as u32).max(450)
     }
 
-    fn draw_panel<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, score: usize) -> DrawResult<DB> {
+    fn draw_panel<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        score: usize,
+    ) -> DrawResult<DB> {
         let cases = &self.input.cases;
-        let samples: Vec<Vec<f64>> = cases.iter().map(|c| sorted_finite(&c.values[score])).collect();
+        let samples: Vec<Vec<f64>> =
+            cases.iter().map(|c| sorted_finite(&c.values[score])).collect();
         let (lo, hi) = padded_range(samples.iter().flatten().copied(), 0.06, (0.0, 1.0));
         let brackets: Vec<&Bracket> = self.marks.iter().filter(|m| m.score == score).collect();
         let span = hi - lo;
         let top = hi + LEVEL * span * brackets.len() as f64;
         let n = cases.len() as f64;
-        let mut chart = ChartBuilder::on(area)
-            .caption(&self.input.scores[score], text(LABEL_PX))
+        let area = panel_caption(area, &self.input.scores[score], 15 + Y_AREA, 25)?;
+        let mut chart = ChartBuilder::on(&area)
             .margin(15)
+            .margin_top(5)
             .margin_right(25)
             .x_label_area_size(20)
             .y_label_area_size(Y_AREA)
@@ -172,6 +185,7 @@ impl ScoresFigure<'_> {
         let decimals = decimals_for(span / 5.0);
         chart
             .configure_mesh()
+            .set_all_tick_mark_size(TICK_MARK_PX)
             .disable_x_mesh()
             .x_labels(0)
             .x_label_formatter(&|_| String::new())
@@ -189,12 +203,18 @@ impl ScoresFigure<'_> {
             let (left, right) = (centre - BOX_HALF_WIDTH, centre + BOX_HALF_WIDTH);
             if let Some(b) = BoxStats::of(sorted) {
                 let stroke = colour.stroke_width(LINE_PX);
-                plot.draw(&Rectangle::new([(left, b.q1), (right, b.q3)], colour.mix(0.3).filled()))?;
+                plot.draw(&Rectangle::new(
+                    [(left, b.q1), (right, b.q3)],
+                    colour.mix(0.3).filled(),
+                ))?;
                 plot.draw(&Rectangle::new([(left, b.q1), (right, b.q3)], stroke))?;
                 for (from, to) in [(b.q1, b.whisker_low), (b.q3, b.whisker_high)] {
                     plot.draw(&PathElement::new(vec![(centre, from), (centre, to)], stroke))?;
                     let cap = BOX_HALF_WIDTH / 2.0;
-                    plot.draw(&PathElement::new(vec![(centre - cap, to), (centre + cap, to)], stroke))?;
+                    plot.draw(&PathElement::new(
+                        vec![(centre - cap, to), (centre + cap, to)],
+                        stroke,
+                    ))?;
                 }
                 plot.draw(&PathElement::new(
                     vec![(left, b.median), (right, b.median)],
@@ -238,7 +258,9 @@ impl Figure for ScoresFigure<'_> {
         let (_, h) = body.dim_in_pixel();
         let (panels, footer) = body.split_vertically(h - FOOTER_H);
         let (rows, cols) = grid_shape(self.input.scores.len(), 5);
-        for (score, area) in panels.split_evenly((rows, cols)).iter().enumerate().take(self.input.scores.len()) {
+        for (score, area) in
+            panels.split_evenly((rows, cols)).iter().enumerate().take(self.input.scores.len())
+        {
             self.draw_panel(area, score)?;
         }
         let (legend, note) = footer.split_vertically(FOOTER_H / 2);

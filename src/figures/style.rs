@@ -8,6 +8,7 @@ use std::sync::OnceLock;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{register_font, FontStyle, RGBColor, TextStyle};
 
 use crate::{Error, Result};
@@ -20,6 +21,8 @@ pub(crate) const TITLE_PX: f64 = 54.0;
 pub(crate) const LABEL_PX: f64 = 44.0;
 pub(crate) const TICK_PX: f64 = 36.0;
 pub(crate) const NOTE_PX: f64 = 32.0;
+/// Length of the axis tick marks in pixels.
+pub(crate) const TICK_MARK_PX: u32 = 12;
 
 /// Line widths in pixels at [`DPI`].
 pub(crate) const LINE_PX: u32 = 4;
@@ -44,8 +47,11 @@ fn ensure_fonts() -> Result<()> {
             FontStyle::Normal,
             include_bytes!("../../assets/DejaVuSans.ttf"),
         );
-        let bold =
-            register_font("sans-serif", FontStyle::Bold, include_bytes!("../../assets/DejaVuSans-Bold.ttf"));
+        let bold = register_font(
+            "sans-serif",
+            FontStyle::Bold,
+            include_bytes!("../../assets/DejaVuSans-Bold.ttf"),
+        );
         normal.is_ok() && bold.is_ok()
     });
     if ok {
@@ -127,7 +133,10 @@ pub(crate) fn inches(width_in: f64, height_in: f64) -> (u32, u32) {
     ((width_in * DPI as f64).round() as u32, (height_in * DPI as f64).round() as u32)
 }
 
-fn paint<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, figure: &impl Figure) -> DrawResult<DB> {
+fn paint<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    figure: &impl Figure,
+) -> DrawResult<DB> {
     root.fill(&WHITE)?;
     figure.draw(root)?;
     root.present()
@@ -138,18 +147,12 @@ fn paint<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, figure: &impl Figure
 pub(crate) fn render(dir: &Path, stem: &str, figure: &impl Figure) -> Result<FigureFiles> {
     ensure_fonts()?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let files = FigureFiles {
-        png: dir.join(format!("{stem}.png")),
-        svg: dir.join(format!("{stem}.svg")),
-    };
+    let files =
+        FigureFiles { png: dir.join(format!("{stem}.png")), svg: dir.join(format!("{stem}.svg")) };
     let size = figure.size();
 
     // The image encoder picks the format from the extension, hence the suffix.
-    let png_tmp = tempfile::Builder::new()
-        .prefix(".figure-")
-        .suffix(".png")
-        .tempfile_in(dir)
-        .map_err(|e| Error::io(dir, e))?;
+    let png_tmp = temporary_beside(dir, ".png")?;
     {
         let root = BitMapBackend::new(png_tmp.path(), size).into_drawing_area();
         paint(&root, figure).map_err(|e| drawing_failed(&files.png, e))?;
@@ -161,14 +164,24 @@ pub(crate) fn render(dir: &Path, stem: &str, figure: &impl Figure) -> Result<Fig
         let root = SVGBackend::with_string(&mut svg_text, size).into_drawing_area();
         paint(&root, figure).map_err(|e| drawing_failed(&files.svg, e))?;
     }
-    let mut svg_tmp = tempfile::Builder::new()
-        .prefix(".figure-")
-        .suffix(".svg")
-        .tempfile_in(dir)
-        .map_err(|e| Error::io(dir, e))?;
+    let mut svg_tmp = temporary_beside(dir, ".svg")?;
     svg_tmp.write_all(svg_text.as_bytes()).map_err(|e| Error::io(&files.svg, e))?;
     svg_tmp.persist(&files.svg).map_err(|e| Error::io(&files.svg, e.error))?;
     Ok(files)
+}
+
+/// A temporary file in `dir` ending in `suffix`, created with the usual permissions (tempfile's
+/// default is owner-only, wrong for figures meant to be shared).
+fn temporary_beside(dir: &Path, suffix: &str) -> Result<tempfile::NamedTempFile> {
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".figure-").suffix(suffix);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        // The process umask still applies, as for any new file.
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    builder.tempfile_in(dir).map_err(|e| Error::io(dir, e))
 }
 
 fn drawing_failed(path: &Path, e: impl std::fmt::Display) -> Error {
@@ -202,7 +215,8 @@ pub(crate) fn draw_legend<DB: DrawingBackend>(
             swatch_w + gap + w as i32
         })
         .collect();
-    let total: i32 = widths.iter().sum::<i32>() + spacing * (entries.len().saturating_sub(1) as i32);
+    let total: i32 =
+        widths.iter().sum::<i32>() + spacing * (entries.len().saturating_sub(1) as i32);
     let (w, h) = area.dim_in_pixel();
     let mut x = ((w as i32 - total) / 2).max(0);
     let y = h as i32 / 2;
@@ -216,9 +230,7 @@ pub(crate) fn draw_legend<DB: DrawingBackend>(
                 [(x + 10, y - 25), (x + swatch_w - 10, y + 25)],
                 colour.mix(0.6).filled(),
             ))?,
-            Swatch::Dot => {
-                area.draw(&Circle::new((x + swatch_w / 2, y), 14, colour.filled()))?
-            }
+            Swatch::Dot => area.draw(&Circle::new((x + swatch_w / 2, y), 14, colour.filled()))?,
         }
         area.draw(&Text::new(
             label.clone(),
@@ -260,6 +272,7 @@ pub(crate) fn draw_colour_bar<DB: DrawingBackend>(
     let decimals = decimals_for(span / 5.0);
     chart
         .configure_mesh()
+        .set_all_tick_mark_size(TICK_MARK_PX)
         .disable_mesh()
         .disable_x_axis()
         .y_labels(6)
@@ -268,7 +281,9 @@ pub(crate) fn draw_colour_bar<DB: DrawingBackend>(
         .y_desc(label)
         .axis_desc_style(text(LABEL_PX))
         .draw()?;
-    chart.plotting_area().draw(&Rectangle::new([(0.0, lo), (1.0, hi)], BLACK.stroke_width(THIN_PX)))?;
+    chart
+        .plotting_area()
+        .draw(&Rectangle::new([(0.0, lo), (1.0, hi)], BLACK.stroke_width(THIN_PX)))?;
     Ok(())
 }
 
@@ -293,6 +308,29 @@ pub(crate) fn titled<DB: DrawingBackend>(
     Ok(body)
 }
 
+/// Height of the caption strip above a panel, in pixels.
+pub(crate) const CAPTION_H: u32 = 70;
+
+/// Draws `caption` centred over a panel's plot (the part of `area` between `left_px` and
+/// `right_px` from its edges) and returns the area below it. plotters' own caption centres on
+/// the whole area, labels included, which looks off-centre.
+pub(crate) fn panel_caption<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    caption: &str,
+    left_px: u32,
+    right_px: u32,
+) -> std::result::Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let (strip, body) = area.split_vertically(CAPTION_H);
+    let (w, h) = strip.dim_in_pixel();
+    let centre = (left_px as i32 + (w as i32 - right_px as i32)) / 2;
+    strip.draw(&Text::new(
+        caption.to_string(),
+        (centre, h as i32 / 2 + 5),
+        text(LABEL_PX).pos(Pos::new(HPos::Center, VPos::Center)),
+    ))?;
+    Ok(body)
+}
+
 /// Number of decimals that tell apart ticks `step` apart.
 pub(crate) fn decimals_for(step: f64) -> usize {
     if !(step.is_finite() && step > 0.0) {
@@ -304,7 +342,11 @@ pub(crate) fn decimals_for(step: f64) -> usize {
 /// A finite, non-empty range that holds every finite value of `values`, padded by `pad` of its
 /// width on each side; `fallback` when there is no finite value, and a unit-wide range around a
 /// constant.
-pub(crate) fn padded_range(values: impl IntoIterator<Item = f64>, pad: f64, fallback: (f64, f64)) -> (f64, f64) {
+pub(crate) fn padded_range(
+    values: impl IntoIterator<Item = f64>,
+    pad: f64,
+    fallback: (f64, f64),
+) -> (f64, f64) {
     let (lo, hi) = values
         .into_iter()
         .filter(|v| v.is_finite())

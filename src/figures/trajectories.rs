@@ -8,8 +8,9 @@ use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::style::{
-    case_colour, decimals_for, draw_legend, grid_shape, render, text, titled, DrawResult, Figure,
-    FigureFiles, Swatch, HEADER_H, LABEL_PX, LINE_PX, THIN_PX, TICK_PX,
+    case_colour, decimals_for, draw_legend, grid_shape, panel_caption, render, text, titled,
+    DrawResult, Figure, FigureFiles, Swatch, CAPTION_H, HEADER_H, LABEL_PX, LINE_PX, THIN_PX,
+    TICK_MARK_PX, TICK_PX,
 };
 use super::{check_cases, invalid};
 use crate::data::trial::Arena;
@@ -70,8 +71,7 @@ struct TrajectoriesFigure<'a> {
 
 const PANEL_W: u32 = 780;
 const Y_AREA: u32 = 150;
-const X_AREA: u32 = 130;
-const CAPTION_H: u32 = 80;
+const X_AREA: u32 = 110;
 const LEGEND_H: u32 = 90;
 
 impl TrajectoriesFigure<'_> {
@@ -90,9 +90,10 @@ impl TrajectoriesFigure<'_> {
     ) -> DrawResult<DB> {
         let Arena { width, height } = self.input.arena;
         let pad = 0.02 * width.max(height);
-        let mut chart = ChartBuilder::on(area)
-            .caption(&case.label, text(LABEL_PX))
+        let area = panel_caption(area, &case.label, 15 + Y_AREA, 30)?;
+        let mut chart = ChartBuilder::on(&area)
             .margin(15)
+            .margin_top(5)
             .margin_right(30)
             .x_label_area_size(X_AREA)
             .y_label_area_size(Y_AREA)
@@ -101,6 +102,7 @@ impl TrajectoriesFigure<'_> {
         let y_dec = decimals_for(height / 4.0);
         chart
             .configure_mesh()
+            .set_all_tick_mark_size(TICK_MARK_PX)
             .disable_mesh()
             .x_labels(5)
             .y_labels(5)
@@ -115,7 +117,8 @@ impl TrajectoriesFigure<'_> {
             [(0.0, 0.0), (width, height)],
             RGBColor(90, 90, 90).stroke_width(LINE_PX),
         )))?;
-        let points: Vec<(f64, f64)> = case.xs.iter().copied().zip(case.ys.iter().copied()).collect();
+        let points: Vec<(f64, f64)> =
+            case.xs.iter().copied().zip(case.ys.iter().copied()).collect();
         for segment in points.split(|(x, y)| !(x.is_finite() && y.is_finite())) {
             if segment.len() >= 2 {
                 chart.draw_series(std::iter::once(PathElement::new(
@@ -126,7 +129,11 @@ impl TrajectoriesFigure<'_> {
         }
         if let Some(&start) = points.iter().find(|(x, y)| x.is_finite() && y.is_finite()) {
             chart.draw_series(std::iter::once(Circle::new(start, 16, colour.filled())))?;
-            chart.draw_series(std::iter::once(Circle::new(start, 16, WHITE.stroke_width(THIN_PX))))?;
+            chart.draw_series(std::iter::once(Circle::new(
+                start,
+                16,
+                WHITE.stroke_width(THIN_PX),
+            )))?;
         }
         Ok(())
     }

@@ -138,7 +138,8 @@ pub(crate) fn document(data: &BatchReportData) -> Document {
 
     let score_columns = || BATCH_SCORES.iter().map(|s| (s.to_string(), Align::Right));
     blocks.push(Block::Heading { level: 2, text: "Groups".into() });
-    let mut columns = vec![("Group".to_string(), Align::Left), ("Trials".to_string(), Align::Right)];
+    let mut columns =
+        vec![("Group".to_string(), Align::Left), ("Trials".to_string(), Align::Right)];
     columns.extend(score_columns());
     blocks.push(Block::Paragraph("Medians over each group's trials.".into()));
     blocks.push(Block::Table {
@@ -196,7 +197,17 @@ mod tests {
     use super::*;
 
     fn row(name: &str, group: Option<&str>, s: f64) -> TrialRow {
-        TrialRow { name: name.into(), group: group.map(Into::into), d: s, l: s, p: s, e: s, a: s, w: s, s }
+        TrialRow {
+            name: name.into(),
+            group: group.map(Into::into),
+            d: s,
+            l: s,
+            p: s,
+            e: s,
+            a: s,
+            w: s,
+            s,
+        }
     }
 
     #[test]

@@ -158,7 +158,11 @@ pub(crate) fn figure_blocks(figures: &[ReportFigure]) -> Vec<Block> {
     figures
         .iter()
         .enumerate()
-        .map(|(k, f)| Block::Figure { number: k + 1, caption: f.caption.clone(), path: f.path.clone() })
+        .map(|(k, f)| Block::Figure {
+            number: k + 1,
+            caption: f.caption.clone(),
+            path: f.path.clone(),
+        })
         .collect()
 }
 
@@ -201,7 +205,7 @@ pub(crate) fn document(data: &ReportData) -> Document {
 
     blocks.push(heading("Results"));
     blocks.push(Block::Paragraph(
-        "Best S: median [first quartile, third quartile] over runs of each run's best \
+        "Best S: median (first to third quartile) over runs of each run's best \
          biomimetism score. Score columns: medians over runs of the scores of each run's best \
          genome."
             .into(),
@@ -226,7 +230,7 @@ pub(crate) fn document(data: &ReportData) -> Document {
                     r.method.clone(),
                     r.runs.to_string(),
                     format!(
-                        "{} [{}, {}]",
+                        "{} ({}–{})",
                         fixed3(r.best_s_median),
                         fixed3(r.best_s_q1),
                         fixed3(r.best_s_q3)

@@ -5,13 +5,15 @@ use std::path::Path;
 
 use super::document::{Align, Block, Document};
 
-/// Escapes text so that Markdown shows it literally, on one line (so it is also safe in a table
-/// cell).
+/// Escapes text so that Markdown shows it literally, on one line: safe inside a table cell, a
+/// heading or a link text.
 pub(crate) fn escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
         match c {
-            '\\' | '`' | '*' | '_' | '[' | ']' | '<' | '>' | '|' | '#' | '!' | '~' => {
+            // Enough to stop emphasis, code, links, raw HTML and table cells (`]` and `!` are
+            // harmless once `[` is escaped).
+            '\\' | '`' | '*' | '_' | '[' | '<' | '>' | '|' | '~' => {
                 out.push('\\');
                 out.push(c);
             }
@@ -21,6 +23,27 @@ pub(crate) fn escape(text: &str) -> String {
         }
     }
     out
+}
+
+/// Escapes text that opens a paragraph: as [`escape`], and it starts no heading, list or
+/// thematic break (`# x`, `- x`, `+ x`, `1. x`, `---`).
+pub(crate) fn escape_paragraph(text: &str) -> String {
+    let escaped = escape(text.trim_start());
+    let digits = escaped.len() - escaped.trim_start_matches(|c: char| c.is_ascii_digit()).len();
+    let marker = if escaped.starts_with(['#', '-', '+', '=']) {
+        Some(0)
+    } else if (1..=9).contains(&digits)
+        && escaped[digits..].starts_with(['.', ')'])
+        && escaped[digits + 1..].chars().next().is_none_or(char::is_whitespace)
+    {
+        Some(digits)
+    } else {
+        None
+    };
+    match marker {
+        Some(at) => format!("{}\\{}", &escaped[..at], &escaped[at..]),
+        None => escaped,
+    }
 }
 
 /// A link destination for a relative path: forward slashes, in angle brackets (CommonMark allows
@@ -50,7 +73,7 @@ pub(crate) fn write(document: &Document) -> String {
                 let _ = writeln!(out, "{} {}", "#".repeat(*level as usize), escape(text));
             }
             Block::Paragraph(text) => {
-                let _ = writeln!(out, "{}", escape(text));
+                let _ = writeln!(out, "{}", escape_paragraph(text));
             }
             Block::Warning(text) => {
                 let _ = writeln!(out, "> **Warning.** {}", escape(text));
@@ -91,6 +114,15 @@ mod tests {
         assert_eq!(escape("*bold* <i>"), "\\*bold\\* \\<i\\>");
         assert_eq!(escape("two\nlines"), "two lines");
         assert_eq!(escape("R&D"), "R&amp;D");
+    }
+
+    #[test]
+    fn paragraphs_start_no_heading_or_list() {
+        assert_eq!(escape_paragraph("# not a heading"), "\\# not a heading");
+        assert_eq!(escape_paragraph("- not a list"), "\\- not a list");
+        assert_eq!(escape_paragraph("12. not a list"), "12\\. not a list");
+        assert_eq!(escape_paragraph("12.5 mm, a - b"), "12.5 mm, a - b");
+        assert_eq!(escape_paragraph("  *x*"), "\\*x\\*");
     }
 
     #[test]
