@@ -10,9 +10,9 @@ use serde::{Deserialize, Serialize};
 
 use super::check_cases;
 use super::style::{
-    case_colour, decimals_for, draw_legend, inches, padded_range, quantile, render, sorted_finite,
-    text, titled, DrawResult, Figure, FigureFiles, Swatch, LABEL_PX, LINE_PX, NOTE_PX,
-    TICK_MARK_PX, TICK_PX,
+    case_colour, decimals_for, draw_legend, inches, padded_range, render, summary_of_finite, text,
+    titled, DrawResult, Figure, FigureFiles, Swatch, LABEL_PX, LINE_PX, NOTE_PX, TICK_MARK_PX,
+    TICK_PX,
 };
 use crate::Result;
 
@@ -75,8 +75,8 @@ impl Summary {
                         upto.checked_sub(1).map(|k| run[k].1)
                     })
                     .collect();
-                let sorted = sorted_finite(&held);
-                Some((e as f64, quantile(&sorted, 0.5)?, *sorted.first()?, *sorted.last()?))
+                let s = summary_of_finite(&held)?;
+                Some((e as f64, s.median, s.min, s.max))
             })
             .collect();
         Summary { points }

@@ -10,9 +10,9 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::{Deserialize, Serialize};
 
 use super::style::{
-    case_colour, decimals_for, draw_legend, grid_shape, quantile, render, sorted_finite, text,
-    titled, DrawResult, Figure, FigureFiles, Swatch, HEADER_H, LABEL_PX, LINE_PX, NOTE_PX,
-    TICK_MARK_PX, TICK_PX,
+    case_colour, decimals_for, draw_legend, grid_shape, render, summary_of_finite, text, titled,
+    DrawResult, Figure, FigureFiles, Swatch, HEADER_H, LABEL_PX, LINE_PX, NOTE_PX, TICK_MARK_PX,
+    TICK_PX,
 };
 use super::{check_cases, invalid};
 use crate::Result;
@@ -140,13 +140,12 @@ impl Curve {
         let bins = (0..edges.len() - 1)
             .map(|b| {
                 let column: Vec<f64> = case.trials.iter().map(|t| t[b]).collect();
-                let sorted = sorted_finite(&column);
-                let mean = sorted.iter().sum::<f64>() / sorted.len() as f64;
+                let s = summary_of_finite(&column)?;
                 let (low, high) = match spread {
-                    Spread::MinMax => (sorted.first().copied()?, sorted.last().copied()?),
-                    Spread::Quartiles => (quantile(&sorted, 0.25)?, quantile(&sorted, 0.75)?),
+                    Spread::MinMax => (s.min, s.max),
+                    Spread::Quartiles => (s.q1, s.q3),
                 };
-                Some(BinSummary { x: 0.5 * (edges[b] + edges[b + 1]), mean, low, high })
+                Some(BinSummary { x: 0.5 * (edges[b] + edges[b + 1]), mean: s.mean, low, high })
             })
             .collect();
         Curve { colour_index, bins }

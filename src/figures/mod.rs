@@ -21,8 +21,8 @@ pub use convergence::{convergence, ConvergenceInput, ConvergenceMethod};
 pub use histograms::{histograms, HistogramCase, HistogramPanel, HistogramsInput, Spread};
 pub use presence::{presence, PresenceCase, PresenceInput};
 pub use scores::{scores, significance_stars, ScoreCase, ScoresInput, SignificanceMark};
+pub(crate) use style::summary_of_finite;
 pub use style::{case_colour, viridis, FigureFiles, DPI, OKABE_ITO};
-pub(crate) use style::{quantile, sorted_finite};
 pub use trajectories::{trajectories, TrajectoriesInput, TrajectoryCase};
 
 use crate::Error;

@@ -10,9 +10,9 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::{Deserialize, Serialize};
 
 use super::style::{
-    bold, case_colour, decimals_for, draw_legend, grid_shape, padded_range, panel_caption,
-    quantile, render, sorted_finite, text, titled, DrawResult, Figure, FigureFiles, Swatch,
-    HEADER_H, LABEL_PX, LINE_PX, NOTE_PX, THIN_PX, TICK_MARK_PX, TICK_PX,
+    bold, case_colour, decimals_for, draw_legend, grid_shape, padded_range, panel_caption, render,
+    summary_of_finite, text, titled, DrawResult, Figure, FigureFiles, Swatch, HEADER_H, LABEL_PX,
+    LINE_PX, NOTE_PX, THIN_PX, TICK_MARK_PX, TICK_PX,
 };
 use super::{check_cases, invalid};
 use crate::Result;
@@ -132,15 +132,15 @@ struct BoxStats {
 }
 
 impl BoxStats {
-    /// Tukey's box: whiskers reach the furthest values within 1.5 IQR of the box.
-    fn of(sorted: &[f64]) -> Option<BoxStats> {
-        let q1 = quantile(sorted, 0.25)?;
-        let median = quantile(sorted, 0.5)?;
-        let q3 = quantile(sorted, 0.75)?;
-        let reach = 1.5 * (q3 - q1);
-        let whisker_low = sorted.iter().copied().find(|&v| v >= q1 - reach).unwrap_or(q1);
-        let whisker_high = sorted.iter().rev().copied().find(|&v| v <= q3 + reach).unwrap_or(q3);
-        Some(BoxStats { q1, median, q3, whisker_low, whisker_high })
+    /// Tukey's box of the finite `values`: whiskers reach the furthest values within 1.5
+    /// interquartile ranges of the box.
+    fn of(values: &[f64]) -> Option<BoxStats> {
+        let s = summary_of_finite(values)?;
+        let reach = 1.5 * (s.q3 - s.q1);
+        let finite = || values.iter().copied().filter(|v| v.is_finite());
+        let whisker_low = finite().filter(|&v| v >= s.q1 - reach).fold(s.q1, f64::min);
+        let whisker_high = finite().filter(|&v| v <= s.q3 + reach).fold(s.q3, f64::max);
+        Some(BoxStats { q1: s.q1, median: s.median, q3: s.q3, whisker_low, whisker_high })
     }
 }
 
@@ -167,9 +167,11 @@ impl ScoresFigure<'_> {
         score: usize,
     ) -> DrawResult<DB> {
         let cases = &self.input.cases;
-        let samples: Vec<Vec<f64>> =
-            cases.iter().map(|c| sorted_finite(&c.values[score])).collect();
-        let (lo, hi) = padded_range(samples.iter().flatten().copied(), 0.06, (0.0, 1.0));
+        let (lo, hi) = padded_range(
+            cases.iter().flat_map(|c| c.values[score].iter().copied()),
+            0.06,
+            (0.0, 1.0),
+        );
         let brackets: Vec<&Bracket> = self.marks.iter().filter(|m| m.score == score).collect();
         let span = hi - lo;
         let top = hi + LEVEL * span * brackets.len() as f64;
@@ -197,11 +199,11 @@ impl ScoresFigure<'_> {
             .light_line_style(TRANSPARENT)
             .draw()?;
         let plot = chart.plotting_area();
-        for (index, sorted) in samples.iter().enumerate() {
+        for (index, case) in cases.iter().enumerate() {
             let colour = case_colour(index);
             let centre = index as f64 + 0.5;
             let (left, right) = (centre - BOX_HALF_WIDTH, centre + BOX_HALF_WIDTH);
-            if let Some(b) = BoxStats::of(sorted) {
+            if let Some(b) = BoxStats::of(&case.values[score]) {
                 let stroke = colour.stroke_width(LINE_PX);
                 plot.draw(&Rectangle::new(
                     [(left, b.q1), (right, b.q3)],
@@ -222,8 +224,7 @@ impl ScoresFigure<'_> {
                 ))?;
             }
             // Every point, spread sideways by a fixed low-discrepancy sequence (no randomness).
-            let values = &cases[index].values[score];
-            for (k, &v) in values.iter().enumerate().filter(|(_, v)| v.is_finite()) {
+            for (k, &v) in case.values[score].iter().enumerate().filter(|(_, v)| v.is_finite()) {
                 let jitter = ((k as f64 * 0.618_033_988_75).fract() - 0.5) * BOX_HALF_WIDTH;
                 plot.draw(&Circle::new((centre + jitter, v), 9, colour.filled()))?;
                 plot.draw(&Circle::new((centre + jitter, v), 9, BLACK.stroke_width(THIN_PX)))?;
@@ -281,5 +282,28 @@ impl Figure for ScoresFigure<'_> {
             ))?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn whiskers_stop_at_the_last_value_within_one_and_a_half_iqr() {
+        // q1 = 2, q3 = 4, IQR = 2: values in [-1, 7] are within reach, 20 is an outlier.
+        let b = BoxStats::of(&[1.0, 2.0, 3.0, 4.0, 20.0, f64::NAN]).expect("values");
+        assert_eq!((b.q1, b.median, b.q3), (2.0, 3.0, 4.0));
+        assert_eq!((b.whisker_low, b.whisker_high), (1.0, 4.0));
+    }
+
+    #[test]
+    fn a_constant_sample_has_a_flat_box() {
+        let b = BoxStats::of(&[0.7; 4]).expect("values");
+        assert_eq!(
+            (b.q1, b.median, b.q3, b.whisker_low, b.whisker_high),
+            (0.7, 0.7, 0.7, 0.7, 0.7)
+        );
+        assert!(BoxStats::of(&[f64::NAN]).is_none());
     }
 }

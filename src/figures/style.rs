@@ -11,6 +11,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{register_font, FontStyle, RGBColor, TextStyle};
 
+use crate::stats::Summary;
 use crate::{Error, Result};
 
 /// Resolution of the PNG files: a 6 x 4 inch figure is 1800 x 1200 pixels.
@@ -362,27 +363,11 @@ pub(crate) fn padded_range(
     (lo - pad * width, hi + pad * width)
 }
 
-/// Quantile `q` in [0, 1] of sorted finite values by linear interpolation (type 7, as numpy's
-/// default); `None` for no value.
-pub(crate) fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
-    match sorted.len() {
-        0 => None,
-        1 => Some(sorted[0]),
-        n => {
-            let pos = q.clamp(0.0, 1.0) * (n - 1) as f64;
-            let low = pos.floor() as usize;
-            let high = (low + 1).min(n - 1);
-            let frac = pos - low as f64;
-            Some(sorted[low] + (sorted[high] - sorted[low]) * frac)
-        }
-    }
-}
-
-/// The finite values of `values`, sorted ascending.
-pub(crate) fn sorted_finite(values: &[f64]) -> Vec<f64> {
-    let mut out: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-    out.sort_by(f64::total_cmp);
-    out
+/// Summary (quartiles, extremes, mean) of the finite values of `values`, skipping NaN and
+/// infinities; `None` when there is none.
+pub(crate) fn summary_of_finite(values: &[f64]) -> Option<Summary> {
+    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    Summary::of(&finite).ok()
 }
 
 /// Rows and columns of a grid of `n` panels: at most `max_cols` per row, rows as even as possible.
@@ -412,13 +397,11 @@ mod tests {
     }
 
     #[test]
-    fn quantile_interpolates_like_numpy() {
-        let v = [1.0, 2.0, 3.0, 4.0];
-        assert_eq!(quantile(&v, 0.25), Some(1.75));
-        assert_eq!(quantile(&v, 0.5), Some(2.5));
-        assert_eq!(quantile(&v, 1.0), Some(4.0));
-        assert_eq!(quantile(&[5.0], 0.3), Some(5.0));
-        assert_eq!(quantile(&[], 0.5), None);
+    fn summary_of_finite_skips_nan_and_infinities() {
+        let s = summary_of_finite(&[4.0, f64::NAN, 1.0, f64::INFINITY, 3.0, 2.0]).expect("values");
+        assert_eq!((s.n, s.q1, s.median, s.q3, s.min, s.max), (4, 1.75, 2.5, 3.25, 1.0, 4.0));
+        assert!(summary_of_finite(&[f64::NAN]).is_none());
+        assert!(summary_of_finite(&[]).is_none());
     }
 
     #[test]

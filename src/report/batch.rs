@@ -82,7 +82,7 @@ fn groups(trials: &[TrialRow]) -> Vec<(&str, Vec<&TrialRow>)> {
 /// Median of the finite values; NaN when there is none.
 fn median(values: impl IntoIterator<Item = f64>) -> f64 {
     let values: Vec<f64> = values.into_iter().collect();
-    figures::quantile(&figures::sorted_finite(&values), 0.5).unwrap_or(f64::NAN)
+    figures::summary_of_finite(&values).map_or(f64::NAN, |s| s.median)
 }
 
 /// Box plots of every score by group (the `scores` figure, one case per group), with the tests
