@@ -6,7 +6,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::document::{fixed3, Align, Block, Document, SYNTHETIC_CONTROL_WARNING};
-use super::experiment::{figure_blocks, tests_table, ReportFigure, TestRow};
+use super::experiment::{figure_blocks, tests_note, tests_table, ReportFigure, TestRow};
 use crate::figures::{self, FigureFiles, ScoreCase, ScoresInput, SignificanceMark};
 use crate::Result;
 
@@ -177,12 +177,8 @@ pub(crate) fn document(data: &BatchReportData) -> Document {
     if data.tests.is_empty() {
         blocks.push(Block::Paragraph("No test was run.".into()));
     } else {
-        blocks.push(Block::Paragraph(
-            "Two-sided Mann-Whitney U tests; U is that of the first group; * p < 0.05, \
-             ** p < 0.01, *** p < 0.001."
-                .into(),
-        ));
-        blocks.push(tests_table(&data.tests, "Group A", "Group B"));
+        blocks.push(tests_note());
+        blocks.push(tests_table(&data.tests));
     }
 
     if !data.figures.is_empty() {

@@ -5,6 +5,8 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
+use crate::stats::{Comparison, Method};
+
 use super::document::{
     fixed3, p_value, seed_list, stars, u_statistic, Align, Block, Document,
     SYNTHETIC_CONTROL_WARNING,
@@ -97,6 +99,29 @@ pub struct TestRow {
     pub method: String,
 }
 
+impl TestRow {
+    /// The row of a comparison from [`crate::stats::compare_groups`] on `score`.
+    pub fn from_comparison(score: &str, comparison: &Comparison) -> TestRow {
+        let test = &comparison.test;
+        TestRow {
+            a: comparison.first.clone(),
+            b: comparison.second.clone(),
+            score: score.to_string(),
+            u: test.u,
+            p: test.p,
+            effect_size: test.effect_size,
+            median_a: test.median1,
+            median_b: test.median2,
+            method: match test.method {
+                Method::Exact => "exact",
+                Method::Asymptotic => "normal approximation",
+                Method::Auto => "auto",
+            }
+            .to_string(),
+        }
+    }
+}
+
 /// A figure of a report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReportFigure {
@@ -120,13 +145,13 @@ pub struct Provenance {
 }
 
 /// The tests table, shared by both reports.
-pub(crate) fn tests_table(tests: &[TestRow], first: &str, second: &str) -> Block {
+pub(crate) fn tests_table(tests: &[TestRow]) -> Block {
     let columns = vec![
-        (first.to_string(), Align::Left),
-        (second.to_string(), Align::Left),
+        ("A".to_string(), Align::Left),
+        ("B".to_string(), Align::Left),
         ("Score".to_string(), Align::Left),
-        (format!("Median {first}"), Align::Right),
-        (format!("Median {second}"), Align::Right),
+        ("Median A".to_string(), Align::Right),
+        ("Median B".to_string(), Align::Right),
         ("U".to_string(), Align::Right),
         ("p".to_string(), Align::Right),
         ("".to_string(), Align::Left),
@@ -151,6 +176,18 @@ pub(crate) fn tests_table(tests: &[TestRow], first: &str, second: &str) -> Block
         })
         .collect();
     Block::Table { columns, rows }
+}
+
+/// What the tests table shows, shared by both reports.
+pub(crate) fn tests_note() -> Block {
+    Block::Paragraph(
+        "Two-sided Mann-Whitney U tests with tie and continuity corrections (exact p for small \
+         samples without ties, else the normal approximation). U is that of the first sample (A); \
+         the effect size, the rank-biserial correlation 2U / (n_A n_B) - 1, is positive when A \
+         tends to be larger. * p < 0.05, ** p < 0.01, *** p < 0.001; no correction for multiple \
+         comparisons."
+            .into(),
+    )
 }
 
 /// The numbered figure blocks of a report.
@@ -249,13 +286,8 @@ pub(crate) fn document(data: &ReportData) -> Document {
     if data.tests.is_empty() {
         blocks.push(Block::Paragraph("No test was run.".into()));
     } else {
-        blocks.push(Block::Paragraph(
-            "Two-sided Mann-Whitney U tests with tie and continuity corrections (exact p for \
-             small samples without ties). U is that of the first sample; * p < 0.05, \
-             ** p < 0.01, *** p < 0.001."
-                .into(),
-        ));
-        blocks.push(tests_table(&data.tests, "A", "B"));
+        blocks.push(tests_note());
+        blocks.push(tests_table(&data.tests));
     }
 
     if !data.figures.is_empty() {
@@ -281,4 +313,23 @@ pub(crate) fn document(data: &ReportData) -> Document {
         });
     }
     Document { title: data.title.clone(), blocks }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stats::{compare_groups, Alternative};
+
+    #[test]
+    fn a_test_row_carries_the_comparison() {
+        let groups =
+            [("cvt".to_string(), vec![4.0, 5.0, 6.0]), ("cma".to_string(), vec![1.0, 2.0, 3.0])];
+        let comparisons =
+            compare_groups(&groups, Alternative::TwoSided, Method::Auto).expect("test");
+        let row = TestRow::from_comparison("S", &comparisons[0]);
+        assert_eq!((row.a.as_str(), row.b.as_str(), row.score.as_str()), ("cvt", "cma", "S"));
+        assert_eq!((row.u, row.effect_size, row.median_a, row.median_b), (9.0, 1.0, 5.0, 2.0));
+        assert_eq!(row.method, "exact");
+        assert_eq!(row.p, comparisons[0].test.p);
+    }
 }
