@@ -39,6 +39,10 @@ fn assert_real_png(path: &Path, min_colours: usize) {
     let inked = image.pixels().filter(|p| p.0 != [255, 255, 255]).count();
     let fraction = inked as f64 / (w as f64 * h as f64);
     assert!(fraction > 0.02, "{}: only {:.2} % of pixels drawn", path.display(), 100.0 * fraction);
+    // The title is drawn with the bundled font: dark pixels in the top strip.
+    let title_ink = (0..100).flat_map(|y| (0..w).map(move |x| (x, y)));
+    let dark = title_ink.filter(|&(x, y)| image.get_pixel(x, y).0.iter().all(|&c| c < 80)).count();
+    assert!(dark > 500, "{}: no title text ({dark} dark pixels at the top)", path.display());
 }
 
 /// The SVG is an SVG document with `title` (XML-escaped) in it.
