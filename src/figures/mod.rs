@@ -6,7 +6,8 @@
 //! and 8), the histograms behind the scores (section 3), convergence and the CVT-MAP-Elites
 //! archive (section 7). Each writes `dir/stem.png` and `dir/stem.svg` and returns their paths.
 //! Cases take the Okabe-Ito colours in order (the first, conventionally the Control, is black);
-//! values use viridis. Both palettes are colour-blind-safe.
+//! the convergence figure, which has no Control, starts at the second colour so that each method
+//! keeps its colour across figures. Values use viridis. Both palettes are colour-blind-safe.
 
 mod archive;
 mod convergence;
