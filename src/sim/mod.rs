@@ -1,5 +1,28 @@
-//! The simulated agents (MODEL.md section 5): arena geometry, the MLP controller, the batched
-//! engine and the evaluation of a genome.
+//! The simulated agents (MODEL.md section 5): the MLP controller, the batched engine and the
+//! evaluation of a genome against the Control reference (sections 2 to 4 and 7).
+//!
+//! - [`mlp`]: the controller and its genome layout;
+//! - [`state`]: the initial state (random from a seed, or given);
+//! - `engine`: many simulations advanced together, structure-of-arrays, in f32 or f64;
+//! - `real`: the float types of the engine and their vectorisable tanh, atan2, sin and cos;
+//! - [`evaluate`]: [`simulate`] (a recorded trajectory) and the [`Evaluator`] (scores of batches
+//!   of genomes in parallel, without storing trajectories);
+//! - [`bench`]: the throughput measurement behind `shoal bench`.
+
+//TMP pub mod bench;
+mod engine;
+//TMP pub mod evaluate;
+pub mod mlp;
+mod real;
+pub mod state;
+
+//TMP pub use bench::{bench, BenchReport};
+//TMP pub use evaluate::{simulate, Evaluation, Evaluator};
+pub use mlp::Mlp;
+pub use state::InitialState;
+
+use crate::data::trial::Arena;
+use crate::error::{ConfigError, Error, Result};
 
 /// Floating-point precision of the fast engine.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -42,7 +65,108 @@ impl SimSettings {
 
     /// Genome length `K*I + K + 2*K + 2`.
     pub fn genome_len(&self) -> usize {
-        let (i, k) = (self.inputs(), self.hidden);
-        k * i + k + 2 * k + 2
+        Mlp::genome_len(self.inputs(), self.hidden)
+    }
+
+    /// Checks what the simulator relies on, together with the arena and frame rate it runs in:
+    /// at least one agent and one hidden unit, positive finite limits, a margin that leaves room
+    /// in the arena, at least one frame. Errors name the `sim.*` key of pipeline.toml.
+    pub fn validate(&self, arena: Arena, fps: f64) -> Result<()> {
+        let fail = |key: &str, message: String| {
+            Err(Error::Config(ConfigError {
+                file: "pipeline.toml".into(),
+                key: key.to_string(),
+                line: None,
+                message,
+            }))
+        };
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
+        if self.agents == 0 {
+            return fail("sim.agents", "must be at least 1".into());
+        }
+        if self.hidden == 0 {
+            return fail("sim.hidden", "must be at least 1".into());
+        }
+        for (key, value) in [("sim.v_max", self.v_max), ("sim.omega_max", self.omega_max)] {
+            if !positive(value) {
+                return fail(key, format!("must be a positive number, got {value}"));
+            }
+        }
+        for (key, value) in [("sim.dv_max", self.dv_max), ("sim.domega_max", self.domega_max)] {
+            if !non_negative(value) {
+                return fail(key, format!("must be a non-negative number, got {value}"));
+            }
+        }
+        if !(positive(arena.width) && positive(arena.height)) {
+            return fail(
+                "arena",
+                format!("must have a positive size, got {} x {}", arena.width, arena.height),
+            );
+        }
+        if !non_negative(self.margin) || 2.0 * self.margin > arena.width.min(arena.height) {
+            return fail(
+                "sim.margin",
+                format!(
+                    "must be in [0, min(W, H) / 2 = {}], got {}",
+                    arena.half_min_side(),
+                    self.margin
+                ),
+            );
+        }
+        if self.frames == 0 {
+            return fail("sim.frames", "must be at least 1".into());
+        }
+        if !positive(fps) {
+            return fail("fps", format!("must be a positive number, got {fps}"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// The settings of the paper (MODEL.md section 5 defaults), with a short trial.
+    pub(crate) fn paper_settings() -> SimSettings {
+        SimSettings {
+            agents: 5,
+            hidden: 10,
+            v_max: 0.4,
+            dv_max: 0.04,
+            omega_max: 6.0,
+            domega_max: 1.5,
+            margin: 0.05,
+            frames: 300,
+            precision: Precision::F32,
+        }
+    }
+
+    const SQUARE: Arena = Arena { width: 1.0, height: 1.0 };
+
+    #[test]
+    fn paper_settings_are_valid() {
+        paper_settings().validate(SQUARE, 15.0).unwrap();
+    }
+
+    #[test]
+    fn validate_names_the_bad_key() {
+        let cases: [(fn(&mut SimSettings), &str); 6] = [
+            (|s| s.agents = 0, "sim.agents"),
+            (|s| s.hidden = 0, "sim.hidden"),
+            (|s| s.v_max = 0.0, "sim.v_max"),
+            (|s| s.domega_max = f64::NAN, "sim.domega_max"),
+            (|s| s.margin = 0.6, "sim.margin"),
+            (|s| s.frames = 0, "sim.frames"),
+        ];
+        for (spoil, key) in cases {
+            let mut settings = paper_settings();
+            spoil(&mut settings);
+            let message = settings.validate(SQUARE, 15.0).unwrap_err().to_string();
+            assert!(message.contains(&format!("key `{key}`")), "{message}");
+        }
+        let message = paper_settings().validate(SQUARE, 0.0).unwrap_err().to_string();
+        assert!(message.contains("key `fps`"), "{message}");
     }
 }

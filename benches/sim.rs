@@ -1,0 +1,57 @@
+//! Throughput of the evaluation path (MODEL.md sections 5 and 7): the paper evaluation (5
+//! agents, scored) with 1 and 2 threads. A plain timing loop, no harness:
+//!
+//! `cargo bench --bench sim -- [evals] [frames]` (defaults 64 evaluations of 27 000 frames).
+
+use std::f64::consts::TAU;
+
+use shoal::data::trial::Arena;
+use shoal::metrics::{BinSpec, MetricsSettings};
+use shoal::sim::{bench, Precision, SimSettings};
+
+fn main() {
+    let mut args = std::env::args().skip(1).filter(|a| !a.starts_with('-'));
+    let evals: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(64);
+    let frames: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(27_000);
+    let arena = Arena { width: 1.0, height: 1.0 };
+    let metrics = MetricsSettings {
+        s_min: 0.001,
+        distance: BinSpec { bins: 30, lo: 0.0, hi: 1.5 },
+        speed: BinSpec { bins: 30, lo: 0.0, hi: 0.3 },
+        polarisation: BinSpec { bins: 20, lo: 0.0, hi: 1.0 },
+        presence_x: 20,
+        presence_y: 20,
+        angular_speed: BinSpec { bins: 40, lo: -TAU, hi: TAU },
+        wall: BinSpec { bins: 25, lo: 0.0, hi: 0.5 },
+        leave_one_out: false,
+    };
+    for precision in [Precision::F32, Precision::F64] {
+        let settings = SimSettings {
+            agents: 5,
+            hidden: 10,
+            v_max: 0.4,
+            dv_max: 0.04,
+            omega_max: 6.0,
+            domega_max: 1.5,
+            margin: 0.05,
+            frames,
+            precision,
+        };
+        for jobs in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().expect("pool");
+            let report = pool
+                .install(|| bench(&settings, &metrics, arena, 15.0, evals, frames, None))
+                .expect("bench");
+            println!(
+                "precision={precision:?} evaluations_per_second={:.1} agent_steps_per_second={:.3e} \
+                 frames={} agents={} jobs={} seconds={:.2}",
+                report.evaluations_per_second,
+                report.agent_steps_per_second,
+                report.frames,
+                report.agents,
+                report.jobs,
+                report.seconds
+            );
+        }
+    }
+}

@@ -1,0 +1,688 @@
+//! The batched engine (MODEL.md section 5, "State and inputs" and "Motion"): `L` independent
+//! simulations (lanes) advance in lockstep, each with its own genome and initial state.
+//!
+//! Every quantity is stored structure-of-arrays as `[R; L]` (one value per lane), so each loop
+//! over lanes compiles to SIMD instructions; the lanes never mix, which makes a lane's result
+//! independent of which other simulations share its block, of the block size and of the thread
+//! that runs it. All scratch memory is allocated once per engine, none per step.
+//!
+//! One step:
+//! 1. pair geometry: distance and both bearings of every pair i < j (one shared `atan2` core);
+//! 2. inputs of every agent: neighbours sorted by (distance, index) with a sorting network that
+//!    carries their bearing, alignment and speed difference, then the nearest wall;
+//! 3. the MLP of every agent (outputs y1, y2);
+//! 4. the motion update of every agent, with the clamps.
+//!
+//! Inputs of all agents are built (1-3) before any agent moves (4): the update is synchronous.
+
+use crate::data::trial::Arena;
+use crate::sim::mlp::Mlp;
+use crate::sim::real::{self, Real};
+use crate::sim::state::InitialState;
+use crate::sim::SimSettings;
+
+/// One value per lane.
+pub(crate) type Lanes<R, const L: usize> = [R; L];
+
+/// `L` simulations of `N` agents with `K` hidden units, advanced together.
+pub(crate) struct Engine<R: Real, const L: usize> {
+    agents: usize,
+    hidden: usize,
+    inputs: usize,
+    constants: Constants<R>,
+    /// `W1[k][i]` at `k * I + i`, lane-major.
+    w1: Vec<Lanes<R, L>>,
+    b1: Vec<Lanes<R, L>>,
+    /// `W2[o][k]` at `o * K + k`.
+    w2: Vec<Lanes<R, L>>,
+    b2: Vec<Lanes<R, L>>,
+    x: Vec<Lanes<R, L>>,
+    y: Vec<Lanes<R, L>>,
+    heading: Vec<Lanes<R, L>>,
+    speed: Vec<Lanes<R, L>>,
+    angular_speed: Vec<Lanes<R, L>>,
+    /// Distance between agents i and j at `i * N + j` (symmetric).
+    distance: Vec<Lanes<R, L>>,
+    /// `wrap(atan2(y_j - y_i, x_j - x_i) - theta_i)` at `i * N + j`.
+    bearing: Vec<Lanes<R, L>>,
+    /// The input vector of agent i at `i * I ..`.
+    input: Vec<Lanes<R, L>>,
+    /// Controller outputs of agent i at `2 i` and `2 i + 1`.
+    output: Vec<Lanes<R, L>>,
+    hidden_units: Vec<Lanes<R, L>>,
+    neighbours: Neighbours<R, L>,
+    /// Compare-exchange pairs that sort N - 1 neighbours.
+    network: Vec<(usize, usize)>,
+}
+
+/// Settings turned into lane constants (reciprocals, so the hot loop only multiplies).
+#[derive(Clone, Copy)]
+struct Constants<R> {
+    width: R,
+    height: R,
+    inv_diagonal: R,
+    inv_half_min_side: R,
+    inv_v_max: R,
+    inv_omega_max: R,
+    inv_pi: R,
+    v_max: R,
+    omega_max: R,
+    dv_max: R,
+    domega_max: R,
+    dt: R,
+}
+
+/// The N - 1 neighbours of the focal agent and what the sort carries with them.
+struct Neighbours<R: Real, const L: usize> {
+    distance: Vec<Lanes<R, L>>,
+    index: Vec<Lanes<R, L>>,
+    bearing: Vec<Lanes<R, L>>,
+    alignment: Vec<Lanes<R, L>>,
+    speed_difference: Vec<Lanes<R, L>>,
+}
+
+impl<R: Real, const L: usize> Engine<R, L> {
+    /// An engine for `settings` (agents, hidden units, motion limits) in `arena` at `fps`; every
+    /// lane starts with zero weights and all agents at the origin until [`Engine::load`].
+    pub(crate) fn new(settings: &SimSettings, arena: Arena, fps: f64) -> Self {
+        let n = settings.agents;
+        let k = settings.hidden;
+        let inputs = settings.inputs();
+        let zero = || [R::ZERO; L];
+        let lanes = |len: usize| vec![zero(); len];
+        let c = |v: f64| R::from_f64(v);
+        Engine {
+            agents: n,
+            hidden: k,
+            inputs,
+            constants: Constants {
+                width: c(arena.width),
+                height: c(arena.height),
+                inv_diagonal: c(1.0 / arena.diagonal()),
+                inv_half_min_side: c(1.0 / arena.half_min_side()),
+                inv_v_max: c(1.0 / settings.v_max),
+                inv_omega_max: c(1.0 / settings.omega_max),
+                inv_pi: c(1.0 / std::f64::consts::PI),
+                v_max: c(settings.v_max),
+                omega_max: c(settings.omega_max),
+                dv_max: c(settings.dv_max),
+                domega_max: c(settings.domega_max),
+                dt: c(1.0 / fps),
+            },
+            w1: lanes(k * inputs),
+            b1: lanes(k),
+            w2: lanes(2 * k),
+            b2: lanes(2),
+            x: lanes(n),
+            y: lanes(n),
+            heading: lanes(n),
+            speed: lanes(n),
+            angular_speed: lanes(n),
+            distance: lanes(n * n),
+            bearing: lanes(n * n),
+            input: lanes(n * inputs),
+            output: lanes(2 * n),
+            hidden_units: lanes(k),
+            neighbours: Neighbours {
+                distance: lanes(n.saturating_sub(1)),
+                index: lanes(n.saturating_sub(1)),
+                bearing: lanes(n.saturating_sub(1)),
+                alignment: lanes(n.saturating_sub(1)),
+                speed_difference: lanes(n.saturating_sub(1)),
+            },
+            network: sorting_network(n.saturating_sub(1)),
+        }
+    }
+
+    /// Puts `mlp` and `init` (already validated for this engine's settings) into `lane`.
+    pub(crate) fn load(&mut self, lane: usize, mlp: &Mlp<'_>, init: &InitialState) {
+        debug_assert_eq!((mlp.inputs(), mlp.hidden()), (self.inputs, self.hidden));
+        debug_assert_eq!(init.agents(), self.agents);
+        for k in 0..self.hidden {
+            for i in 0..self.inputs {
+                self.w1[k * self.inputs + i][lane] = R::from_f64(mlp.w1(k, i));
+            }
+            self.b1[k][lane] = R::from_f64(mlp.b1(k));
+            for o in 0..2 {
+                self.w2[o * self.hidden + k][lane] = R::from_f64(mlp.w2(o, k));
+            }
+        }
+        for o in 0..2 {
+            self.b2[o][lane] = R::from_f64(mlp.b2(o));
+        }
+        for i in 0..self.agents {
+            self.x[i][lane] = R::from_f64(init.x[i]);
+            self.y[i][lane] = R::from_f64(init.y[i]);
+            self.heading[i][lane] = R::from_f64(wrap_f64(init.heading[i]));
+            self.speed[i][lane] = R::from_f64(init.speed[i]);
+            self.angular_speed[i][lane] = R::from_f64(init.angular_speed[i]);
+        }
+    }
+
+    /// Writes the positions of `lane` into `xs` and `ys` (one value per agent).
+    #[inline(always)]
+    pub(crate) fn positions(&self, lane: usize, xs: &mut [f64], ys: &mut [f64]) {
+        for i in 0..self.agents {
+            xs[i] = self.x[i][lane].to_f64();
+            ys[i] = self.y[i][lane].to_f64();
+        }
+    }
+
+    /// The input vector of `agent` in `lane` from the last [`Engine::build_inputs`].
+    #[cfg(test)]
+    pub(crate) fn input_vector(&self, agent: usize, lane: usize) -> Vec<f64> {
+        let row = &self.input[agent * self.inputs..(agent + 1) * self.inputs];
+        row.iter().map(|v| v[lane].to_f64()).collect()
+    }
+
+    /// One synchronous step of every agent in every lane.
+    #[inline(always)]
+    pub(crate) fn step(&mut self) {
+        self.build_inputs();
+        self.run_controllers();
+        self.move_agents();
+    }
+
+    /// Phases 1 and 2: the input vector of every agent from the current state.
+    #[inline(always)]
+    pub(crate) fn build_inputs(&mut self) {
+        self.pair_geometry();
+        for i in 0..self.agents {
+            self.agent_inputs(i);
+        }
+    }
+
+    #[inline(always)]
+    fn pair_geometry(&mut self) {
+        let n = self.agents;
+        for i in 0..n {
+            for j in i + 1..n {
+                let (xi, yi, xj, yj) = (&self.x[i], &self.y[i], &self.x[j], &self.y[j]);
+                let (hi, hj) = (&self.heading[i], &self.heading[j]);
+                let mut distance = [R::ZERO; L];
+                let mut bearing_ij = [R::ZERO; L];
+                let mut bearing_ji = [R::ZERO; L];
+                for l in 0..L {
+                    let dx = xj[l] - xi[l];
+                    let dy = yj[l] - yi[l];
+                    distance[l] = (dx * dx + dy * dy).sqrt();
+                    let (forward, backward) = real::atan2_pair(dy, dx);
+                    bearing_ij[l] = real::wrap_difference(forward - hi[l]);
+                    bearing_ji[l] = real::wrap_difference(backward - hj[l]);
+                }
+                self.distance[i * n + j] = distance;
+                self.distance[j * n + i] = distance;
+                self.bearing[i * n + j] = bearing_ij;
+                self.bearing[j * n + i] = bearing_ji;
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn agent_inputs(&mut self, i: usize) {
+        let n = self.agents;
+        let c = self.constants;
+        let others = n - 1;
+        let nb = &mut self.neighbours;
+        for m in 0..others {
+            let j = if m < i { m } else { m + 1 };
+            let index = R::from_f64(j as f64);
+            let (hi, hj, vi, vj) =
+                (&self.heading[i], &self.heading[j], &self.speed[i], &self.speed[j]);
+            nb.distance[m] = self.distance[i * n + j];
+            nb.bearing[m] = self.bearing[i * n + j];
+            nb.index[m] = [index; L];
+            for l in 0..L {
+                nb.alignment[m][l] = real::wrap_difference(hj[l] - hi[l]);
+                nb.speed_difference[m][l] = vj[l] - vi[l];
+            }
+        }
+        for &(a, b) in &self.network {
+            nb.compare_exchange(a, b);
+        }
+
+        let base = i * self.inputs;
+        let input = &mut self.input[base..base + self.inputs];
+        let (x, y, heading) = (&self.x[i], &self.y[i], &self.heading[i]);
+        for l in 0..L {
+            input[0][l] = self.speed[i][l] * c.inv_v_max;
+            input[1][l] = self.angular_speed[i][l] * c.inv_omega_max;
+        }
+        for m in 0..others {
+            for l in 0..L {
+                input[2 + m][l] = nb.distance[m][l] * c.inv_diagonal;
+                input[2 + others + m][l] = nb.bearing[m][l] * c.inv_pi;
+                input[2 + 2 * others + m][l] = nb.alignment[m][l] * c.inv_pi;
+                input[2 + 3 * others + m][l] = nb.speed_difference[m][l] * c.inv_v_max;
+            }
+        }
+        let wall = 2 + 4 * others;
+        for l in 0..L {
+            // Nearest wall; on a tie the first of left, right, bottom, top wins (strict <).
+            let (mut nearest, mut alpha) = (x[l], R::PI);
+            let right = c.width - x[l];
+            if right < nearest {
+                (nearest, alpha) = (right, R::ZERO);
+            }
+            let bottom = y[l];
+            if bottom < nearest {
+                (nearest, alpha) = (bottom, -R::HALF_PI);
+            }
+            let top = c.height - y[l];
+            if top < nearest {
+                (nearest, alpha) = (top, R::HALF_PI);
+            }
+            input[wall][l] = nearest * c.inv_half_min_side;
+            input[wall + 1][l] = real::wrap_difference(alpha - heading[l]) * c.inv_pi;
+        }
+    }
+
+    /// Phase 3: `y = tanh(W2 tanh(W1 x + b1) + b2)` for every agent, summing in index order.
+    #[inline(always)]
+    fn run_controllers(&mut self) {
+        let (inputs, hidden) = (self.inputs, self.hidden);
+        for a in 0..self.agents {
+            let x = &self.input[a * inputs..(a + 1) * inputs];
+            for k in 0..hidden {
+                let weights = &self.w1[k * inputs..(k + 1) * inputs];
+                let mut sum = self.b1[k];
+                for (w, xi) in weights.iter().zip(x) {
+                    for l in 0..L {
+                        sum[l] = sum[l] + w[l] * xi[l];
+                    }
+                }
+                for v in sum.iter_mut() {
+                    *v = v.tanh();
+                }
+                self.hidden_units[k] = sum;
+            }
+            for o in 0..2 {
+                let weights = &self.w2[o * hidden..(o + 1) * hidden];
+                let mut sum = self.b2[o];
+                for (w, h) in weights.iter().zip(&self.hidden_units) {
+                    for l in 0..L {
+                        sum[l] = sum[l] + w[l] * h[l];
+                    }
+                }
+                for v in sum.iter_mut() {
+                    *v = v.tanh();
+                }
+                self.output[2 * a + o] = sum;
+            }
+        }
+    }
+
+    /// Phase 4: speeds, heading and position of every agent, with the clamps of MODEL.md.
+    #[inline(always)]
+    fn move_agents(&mut self) {
+        let c = self.constants;
+        for i in 0..self.agents {
+            let (y1, y2) = (&self.output[2 * i], &self.output[2 * i + 1]);
+            let speed = &mut self.speed[i];
+            let angular_speed = &mut self.angular_speed[i];
+            let heading = &mut self.heading[i];
+            let (x, y) = (&mut self.x[i], &mut self.y[i]);
+            for l in 0..L {
+                let v = real::clamp(speed[l] + y1[l] * c.dv_max, R::ZERO, c.v_max);
+                let omega =
+                    real::clamp(angular_speed[l] + y2[l] * c.domega_max, -c.omega_max, c.omega_max);
+                let theta = real::wrap(heading[l] + omega * c.dt);
+                let (sin, cos) = real::sin_cos(theta);
+                let travel = v * c.dt;
+                x[l] = real::clamp(x[l] + travel * cos, R::ZERO, c.width);
+                y[l] = real::clamp(y[l] + travel * sin, R::ZERO, c.height);
+                speed[l] = v;
+                angular_speed[l] = omega;
+                heading[l] = theta;
+            }
+        }
+    }
+}
+
+impl<R: Real, const L: usize> Neighbours<R, L> {
+    /// Puts the smaller of neighbours `a < b` by (distance, index) at `a`, in every lane.
+    #[inline(always)]
+    fn compare_exchange(&mut self, a: usize, b: usize) {
+        let (da, db) = (self.distance[a], self.distance[b]);
+        let (ia, ib) = (self.index[a], self.index[b]);
+        let mut swap = [false; L];
+        for l in 0..L {
+            swap[l] = (db[l] < da[l]) | ((db[l] == da[l]) & (ib[l] < ia[l]));
+        }
+        for values in [
+            &mut self.distance,
+            &mut self.index,
+            &mut self.bearing,
+            &mut self.alignment,
+            &mut self.speed_difference,
+        ] {
+            let (va, vb) = (values[a], values[b]);
+            for l in 0..L {
+                values[a][l] = if swap[l] { vb[l] } else { va[l] };
+                values[b][l] = if swap[l] { va[l] } else { vb[l] };
+            }
+        }
+    }
+}
+
+/// Compare-exchange pairs `(a, b)`, `a < b`, that sort `n` values: the optimal 5-comparator
+/// network for the paper's 4 neighbours, odd-even transposition sort (n rounds) otherwise.
+pub(crate) fn sorting_network(n: usize) -> Vec<(usize, usize)> {
+    match n {
+        0 | 1 => Vec::new(),
+        4 => vec![(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)],
+        _ => (0..n).flat_map(|round| (round % 2..n - 1).step_by(2).map(|a| (a, a + 1))).collect(),
+    }
+}
+
+/// `wrap` for an arbitrary finite f64 angle (a given initial heading).
+fn wrap_f64(a: f64) -> f64 {
+    let r = a.rem_euclid(std::f64::consts::TAU);
+    if r > std::f64::consts::PI {
+        r - std::f64::consts::TAU
+    } else {
+        r
+    }
+}
+
+/// Records frame 0, then makes `frames - 1` steps recording after each: MODEL.md's T frames.
+#[inline(always)]
+fn run_frames<R: Real, const L: usize>(
+    engine: &mut Engine<R, L>,
+    frames: usize,
+    record: &mut impl FnMut(&Engine<R, L>),
+) {
+    if frames == 0 {
+        return;
+    }
+    record(engine);
+    for _ in 1..frames {
+        engine.step();
+        record(engine);
+    }
+}
+
+/// [`run_frames`] compiled for AVX2 (8 f32 or 4 f64 per instruction).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_frames_avx2<R: Real, const L: usize>(
+    engine: &mut Engine<R, L>,
+    frames: usize,
+    record: &mut impl FnMut(&Engine<R, L>),
+) {
+    run_frames(engine, frames, record)
+}
+
+/// Runs `frames` frames of every lane, calling `record` on frame 0 and after every step, with
+/// the widest instruction set this CPU offers. The instruction set changes speed only: the code
+/// uses no fused multiply-add, so every path gives bit-identical results.
+pub(crate) fn simulate_frames<R: Real, const L: usize>(
+    engine: &mut Engine<R, L>,
+    frames: usize,
+    mut record: impl FnMut(&Engine<R, L>),
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        unsafe { run_frames_avx2(engine, frames, &mut record) };
+        return;
+    }
+    run_frames(engine, frames, &mut record)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::tests::paper_settings;
+    use std::f64::consts::{PI, SQRT_2};
+
+    const SQUARE: Arena = Arena { width: 1.0, height: 1.0 };
+
+    fn settings(agents: usize) -> SimSettings {
+        SimSettings { agents, ..paper_settings() }
+    }
+
+    fn state(x: &[f64], y: &[f64], heading: &[f64], speed: &[f64]) -> InitialState {
+        InitialState {
+            x: x.to_vec(),
+            y: y.to_vec(),
+            heading: heading.to_vec(),
+            speed: speed.to_vec(),
+            angular_speed: vec![0.0; x.len()],
+        }
+    }
+
+    fn engine_with(
+        settings: &SimSettings,
+        genome: &[f64],
+        init: &InitialState,
+        arena: Arena,
+    ) -> Engine<f64, 1> {
+        let mut engine = Engine::<f64, 1>::new(settings, arena, 15.0);
+        let mlp = Mlp::new(genome, settings.inputs(), settings.hidden).unwrap();
+        engine.load(0, &mlp, init);
+        engine
+    }
+
+    fn assert_close(actual: &[f64], expected: &[f64]) {
+        assert_eq!(actual.len(), expected.len());
+        for (k, (a, e)) in actual.iter().zip(expected).enumerate() {
+            assert!((a - e).abs() < 1e-12, "input {k}: {a} != {e}\n{actual:?}");
+        }
+    }
+
+    #[test]
+    fn input_vector_of_a_hand_placed_group() {
+        // Agent 0 at (0.2, 0.3) heading pi/2 at 0.2 m/s; agent 1 at (0.5, 0.7) heading 0, 0.1
+        // m/s; agent 2 at (0.2, 0.6) heading pi, still. From agent 0: agent 2 is 0.3 away
+        // (straight ahead), agent 1 is 0.5 away (atan2(0.4, 0.3) = 0.9273 to the right of pi/2).
+        let settings = settings(3);
+        let init =
+            state(&[0.2, 0.5, 0.2], &[0.3, 0.7, 0.6], &[PI / 2.0, 0.0, PI], &[0.2, 0.1, 0.0]);
+        let mut init = init;
+        init.angular_speed = vec![-3.0, 0.0, 1.5];
+        let genome = vec![0.0; settings.genome_len()];
+        let mut engine = engine_with(&settings, &genome, &init, SQUARE);
+        engine.build_inputs();
+        let diagonal = 2.0_f64.sqrt();
+        let to_1 = 0.4_f64.atan2(0.3);
+        assert_close(
+            &engine.input_vector(0, 0),
+            &[
+                0.2 / 0.4,
+                -3.0 / 6.0,
+                0.3 / diagonal, // agent 2 first (nearer)
+                0.5 / diagonal,
+                0.0,                    // bearing of agent 2: straight ahead
+                (to_1 - PI / 2.0) / PI, // bearing of agent 1
+                (PI / 2.0) / PI,        // alignment of agent 2: pi - pi/2
+                (-PI / 2.0) / PI,       // alignment of agent 1: 0 - pi/2
+                (0.0 - 0.2) / 0.4,      // speed differences
+                (0.1 - 0.2) / 0.4,
+                0.2 / 0.5,            // left wall at 0.2
+                (PI - PI / 2.0) / PI, // the left wall is at pi/2 to the left
+            ],
+        );
+        // Agent 2 at (0.2, 0.6) heading pi: agent 0 is 0.3 below, agent 1 is sqrt(0.1) away.
+        let to_0 = -PI / 2.0 - PI; // wraps to pi/2
+        let to_1 = 0.1_f64.atan2(0.3) - PI; // in (-pi, pi] already
+        assert_close(
+            &engine.input_vector(2, 0),
+            &[
+                0.0,
+                1.5 / 6.0,
+                0.3 / diagonal,
+                0.1_f64.sqrt() / diagonal,
+                (to_0 + 2.0 * PI) / PI,
+                to_1 / PI,
+                (PI / 2.0 - PI) / PI,
+                (0.0 - PI + 2.0 * PI) / PI, // wrap(0 - pi) = pi
+                0.2 / 0.4,
+                0.1 / 0.4,
+                0.2 / 0.5,
+                0.0, // heading straight at the left wall
+            ],
+        );
+    }
+
+    #[test]
+    fn neighbours_at_equal_distance_keep_index_order() {
+        // From agent 0 at the centre: agent 1 is 0.375 away (north), agents 2, 3 and 4 all 0.25
+        // (south, east, west; exact in binary). The order must be 2, 3, 4, 1; the network would
+        // give 2, 4, 3, 1 without the index tie-break.
+        let settings = settings(5);
+        let init = state(
+            &[0.5, 0.5, 0.5, 0.75, 0.25],
+            &[0.5, 0.875, 0.25, 0.5, 0.5],
+            &[0.0; 5],
+            &[0.0, 0.01, 0.02, 0.03, 0.04],
+        );
+        let genome = vec![0.0; settings.genome_len()];
+        let mut engine = engine_with(&settings, &genome, &init, SQUARE);
+        engine.build_inputs();
+        let input = engine.input_vector(0, 0);
+        assert_close(&input[2..6], &[0.25 / SQRT_2, 0.25 / SQRT_2, 0.25 / SQRT_2, 0.375 / SQRT_2]);
+        assert_close(&input[6..10], &[-0.5, 0.0, 1.0, 0.5]);
+        assert_close(&input[14..18], &[0.02 / 0.4, 0.03 / 0.4, 0.04 / 0.4, 0.01 / 0.4]);
+    }
+
+    #[test]
+    fn nearest_wall_ties_go_left_right_bottom_top() {
+        let settings = settings(1);
+        let genome = vec![0.0; settings.genome_len()];
+        let wide = Arena { width: 2.0, height: 1.0 };
+        // (arena, position, expected alpha); every tie below is exact in binary.
+        let cases = [
+            (SQUARE, (0.5, 0.5), PI),          // all four tie: left
+            (SQUARE, (0.875, 0.125), 0.0),     // right ties bottom: right
+            (SQUARE, (0.875, 0.875), 0.0),     // right ties top: right
+            (SQUARE, (0.125, 0.875), PI),      // left ties top: left
+            (SQUARE, (0.125, 0.125), PI),      // left ties bottom: left
+            (wide, (1.0, 0.5), -PI / 2.0),     // bottom ties top: bottom
+            (SQUARE, (0.5, 0.875), PI / 2.0),  // top alone
+            (SQUARE, (0.5, 0.125), -PI / 2.0), // bottom alone
+        ];
+        for (arena, (x, y), alpha) in cases {
+            let init = state(&[x], &[y], &[0.0], &[0.0]);
+            let mut engine = engine_with(&settings, &genome, &init, arena);
+            engine.build_inputs();
+            let input = engine.input_vector(0, 0);
+            let nearest = x.min(arena.width - x).min(y).min(arena.height - y);
+            assert_eq!(input[2], nearest / arena.half_min_side());
+            assert_eq!(input[3], alpha / PI, "at ({x}, {y})");
+        }
+    }
+
+    /// Genome of one agent whose outputs are saturated at `tanh(b2)`: all weights zero.
+    fn bias_only_genome(settings: &SimSettings, b2: [f64; 2]) -> Vec<f64> {
+        let mut genome = vec![0.0; settings.genome_len()];
+        let len = genome.len();
+        genome[len - 2] = b2[0];
+        genome[len - 1] = b2[1];
+        genome
+    }
+
+    #[test]
+    fn speeds_are_clamped_to_their_limits() {
+        let settings = settings(1);
+        let init = state(&[0.5], &[0.5], &[0.0], &[0.39]);
+        let mut engine =
+            engine_with(&settings, &bias_only_genome(&settings, [50.0, -50.0]), &init, SQUARE);
+        engine.step();
+        assert_eq!(engine.speed[0][0], 0.4); // 0.39 + 0.04 clamped to v_max
+        assert_eq!(engine.angular_speed[0][0], -1.5);
+        for _ in 0..4 {
+            engine.step();
+        }
+        assert_eq!(engine.angular_speed[0][0], -6.0); // -1.5 per step, clamped at -omega_max
+        let mut engine =
+            engine_with(&settings, &bias_only_genome(&settings, [-50.0, 0.0]), &init, SQUARE);
+        engine.step();
+        assert_eq!(engine.speed[0][0], 0.39 - 0.04);
+        for _ in 0..10 {
+            engine.step();
+        }
+        assert_eq!(engine.speed[0][0], 0.0);
+    }
+
+    #[test]
+    fn positions_are_clamped_into_the_arena() {
+        // Full speed straight at the right wall from 1 cm away: one step travels 0.4/15 m.
+        let settings = settings(1);
+        let init = state(&[0.99], &[0.5], &[0.0], &[0.4]);
+        let mut engine =
+            engine_with(&settings, &bias_only_genome(&settings, [1.0, 0.0]), &init, SQUARE);
+        engine.step();
+        assert_eq!(engine.x[0][0], 1.0);
+        assert_eq!(engine.y[0][0], 0.5);
+    }
+
+    #[test]
+    fn motion_follows_the_update_rule() {
+        // y = (tanh 0.5, tanh -0.3): v' = 0.1 + 0.04 y1, omega' = 5 + 1.5 y2 and
+        // theta' = wrap(3 + omega' / 15), which crosses pi.
+        let settings = settings(1);
+        let mut init = state(&[0.4], &[0.6], &[3.0], &[0.1]);
+        init.angular_speed = vec![5.0];
+        let mut engine =
+            engine_with(&settings, &bias_only_genome(&settings, [0.5, -0.3]), &init, SQUARE);
+        engine.step();
+        let v = 0.1 + 0.5_f64.tanh() * 0.04;
+        let omega = 5.0 + (-0.3_f64).tanh() * 1.5;
+        let theta = 3.0 + omega * (1.0 / 15.0) - 2.0 * PI;
+        assert!((engine.speed[0][0] - v).abs() < 1e-15);
+        assert!((engine.angular_speed[0][0] - omega).abs() < 1e-15);
+        assert!((engine.heading[0][0] - theta).abs() < 1e-15);
+        assert!((engine.x[0][0] - (0.4 + v / 15.0 * theta.cos())).abs() < 1e-15);
+        assert!((engine.y[0][0] - (0.6 + v / 15.0 * theta.sin())).abs() < 1e-15);
+    }
+
+    #[test]
+    fn sorting_networks_sort_with_ties_by_index() {
+        // Every key assignment over {0, 1, 2} for n = 1..=6; the result must equal a stable sort.
+        for n in 1..=6 {
+            let network = sorting_network(n);
+            for code in 0..3_usize.pow(n as u32) {
+                let keys: Vec<usize> = (0..n).map(|k| code / 3_usize.pow(k as u32) % 3).collect();
+                let mut items: Vec<(usize, usize)> = keys.iter().copied().zip(0..n).collect();
+                for &(a, b) in &network {
+                    if items[b] < items[a] {
+                        items.swap(a, b);
+                    }
+                }
+                let mut expected: Vec<(usize, usize)> = keys.iter().copied().zip(0..n).collect();
+                expected.sort();
+                assert_eq!(items, expected, "n = {n}, keys {keys:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn lanes_do_not_interact() {
+        // The same simulation in lane 3 of a 4-lane engine and alone in a 1-lane engine.
+        let settings = paper_settings();
+        let genome: Vec<f64> =
+            (0..settings.genome_len()).map(|k| ((k * 37 % 101) as f64 / 50.0) - 1.0).collect();
+        let other: Vec<f64> = genome.iter().map(|w| -w * 0.7).collect();
+        let init = InitialState::random(&settings, SQUARE, 3);
+        let other_init = InitialState::random(&settings, SQUARE, 4);
+        let mut alone = Engine::<f32, 1>::new(&settings, SQUARE, 15.0);
+        let mut block = Engine::<f32, 4>::new(&settings, SQUARE, 15.0);
+        let mlp = Mlp::new(&genome, 20, 10).unwrap();
+        let other_mlp = Mlp::new(&other, 20, 10).unwrap();
+        alone.load(0, &mlp, &init);
+        for lane in 0..3 {
+            block.load(lane, &other_mlp, &other_init);
+        }
+        block.load(3, &mlp, &init);
+        let mut expected = Vec::new();
+        simulate_frames(&mut alone, 200, |e| expected.push(e.x[4][0]));
+        let mut actual = Vec::new();
+        simulate_frames(&mut block, 200, |e| actual.push(e.x[4][3]));
+        assert_eq!(actual, expected);
+        assert_eq!(expected.len(), 200);
+    }
+}
