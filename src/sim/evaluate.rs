@@ -11,7 +11,9 @@ use rayon::prelude::*;
 
 use crate::data::trial::{Arena, Trial};
 use crate::error::Result;
-use crate::metrics::{score, HistogramAccumulator, HistogramSet, MetricsSettings, Reference, Scores};
+use crate::metrics::{
+    score, HistogramAccumulator, HistogramSet, MetricsSettings, Reference, Scores,
+};
 use crate::sim::engine::{simulate_frames, Engine};
 use crate::sim::mlp::Mlp;
 use crate::sim::real::Real;
@@ -149,11 +151,7 @@ impl Evaluator {
     ///
     /// # Panics
     /// As [`Evaluator::evaluate_batch`].
-    pub fn histograms_batch(
-        &self,
-        genomes: &[&[f64]],
-        seeds: &[u64],
-    ) -> Vec<Option<HistogramSet>> {
+    pub fn histograms_batch(&self, genomes: &[&[f64]], seeds: &[u64]) -> Vec<Option<HistogramSet>> {
         assert_eq!(genomes.len(), seeds.len(), "evaluate_batch needs one seed per genome");
         let expected = self.settings.genome_len();
         if let Some(bad) = genomes.iter().position(|g| g.len() != expected) {
@@ -311,7 +309,8 @@ pub(crate) mod tests {
                 15.0,
             )
             .unwrap();
-            let expected = score(&histograms(&trial, &paper_metrics()).unwrap(), &evaluator.reference);
+            let expected =
+                score(&histograms(&trial, &paper_metrics()).unwrap(), &evaluator.reference);
             let evaluation = evaluator.evaluate(&genome, 77);
             assert_eq!(evaluation.scores, expected, "{precision:?}");
             assert_eq!(evaluation.features, expected.features());

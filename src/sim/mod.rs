@@ -9,15 +9,15 @@
 //!   of genomes in parallel, without storing trajectories);
 //! - [`bench`]: the throughput measurement behind `shoal bench`.
 
-//TMP pub mod bench;
+pub mod bench;
 mod engine;
-//TMP pub mod evaluate;
+pub mod evaluate;
 pub mod mlp;
 mod real;
 pub mod state;
 
-//TMP pub use bench::{bench, BenchReport};
-//TMP pub use evaluate::{simulate, Evaluation, Evaluator};
+pub use bench::{bench, BenchReport};
+pub use evaluate::{simulate, Evaluation, Evaluator};
 pub use mlp::Mlp;
 pub use state::InitialState;
 

@@ -170,8 +170,8 @@ fn quadrant<R: Real>(angle: R, x_negative: bool, y_negative: bool) -> R {
     }
 }
 
-/// `atan2(y, x)` with the conventions of [`atan2_pair`].
-#[inline(always)]
+/// `atan2(y, x)` with the conventions of [`atan2_pair`] (the engine only needs pairs).
+#[cfg(test)]
 pub fn atan2<R: Real>(y: R, x: R) -> R {
     atan2_pair(y, x).0
 }
