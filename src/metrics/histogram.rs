@@ -1,0 +1,382 @@
+//! Fixed-bin histograms (MODEL.md section 3): the one histogram type of shoal, 1-D for the
+//! per-frame quantities and 2-D for the presence grid `E`.
+
+use serde::{Deserialize, Serialize};
+
+use super::BinSpec;
+
+impl BinSpec {
+    /// The `bins + 1` bin edges, `edge_k = (lo * (bins - k) + hi * k) / bins`.
+    ///
+    /// This form gives `lo` and `hi` exactly at the ends and an exact 0 in the middle of a
+    /// symmetric range such as the angular speed's `[-2 pi, 2 pi]`, so a stationary agent's
+    /// `omega = 0` lands on a known edge (and thus in the upper bin).
+    pub fn edges(&self) -> Vec<f64> {
+        let bins = self.bins.max(1);
+        let n = bins as f64;
+        (0..=bins)
+            .map(|k| {
+                if k == bins {
+                    self.hi
+                } else {
+                    (self.lo * (n - k as f64) + self.hi * k as f64) / n
+                }
+            })
+            .collect()
+    }
+
+    /// The bin of `value`: `k` with `edges[k] <= value < edges[k + 1]`; a value below `lo` goes
+    /// to the first bin, a value at or above `hi` to the last one. A NaN goes to the first bin
+    /// (callers refuse NaN before binning).
+    ///
+    /// This is the plain definition, for tests and one-off use; the hot loop uses `BinCounter`,
+    /// which gives the same bin.
+    pub fn bin_of(&self, value: f64) -> usize {
+        let edges = self.edges();
+        let inner = &edges[1..edges.len() - 1];
+        inner.iter().take_while(|&&e| value >= e).count()
+    }
+}
+
+/// One bin of a [`BinCounter`]: its inner bounds and its count, side by side so that finding
+/// the bin and counting in it touch one cache line and check one index.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Slot {
+    /// Lower edge, NaN for the first bin (which holds everything below).
+    lower: f64,
+    /// Upper edge, NaN for the last bin (which holds everything above).
+    upper: f64,
+    /// Samples counted.
+    count: u64,
+}
+
+/// Slots for `edges`, the outermost two edges replaced by NaN so that the bin search stops at
+/// the first and last bins without a separate test.
+pub(crate) fn slots(edges: &[f64]) -> Box<[Slot]> {
+    let bins = edges.len().saturating_sub(1).max(1);
+    let edge = |k: usize| if k == 0 || k >= bins { f64::NAN } else { edges[k] };
+    (0..bins).map(|k| Slot { lower: edge(k), upper: edge(k + 1), count: 0 }).collect()
+}
+
+/// The counts of `slots`.
+pub(crate) fn slot_counts(slots: &[Slot]) -> Vec<u64> {
+    slots.iter().map(|s| s.count).collect()
+}
+
+/// Sets every count of `slots` to 0.
+pub(crate) fn clear_slots(slots: &mut [Slot]) {
+    slots.iter_mut().for_each(|s| s.count = 0);
+}
+
+/// Moves a first guess `k` of the bin of `value` to the slot whose bounds hold it:
+/// `lower <= value < upper` (a NaN bound always holds).
+///
+/// The guess comes from a product that can be an ulp off near an edge: the check is one load
+/// and two compares, and the rare correction is out of line.
+#[inline(always)]
+pub(crate) fn correct_bin(slots: &[Slot], k: usize, value: f64) -> usize {
+    let slot = &slots[k];
+    if value >= slot.upper || value < slot.lower {
+        walk_to_bin(slots, k, value)
+    } else {
+        k
+    }
+}
+
+/// The correction of [`correct_bin`], as loops so that no bins, however narrow, give a wrong
+/// bin.
+#[cold]
+#[inline(never)]
+fn walk_to_bin(slots: &[Slot], mut k: usize, value: f64) -> usize {
+    while value >= slots[k].upper {
+        k += 1;
+    }
+    while value < slots[k].lower {
+        k -= 1;
+    }
+    k
+}
+
+/// Adds one sample to bin `k` of `slots`, found from the guess `k` as by [`correct_bin`].
+#[inline(always)]
+pub(crate) fn count_in(slots: &mut [Slot], k: usize, value: f64) {
+    let slot = &mut slots[k];
+    if value >= slot.upper || value < slot.lower {
+        let k = walk_to_bin(slots, k, value);
+        slots[k].count += 1;
+    } else {
+        slot.count += 1;
+    }
+}
+
+/// `1.5 * 2^52`: adding it to a float in `[0, 2^51)` leaves the nearest integer in the low
+/// bits of the sum, a float-to-int conversion without the saturation checks of `as`.
+const ROUNDING_MAGIC: f64 = 6_755_399_441_055_744.0;
+
+/// The nearest integer to `v` clamped into `[0, max]` (`max < 2^31`); NaN gives 0.
+#[inline(always)]
+pub(crate) fn round_clamped(v: f64, max: f64) -> usize {
+    // Comparisons, not f64::max/min, so that each clamp is one instruction.
+    let v = if v > 0.0 { v } else { 0.0 };
+    let v = if v < max { v } else { max };
+    (v + ROUNDING_MAGIC).to_bits() as u32 as usize
+}
+
+/// A [`BinSpec`] prepared for the hot loop, with its counts: the bin of a value is guessed by a
+/// multiply-add, a clamp and a rounding, then checked against the exact edges, so that it agrees
+/// with [`BinSpec::bin_of`] bit for bit.
+#[derive(Debug, Clone)]
+pub(crate) struct BinCounter {
+    /// `bins / (hi - lo)`.
+    scale: f64,
+    /// `-lo * scale - 0.5`: rounding `value * scale + offset` to nearest gives about
+    /// `floor((value - lo) * scale)`.
+    offset: f64,
+    /// Index of the last bin, as a float for the clamp.
+    last: f64,
+    slots: Box<[Slot]>,
+}
+
+impl BinCounter {
+    /// Empty counts over the bins of `spec` (a `bins` of 0, which validated settings never
+    /// hold, is taken as 1 so that the hot loop cannot index out of bounds).
+    pub(crate) fn new(spec: &BinSpec) -> Self {
+        debug_assert!(spec.bins >= 1 && spec.hi > spec.lo, "invalid bins {spec:?}");
+        debug_assert!(spec.bins < 1 << 31, "too many bins {spec:?}");
+        let bins = spec.bins.max(1);
+        let scale = bins as f64 / (spec.hi - spec.lo);
+        BinCounter {
+            scale,
+            offset: -spec.lo * scale - 0.5,
+            last: (bins - 1) as f64,
+            slots: slots(&spec.edges()),
+        }
+    }
+
+    /// Number of bins.
+    pub(crate) fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    #[inline(always)]
+    fn guess(&self, value: f64) -> usize {
+        round_clamped(value * self.scale + self.offset, self.last)
+    }
+
+    /// The bin of `value`, as [`BinSpec::bin_of`] (counting nothing).
+    #[inline(always)]
+    pub(crate) fn bin_of(&self, value: f64) -> usize {
+        correct_bin(&self.slots, self.guess(value), value)
+    }
+
+    /// Counts `value` in its bin.
+    #[inline(always)]
+    pub(crate) fn add(&mut self, value: f64) {
+        let k = self.guess(value);
+        count_in(&mut self.slots, k, value);
+    }
+
+    /// The counts.
+    pub(crate) fn counts(&self) -> Vec<u64> {
+        slot_counts(&self.slots)
+    }
+
+    /// Sets every count to 0.
+    pub(crate) fn clear(&mut self) {
+        clear_slots(&mut self.slots);
+    }
+}
+
+/// The bin edges of a histogram: one list for 1-D, one per axis for the 2-D presence grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Edges {
+    /// Edges of a 1-D histogram (`bins + 1` values).
+    OneD(Vec<f64>),
+    /// Edges of a 2-D histogram along x (columns) and y (rows).
+    TwoD {
+        /// Edges along x.
+        x: Vec<f64>,
+        /// Edges along y.
+        y: Vec<f64>,
+    },
+}
+
+/// Counts of one quantity in fixed bins. A 2-D histogram (the presence grid) is row-major:
+/// `counts[iy * x_bins + ix]`, y rows then x columns.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Histogram {
+    x: BinSpec,
+    y: Option<BinSpec>,
+    counts: Vec<u64>,
+}
+
+impl Histogram {
+    /// An empty 1-D histogram over `bins`.
+    pub fn new(bins: BinSpec) -> Self {
+        Histogram { x: bins, y: None, counts: vec![0; bins.bins] }
+    }
+
+    /// An empty 2-D histogram over `x` columns and `y` rows.
+    pub fn new_2d(x: BinSpec, y: BinSpec) -> Self {
+        Histogram { x, y: Some(y), counts: vec![0; x.bins * y.bins] }
+    }
+
+    /// A histogram with the given counts; `None` when their number does not match the bins.
+    pub fn with_counts(x: BinSpec, y: Option<BinSpec>, counts: Vec<u64>) -> Option<Self> {
+        let expected = x.bins * y.map_or(1, |y| y.bins);
+        (counts.len() == expected).then_some(Histogram { x, y, counts })
+    }
+
+    /// A histogram from parts known to agree (`counts.len()` is the number of bins).
+    pub(crate) fn from_parts(x: BinSpec, y: Option<BinSpec>, counts: Vec<u64>) -> Self {
+        debug_assert_eq!(counts.len(), x.bins * y.map_or(1, |y| y.bins));
+        Histogram { x, y, counts }
+    }
+
+    /// Bins along x (the only axis of a 1-D histogram).
+    pub fn x_bins(&self) -> &BinSpec {
+        &self.x
+    }
+
+    /// Bins along y, for a 2-D histogram.
+    pub fn y_bins(&self) -> Option<&BinSpec> {
+        self.y.as_ref()
+    }
+
+    /// The counts, row-major for 2-D.
+    pub fn counts(&self) -> &[u64] {
+        &self.counts
+    }
+
+    /// The bin edges.
+    pub fn edges(&self) -> Edges {
+        match &self.y {
+            None => Edges::OneD(self.x.edges()),
+            Some(y) => Edges::TwoD { x: self.x.edges(), y: y.edges() },
+        }
+    }
+
+    /// Total number of samples.
+    pub fn total(&self) -> u64 {
+        self.counts.iter().sum()
+    }
+
+    /// Whether the histogram holds no sample.
+    pub fn is_empty(&self) -> bool {
+        self.total() == 0
+    }
+
+    /// Counts divided by the total; `None` for an empty histogram, which has no frequencies.
+    pub fn frequencies(&self) -> Option<Vec<f64>> {
+        let total = self.total();
+        if total == 0 {
+            return None;
+        }
+        let total = total as f64;
+        Some(self.counts.iter().map(|&c| c as f64 / total).collect())
+    }
+
+    /// Adds one sample to the bin of `value` (1-D histograms).
+    pub fn add(&mut self, value: f64) {
+        debug_assert!(self.y.is_none());
+        let k = self.x.bin_of(value);
+        self.counts[k] += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(bins: usize, lo: f64, hi: f64) -> BinSpec {
+        BinSpec { bins, lo, hi }
+    }
+
+    #[test]
+    fn edges_hit_both_ends_and_zero_of_a_symmetric_range() {
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let edges = spec(40, -two_pi, two_pi).edges();
+        assert_eq!(edges.len(), 41);
+        assert_eq!(edges[0], -two_pi);
+        assert_eq!(edges[20], 0.0);
+        assert_eq!(edges[40], two_pi);
+        assert_eq!(spec(4, 0.0, 1.0).edges(), vec![0.0, 0.25, 0.5, 0.75, 1.0]);
+    }
+
+    #[test]
+    fn value_on_an_inner_edge_goes_to_the_upper_bin() {
+        let s = spec(10, 0.0, 1.0);
+        let b = BinCounter::new(&s);
+        for k in 1..10 {
+            let edge = s.edges()[k];
+            assert_eq!(s.bin_of(edge), k);
+            assert_eq!(b.bin_of(edge), k, "edge {edge}");
+        }
+        assert_eq!(b.bin_of(0.3), 3);
+        assert_eq!(b.bin_of(0.29999999999999993), 2);
+    }
+
+    #[test]
+    fn value_equal_to_hi_goes_to_the_last_bin() {
+        let s = spec(30, 0.0, 0.3);
+        assert_eq!(s.bin_of(0.3), 29);
+        assert_eq!(BinCounter::new(&s).bin_of(0.3), 29);
+    }
+
+    #[test]
+    fn out_of_range_values_go_to_the_edge_bins() {
+        let s = spec(5, -1.0, 1.0);
+        let b = BinCounter::new(&s);
+        for v in [-1e300, -1.5, -1.0000001, f64::NEG_INFINITY] {
+            assert_eq!(b.bin_of(v), 0);
+            assert_eq!(s.bin_of(v), 0);
+        }
+        for v in [1.0, 1.5, 1e300, f64::INFINITY] {
+            assert_eq!(b.bin_of(v), 4);
+            assert_eq!(s.bin_of(v), 4);
+        }
+    }
+
+    #[test]
+    fn frequencies_divide_by_the_total_and_are_none_when_empty() {
+        let mut h = Histogram::new(spec(4, 0.0, 1.0));
+        assert_eq!(h.frequencies(), None);
+        for v in [0.1, 0.1, 0.6, 0.9] {
+            h.add(v);
+        }
+        assert_eq!(h.counts(), &[2, 0, 1, 1]);
+        assert_eq!(h.total(), 4);
+        assert_eq!(h.frequencies(), Some(vec![0.5, 0.0, 0.25, 0.25]));
+    }
+
+    #[test]
+    fn two_d_histogram_reports_edges_per_axis() {
+        let h = Histogram::new_2d(spec(2, 0.0, 1.0), spec(3, 0.0, 3.0));
+        assert_eq!(h.counts().len(), 6);
+        assert_eq!(h.edges(), Edges::TwoD { x: vec![0.0, 0.5, 1.0], y: vec![0.0, 1.0, 2.0, 3.0] });
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(200))]
+        #[test]
+        fn binner_agrees_with_the_plain_definition(
+            bins in 1usize..50, lo in -10.0f64..10.0, width in 1e-3f64..10.0, t in -0.2f64..1.2
+        ) {
+            let s = spec(bins, lo, lo + width);
+            let v = lo + t * width;
+            proptest::prop_assert_eq!(BinCounter::new(&s).bin_of(v), s.bin_of(v));
+            let mut counter = BinCounter::new(&s);
+            counter.add(v);
+            let mut expected = vec![0; bins];
+            expected[s.bin_of(v)] = 1;
+            proptest::prop_assert_eq!(counter.counts(), expected);
+            counter.clear();
+            proptest::prop_assert_eq!(counter.counts(), vec![0; bins]);
+            // Edges themselves too, where rounding is most likely to bite.
+            let k = ((t.clamp(0.0, 1.0)) * bins as f64) as usize;
+            let e = s.edges()[k.min(bins)];
+            proptest::prop_assert_eq!(BinCounter::new(&s).bin_of(e), s.bin_of(e));
+        }
+    }
+}
