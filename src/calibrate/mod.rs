@@ -1,3 +1,113 @@
 //! Calibration (MODEL.md section 7): archives, emitters (CVT-MAP-Elites, CMA-ES with IPOP
 //! restarts, NSGA-III, random search) and the one executor that owns budgets, batched
 //! evaluation, history, progress and checkpoints.
+//!
+//! The optimisers know nothing of the simulator: they optimise any [`Problem`] (a closure through
+//! [`FnProblem`]), maximising its objective. The roles follow pyribs and argmin:
+//!
+//! - [`CvtArchive`]: storage, the insertion rule and statistics (coverage, QD score, best);
+//! - an [`Emitter`]: `ask` proposes a batch of genomes, `tell` receives their evaluations;
+//! - the [`Executor`]: the loop, the budget (the last batch is cut to fit it exactly), the
+//!   evaluation index, the history, progress and checkpoint/resume.
+//!
+//! ```
+//! use shoal::calibrate::*;
+//! let problem = FnProblem::new(5, 0, |x: &[f64]| (-test_functions::sphere(x), vec![]));
+//! let cma = CmaEs::new(CmaEsSettings::new(Start::Point(vec![0.5; 5]), 0.5), 5).unwrap();
+//! let mut run = Executor::new(&problem, cma, ExecutorSettings::new(2000, 0));
+//! let result = run.run().unwrap();
+//! assert!(result.best_objective().unwrap() > -1e-6);
+//! ```
+
+mod archive;
+mod cma_es;
+mod emitter;
+pub mod exact;
+mod executor;
+mod linalg;
+mod map_elites;
+mod nsga3;
+mod problem;
+mod random_search;
+mod storage;
+pub mod test_functions;
+mod variation;
+
+pub use archive::{ArchiveStats, Centroids, CvtArchive, EliteRow, InsertOutcome};
+pub use cma_es::{CmaEs, CmaEsSettings, Start, Stop, StopReason};
+pub use emitter::{Emitter, Member};
+pub use executor::{
+    CheckpointSettings, Executor, ExecutorSettings, HistoryRow, LogValue, Observer, Progress,
+    RunResult, StopCause,
+};
+pub use linalg::{symmetric_eigen, SymmetricEigen};
+pub use map_elites::{MapElites, MapElitesSettings};
+pub use nsga3::{das_dennis, non_dominated_fronts, Nsga3, Nsga3Settings};
+pub use problem::{Bounds, Evaluation, FnProblem, Problem};
+pub use random_search::RandomSearch;
+pub use variation::{polynomial_bounded, sbx_bounded, Mutation};
+
+use crate::seed::Rng;
+
+/// Any of the four methods of MODEL.md section 7, so that one executor type runs whichever the
+/// configuration names (and checkpoints it).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// CVT-MAP-Elites.
+    MapElites(MapElites),
+    /// CMA-ES with IPOP restarts.
+    CmaEs(Box<CmaEs>),
+    /// NSGA-III.
+    Nsga3(Nsga3),
+    /// Random search.
+    RandomSearch(RandomSearch),
+}
+
+impl Method {
+    fn inner(&self) -> &dyn Emitter {
+        match self {
+            Method::MapElites(e) => e,
+            Method::CmaEs(e) => e.as_ref(),
+            Method::Nsga3(e) => e,
+            Method::RandomSearch(e) => e,
+        }
+    }
+
+    fn inner_mut(&mut self) -> &mut dyn Emitter {
+        match self {
+            Method::MapElites(e) => e,
+            Method::CmaEs(e) => e.as_mut(),
+            Method::Nsga3(e) => e,
+            Method::RandomSearch(e) => e,
+        }
+    }
+}
+
+impl Emitter for Method {
+    fn ask(&mut self, archive: Option<&CvtArchive>, rng: &mut Rng) -> crate::Result<Vec<Vec<f64>>> {
+        self.inner_mut().ask(archive, rng)
+    }
+
+    fn tell(
+        &mut self,
+        genomes: &[Vec<f64>],
+        evaluations: &[Evaluation],
+        first_index: u64,
+        rng: &mut Rng,
+    ) {
+        self.inner_mut().tell(genomes, evaluations, first_index, rng)
+    }
+
+    fn needs_archive(&self) -> bool {
+        self.inner().needs_archive()
+    }
+
+    fn population(&self) -> Vec<Member> {
+        self.inner().population()
+    }
+
+    fn log(&self) -> Vec<(String, f64)> {
+        self.inner().log()
+    }
+}

@@ -1,0 +1,282 @@
+//! Symmetric eigendecomposition for CMA-ES: Householder reduction to tridiagonal form and the
+//! implicit QL algorithm (EISPACK `tred2`/`tql2`, as in JAMA). The transformation is kept
+//! transposed, so that every inner loop runs over contiguous memory and the eigenvectors come out
+//! as rows.
+
+/// Eigenvalues (ascending) and unit eigenvectors of a symmetric matrix.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SymmetricEigen {
+    /// Eigenvalues, ascending.
+    pub values: Vec<f64>,
+    /// Eigenvector `j` is `vectors[j * n .. (j + 1) * n]` (row-major: one eigenvector per row).
+    pub vectors: Vec<f64>,
+}
+
+/// Eigendecomposition of the symmetric `n x n` row-major matrix `a` (only needs to be symmetric;
+/// both triangles are read). `a = sum_j values[j] * v_j v_j^T`.
+pub fn symmetric_eigen(a: &[f64], n: usize) -> SymmetricEigen {
+    assert_eq!(a.len(), n * n, "symmetric_eigen: matrix must be n x n");
+    if n == 0 {
+        return SymmetricEigen { values: vec![], vectors: vec![] };
+    }
+    // `u[b * n + a]` holds JAMA's `V[a][b]`: the algorithm runs on the transpose.
+    let mut u = a.to_vec();
+    let mut d = vec![0.0; n];
+    let mut e = vec![0.0; n];
+    tridiagonalise(&mut u, &mut d, &mut e, n);
+    diagonalise(&mut u, &mut d, &mut e, n);
+    // Sort ascending, moving rows (eigenvectors) along.
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| d[i].total_cmp(&d[j]).then(i.cmp(&j)));
+    let values = order.iter().map(|&i| d[i]).collect();
+    let mut vectors = Vec::with_capacity(n * n);
+    for &i in &order {
+        vectors.extend_from_slice(&u[i * n..(i + 1) * n]);
+    }
+    SymmetricEigen { values, vectors }
+}
+
+/// `tred2` on the transposed storage: `v(a, b) = u[b * n + a]`.
+fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
+    let at = |a: usize, b: usize| b * n + a;
+    for j in 0..n {
+        d[j] = u[at(n - 1, j)];
+    }
+    for i in (1..n).rev() {
+        let scale: f64 = d[..i].iter().map(|x| x.abs()).sum();
+        let mut h = 0.0;
+        if scale == 0.0 {
+            e[i] = d[i - 1];
+            for j in 0..i {
+                d[j] = u[at(i - 1, j)];
+                u[at(i, j)] = 0.0;
+                u[at(j, i)] = 0.0;
+            }
+        } else {
+            for k in 0..i {
+                d[k] /= scale;
+                h += d[k] * d[k];
+            }
+            let mut f = d[i - 1];
+            let mut g = h.sqrt();
+            if f > 0.0 {
+                g = -g;
+            }
+            e[i] = scale * g;
+            h -= f * g;
+            d[i - 1] = f - g;
+            e[..i].fill(0.0);
+            for j in 0..i {
+                f = d[j];
+                u[at(j, i)] = f;
+                // Column j of V below the diagonal is row j of u, contiguous.
+                let col = &u[j * n..j * n + i];
+                g = e[j] + col[j] * f;
+                for k in j + 1..i {
+                    g += col[k] * d[k];
+                    e[k] += col[k] * f;
+                }
+                e[j] = g;
+            }
+            f = 0.0;
+            for j in 0..i {
+                e[j] /= h;
+                f += e[j] * d[j];
+            }
+            let hh = f / (h + h);
+            for j in 0..i {
+                e[j] -= hh * d[j];
+            }
+            for j in 0..i {
+                f = d[j];
+                g = e[j];
+                let col = &mut u[j * n..j * n + i];
+                for k in j..i {
+                    col[k] -= f * e[k] + g * d[k];
+                }
+                d[j] = u[at(i - 1, j)];
+                u[at(i, j)] = 0.0;
+            }
+        }
+        d[i] = h;
+    }
+    // Accumulate the transformations.
+    for i in 0..n - 1 {
+        u[at(n - 1, i)] = u[at(i, i)];
+        u[at(i, i)] = 1.0;
+        let h = d[i + 1];
+        if h != 0.0 {
+            let (head, tail) = u.split_at_mut((i + 1) * n);
+            let next = &tail[..n]; // V[.][i + 1]
+            for k in 0..=i {
+                d[k] = next[k] / h;
+            }
+            for j in 0..=i {
+                let col = &mut head[j * n..j * n + i + 1];
+                let g: f64 = next[..=i].iter().zip(col.iter()).map(|(a, b)| a * b).sum();
+                for (c, dk) in col.iter_mut().zip(&d[..=i]) {
+                    *c -= g * dk;
+                }
+            }
+        }
+        for k in 0..=i {
+            u[at(k, i + 1)] = 0.0;
+        }
+    }
+    for j in 0..n {
+        d[j] = u[at(n - 1, j)];
+        u[at(n - 1, j)] = 0.0;
+    }
+    u[at(n - 1, n - 1)] = 1.0;
+    e[0] = 0.0;
+}
+
+/// `tql2` on the transposed storage: each rotation mixes two contiguous rows of `u`.
+fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
+    for i in 1..n {
+        e[i - 1] = e[i];
+    }
+    e[n - 1] = 0.0;
+    let mut f = 0.0;
+    let mut tst1: f64 = 0.0;
+    let eps = f64::EPSILON;
+    for l in 0..n {
+        tst1 = tst1.max(d[l].abs() + e[l].abs());
+        let mut m = l;
+        while m < n - 1 && e[m].abs() > eps * tst1 {
+            m += 1;
+        }
+        if m > l {
+            let mut iterations = 0;
+            loop {
+                iterations += 1;
+                let mut g = d[l];
+                let mut p = (d[l + 1] - g) / (2.0 * e[l]);
+                let mut r = p.hypot(1.0);
+                if p < 0.0 {
+                    r = -r;
+                }
+                d[l] = e[l] / (p + r);
+                d[l + 1] = e[l] * (p + r);
+                let dl1 = d[l + 1];
+                let mut h = g - d[l];
+                for di in d.iter_mut().skip(l + 2) {
+                    *di -= h;
+                }
+                f += h;
+                p = d[m];
+                let (mut c, mut c2, mut c3) = (1.0, 1.0, 1.0);
+                let el1 = e[l + 1];
+                let (mut s, mut s2) = (0.0, 0.0);
+                for i in (l..m).rev() {
+                    c3 = c2;
+                    c2 = c;
+                    s2 = s;
+                    g = c * e[i];
+                    h = c * p;
+                    r = p.hypot(e[i]);
+                    e[i + 1] = s * r;
+                    s = e[i] / r;
+                    c = p / r;
+                    p = c * d[i] - s * g;
+                    d[i + 1] = h + s * (c * g + s * d[i]);
+                    let (low, high) = u.split_at_mut((i + 1) * n);
+                    let row_i = &mut low[i * n..];
+                    let row_next = &mut high[..n];
+                    for (a, b) in row_i.iter_mut().zip(row_next.iter_mut()) {
+                        let hb = *b;
+                        *b = s * *a + c * hb;
+                        *a = c * *a - s * hb;
+                    }
+                }
+                p = -s * s2 * c3 * el1 * e[l] / dl1;
+                e[l] = s * p;
+                d[l] = c * p;
+                // 30 iterations per eigenvalue is EISPACK's limit; beyond it the value is as
+                // good as it gets in floating point.
+                if e[l].abs() <= eps * tst1 || iterations >= 60 {
+                    break;
+                }
+            }
+        }
+        d[l] += f;
+        e[l] = 0.0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::seed::Rng;
+    use rand::{Rng as _, SeedableRng};
+
+    fn check_decomposition(a: &[f64], n: usize, tolerance: f64) {
+        let eig = symmetric_eigen(a, n);
+        let v = |j: usize| &eig.vectors[j * n..(j + 1) * n];
+        for j in 0..n {
+            for k in 0..n {
+                let dot: f64 = v(j).iter().zip(v(k)).map(|(x, y)| x * y).sum();
+                let expected = if j == k { 1.0 } else { 0.0 };
+                assert!((dot - expected).abs() < tolerance, "v{j}.v{k} = {dot}");
+            }
+            // A v_j = lambda_j v_j
+            for r in 0..n {
+                let av: f64 = (0..n).map(|c| a[r * n + c] * v(j)[c]).sum();
+                assert!(
+                    (av - eig.values[j] * v(j)[r]).abs() < tolerance * (1.0 + eig.values[j].abs()),
+                    "n {n} j {j} r {r}: {av} vs {}",
+                    eig.values[j] * v(j)[r]
+                );
+            }
+        }
+        assert!(eig.values.windows(2).all(|w| w[0] <= w[1]));
+    }
+
+    #[test]
+    fn eigen_of_a_diagonal_matrix_is_its_sorted_diagonal() {
+        let a = vec![3.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 2.0];
+        let eig = symmetric_eigen(&a, 3);
+        assert_eq!(eig.values, vec![1.0, 2.0, 3.0]);
+        check_decomposition(&a, 3, 1e-15);
+    }
+
+    #[test]
+    fn eigen_of_a_two_by_two_matrix_is_exact() {
+        // [[2, 1], [1, 2]] has eigenvalues 1 and 3.
+        let eig = symmetric_eigen(&[2.0, 1.0, 1.0, 2.0], 2);
+        assert!((eig.values[0] - 1.0).abs() < 1e-15 && (eig.values[1] - 3.0).abs() < 1e-15);
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        assert!(
+            (eig.vectors[2].abs() - s).abs() < 1e-15 && (eig.vectors[3].abs() - s).abs() < 1e-15
+        );
+    }
+
+    #[test]
+    fn eigen_decomposes_random_symmetric_matrices() {
+        let mut rng = Rng::seed_from_u64(11);
+        for n in [1, 2, 5, 17, 40] {
+            let mut a = vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..=i {
+                    let x: f64 = rng.gen_range(-1.0..1.0);
+                    a[i * n + j] = x;
+                    a[j * n + i] = x;
+                }
+            }
+            check_decomposition(&a, n, 1e-11);
+        }
+    }
+
+    #[test]
+    fn eigen_handles_repeated_eigenvalues_and_ill_conditioning() {
+        let n = 6;
+        let mut a = vec![0.0; n * n];
+        let diag = [1e-10, 1e-10, 1.0, 1.0, 1e4, 1e4];
+        for i in 0..n {
+            a[i * n + i] = diag[i];
+        }
+        a[1] = 1e-11;
+        a[n] = 1e-11;
+        check_decomposition(&a, n, 1e-10);
+    }
+}

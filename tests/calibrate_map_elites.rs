@@ -1,0 +1,40 @@
+//! CVT-MAP-Elites on pyribs' "sphere linear projection" (pyribs `examples/sphere.py`) with the
+//! paper's schedule: 6000 uniform genomes in [-5.12, 5.12]^100, then 450 batches of 120 Gaussian
+//! mutations (sigma 0.5, unclipped as in pyribs) of uniformly chosen elites. pyribs 0.12 reaches
+//! a QD score of 781 +- 44 (coverage 0.26) with 32 cells. The 1000-cell case is in the bench.
+
+use shoal::calibrate::test_functions::SphereLinearProjection;
+use shoal::calibrate::*;
+
+fn run_sphere(cells: usize, seed: u64) -> ArchiveStats {
+    let problem = SphereLinearProjection { dimension: 100 };
+    let (lo, hi) = problem.feature_range();
+    let centroids =
+        Centroids::kmeans(&Bounds::uniform(2, lo, hi).unwrap(), cells, 50_000, seed).unwrap();
+    let archive = CvtArchive::new(centroids, 100, 0.0);
+    let emitter = MapElites::new(
+        MapElitesSettings {
+            initial_batch: 6000,
+            batch: 120,
+            mutation: Mutation::Gaussian { sigma: 0.5, clip: false },
+        },
+        Bounds::uniform(100, -5.12, 5.12).unwrap(),
+    )
+    .unwrap();
+    let mut run = Executor::new(&problem, emitter, ExecutorSettings::new(60_000, seed))
+        .with_archive(archive)
+        .unwrap();
+    let result = run.run().unwrap();
+    assert_eq!((result.evaluations, result.batches), (60_000, 451));
+    result.archive_stats.unwrap()
+}
+
+#[test]
+fn map_elites_reaches_pyribs_qd_score_on_sphere_with_32_cells() {
+    let scores: Vec<f64> = (0..3).map(|seed| run_sphere(32, seed).qd_score).collect();
+    let mean = scores.iter().sum::<f64>() / scores.len() as f64;
+    assert!(
+        mean >= 781.0,
+        "mean QD score {mean:.0} over seeds 0..3 ({scores:?}) below pyribs' 781"
+    );
+}
