@@ -4,7 +4,7 @@
 
 use super::exact;
 use super::problem::{Bounds, Evaluation};
-use super::storage::{read_json, write_json_atomically};
+use crate::atomic::{read_json, write_json as write_json_atomically};
 use crate::seed::{rng_for, Rng};
 use crate::Error;
 use rand::Rng as _;

@@ -12,7 +12,7 @@ use super::archive::{ArchiveStats, CvtArchive, EliteRow};
 use super::emitter::{Emitter, Member};
 use super::exact;
 use super::problem::Problem;
-use super::storage::{read_json, write_json_atomically};
+use crate::atomic::{read_json, write_json as write_json_atomically};
 use crate::seed::rng_for;
 use crate::Error;
 use serde::de::DeserializeOwned;

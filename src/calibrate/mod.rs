@@ -29,7 +29,6 @@ mod map_elites;
 mod nsga3;
 mod problem;
 mod random_search;
-mod storage;
 pub mod test_functions;
 mod variation;
 

@@ -10,6 +10,6 @@ pub mod settings;
 
 pub use load::{DEFAULT_CONFIG, DEFAULT_PROFILE};
 pub use settings::{
-    CalibrateSettings, CmaEsSettings, ControlSource, EvaluateSettings, FigureSettings,
-    MapElitesSettings, MethodName, MutationOperator, Nsga3Settings, Settings, StatsSettings,
+    CalibrateSettings, CentroidSettings, ControlSource, EvaluateSettings, FigureSettings,
+    MethodName, Settings, StatsSettings,
 };

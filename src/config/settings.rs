@@ -3,6 +3,7 @@
 
 use super::load::MergedConfig;
 use super::raw::{RawBinSpec, RawConfig, RawSource};
+use crate::calibrate;
 use crate::data::clean::CleanSettings;
 use crate::data::synth::{FishModelParams, SynthSettings};
 use crate::data::{Arena, Format, LongColumns, SourceSpec, Units};
@@ -56,76 +57,19 @@ impl std::fmt::Display for MethodName {
     }
 }
 
-/// The variation operator of CVT-MAP-Elites.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum MutationOperator {
-    /// Polynomial bounded mutation (DEAP / QDpy).
-    Polynomial {
-        /// Distribution index eta.
-        eta: f64,
-        /// Per-gene probability.
-        prob: f64,
-    },
-    /// Gaussian mutation.
-    Gaussian {
-        /// Standard deviation.
-        sigma: f64,
-    },
-    /// Iso+line-dd (Vassiliades & Mouret 2018).
-    IsoLineDd {
-        /// Isotropic standard deviation.
-        sigma_iso: f64,
-        /// Directional standard deviation.
-        sigma_line: f64,
-    },
-}
-
-/// CVT-MAP-Elites settings.
+/// The CVT of CVT-MAP-Elites: seeded k-means centroids of the feature space `[0, 1]^4`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MapElitesSettings {
-    /// Uniform genomes before the first mutation batch.
-    pub initial_batch: usize,
-    /// Number of CVT cells.
-    pub centroids: usize,
-    /// Samples of the feature space for k-means.
-    pub kmeans_samples: usize,
-    /// Seed of the centroids.
-    pub kmeans_seed: u64,
-    /// Variation operator.
-    pub operator: MutationOperator,
+pub struct CentroidSettings {
+    /// Number of cells K.
+    pub cells: usize,
+    /// Uniform samples of the feature space for k-means (Lloyd).
+    pub samples: usize,
+    /// Seed of the samples.
+    pub seed: u64,
 }
 
-/// CMA-ES settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CmaEsSettings {
-    /// Population of the first restart.
-    pub population: usize,
-    /// Initial step size.
-    pub sigma0: f64,
-    /// IPOP restarts.
-    pub ipop: bool,
-    /// Map genomes into the domain.
-    pub bounded: bool,
-}
-
-/// NSGA-III settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Nsga3Settings {
-    /// Population size.
-    pub population: usize,
-    /// Das-Dennis divisions.
-    pub divisions: usize,
-    /// SBX probability.
-    pub crossover_prob: f64,
-    /// SBX distribution index.
-    pub crossover_eta: f64,
-    /// Polynomial mutation distribution index.
-    pub mutation_eta: f64,
-    /// Polynomial mutation per-gene probability.
-    pub mutation_prob: f64,
-}
-
-/// Calibration settings (pipeline.toml `[calibrate]`).
+/// Calibration settings (pipeline.toml `[calibrate]`), with each method's settings in the
+/// optimiser library's own types.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CalibrateSettings {
     /// Methods to run.
@@ -141,11 +85,13 @@ pub struct CalibrateSettings {
     /// Seconds between checkpoints.
     pub checkpoint_every_s: f64,
     /// CVT-MAP-Elites.
-    pub map_elites: MapElitesSettings,
-    /// CMA-ES.
-    pub cma_es: CmaEsSettings,
+    pub map_elites: calibrate::MapElitesSettings,
+    /// Its centroids.
+    pub centroids: CentroidSettings,
+    /// CMA-ES (the start is uniform in the domain).
+    pub cma_es: calibrate::CmaEsSettings,
     /// NSGA-III.
-    pub nsga3: Nsga3Settings,
+    pub nsga3: calibrate::Nsga3Settings,
 }
 
 /// Evaluate-stage settings.
@@ -475,7 +421,7 @@ impl Validator<'_> {
             return Err(self.err("sim.margin", "expected a margin smaller than half the arena"));
         }
 
-        let calibrate = self.calibrate()?;
+        let calibrate = self.calibrate(sim.genome_len())?;
 
         let e = &raw.evaluate;
         let evaluate = EvaluateSettings {
@@ -626,7 +572,7 @@ impl Validator<'_> {
         })
     }
 
-    fn calibrate(&self) -> Result<CalibrateSettings, ConfigError> {
+    fn calibrate(&self, genome_len: usize) -> Result<CalibrateSettings, ConfigError> {
         let c = &self.merged.raw.calibrate;
         let mut methods = Vec::new();
         for (i, m) in c.methods.iter().enumerate() {
@@ -652,42 +598,55 @@ impl Validator<'_> {
         if !(lo.is_finite() && hi.is_finite() && lo < hi) {
             return Err(self.err("calibrate.domain", "expected [lo, hi] with lo < hi"));
         }
+        let domain = calibrate::Bounds::uniform(genome_len, lo, hi)
+            .map_err(|e| self.err("calibrate.domain", e.to_string()))?;
         let me = &c.map_elites;
-        let initial_batch =
-            self.count("calibrate.map_elites.initial_batch", me.initial_batch, 1)?;
+        let initial_batch = self.count("calibrate.map_elites.initial_batch", me.initial_batch, 1)?;
         if initial_batch > budget {
             return Err(self.err(
                 "calibrate.map_elites.initial_batch",
                 format!("expected at most the budget ({budget}), found {initial_batch}"),
             ));
         }
-        let operator = match self.one_of(
+        let mutation = match self.one_of(
             "calibrate.map_elites.operator",
             &me.operator,
             &["polynomial", "gaussian", "iso-line-dd"],
         )? {
-            "polynomial" => MutationOperator::Polynomial {
+            "polynomial" => calibrate::Mutation::Polynomial {
                 eta: self.positive("calibrate.map_elites.eta", me.eta)?,
-                prob: self.fraction("calibrate.map_elites.mutation_prob", me.mutation_prob)?,
+                probability: self
+                    .fraction("calibrate.map_elites.mutation_prob", me.mutation_prob)?,
             },
-            "gaussian" => MutationOperator::Gaussian {
+            // The genome domain bounds the weights, so Gaussian offspring are clamped into it.
+            "gaussian" => calibrate::Mutation::Gaussian {
                 sigma: self.positive("calibrate.map_elites.sigma", me.sigma)?,
+                clip: true,
             },
-            _ => MutationOperator::IsoLineDd {
+            _ => calibrate::Mutation::IsoLineDd {
                 sigma_iso: self.non_negative("calibrate.map_elites.sigma_iso", me.sigma_iso)?,
                 sigma_line: self.non_negative("calibrate.map_elites.sigma_line", me.sigma_line)?,
             },
         };
-        let centroids = self.count("calibrate.map_elites.centroids", me.centroids, 1)?;
-        let kmeans_samples =
-            self.count("calibrate.map_elites.kmeans_samples", me.kmeans_samples, 1)?;
-        if kmeans_samples < centroids {
+        let cells = self.count("calibrate.map_elites.centroids", me.centroids, 1)?;
+        let samples = self.count("calibrate.map_elites.kmeans_samples", me.kmeans_samples, 1)?;
+        if samples < cells {
             return Err(self.err(
                 "calibrate.map_elites.kmeans_samples",
-                format!("expected at least as many samples as centroids ({centroids})"),
+                format!("expected at least as many samples as centroids ({cells})"),
             ));
         }
         let cm = &c.cma_es;
+        let mut cma_es = calibrate::CmaEsSettings::new(
+            calibrate::Start::Uniform,
+            self.positive("calibrate.cma_es.sigma0", cm.sigma0)?,
+        );
+        cma_es.population = Some(self.count("calibrate.cma_es.population", cm.population, 2)?);
+        cma_es.domain = Some(domain.clone());
+        cma_es.reflect_into_domain = cm.bounded;
+        if !cm.ipop {
+            cma_es.max_restarts = Some(0);
+        }
         let ns = &c.nsga3;
         Ok(CalibrateSettings {
             methods,
@@ -695,30 +654,24 @@ impl Validator<'_> {
             budget,
             batch,
             domain: (lo, hi),
-            checkpoint_every_s: self
-                .positive("calibrate.checkpoint_every_s", c.checkpoint_every_s)?,
-            map_elites: MapElitesSettings {
-                initial_batch,
-                centroids,
-                kmeans_samples,
-                kmeans_seed: self.count("calibrate.map_elites.kmeans_seed", me.kmeans_seed, 0)?
-                    as u64,
-                operator,
+            checkpoint_every_s: self.positive("calibrate.checkpoint_every_s", c.checkpoint_every_s)?,
+            map_elites: calibrate::MapElitesSettings { initial_batch, batch, mutation },
+            centroids: CentroidSettings {
+                cells,
+                samples,
+                seed: self.count("calibrate.map_elites.kmeans_seed", me.kmeans_seed, 0)? as u64,
             },
-            cma_es: CmaEsSettings {
-                population: self.count("calibrate.cma_es.population", cm.population, 2)?,
-                sigma0: self.positive("calibrate.cma_es.sigma0", cm.sigma0)?,
-                ipop: cm.ipop,
-                bounded: cm.bounded,
-            },
-            nsga3: Nsga3Settings {
+            cma_es,
+            nsga3: calibrate::Nsga3Settings {
                 population: self.count("calibrate.nsga3.population", ns.population, 4)?,
                 divisions: self.count("calibrate.nsga3.divisions", ns.divisions, 1)?,
-                crossover_prob: self
+                crossover_probability: self
                     .fraction("calibrate.nsga3.crossover_prob", ns.crossover_prob)?,
-                crossover_eta: self.positive("calibrate.nsga3.crossover_eta", ns.crossover_eta)?,
-                mutation_eta: self.positive("calibrate.nsga3.mutation_eta", ns.mutation_eta)?,
-                mutation_prob: self.fraction("calibrate.nsga3.mutation_prob", ns.mutation_prob)?,
+                eta_crossover: self.positive("calibrate.nsga3.crossover_eta", ns.crossover_eta)?,
+                eta_mutation: self.positive("calibrate.nsga3.mutation_eta", ns.mutation_eta)?,
+                mutation_probability: Some(
+                    self.fraction("calibrate.nsga3.mutation_prob", ns.mutation_prob)?,
+                ),
             },
         })
     }

@@ -2,7 +2,9 @@
 //!
 //! `synth -> clean -> metrics -> calibrate -> evaluate -> stats -> figures -> report`.
 
+pub mod calibrate;
 pub mod clean;
+pub mod evaluate;
 pub mod metrics;
 pub mod synth;
 
@@ -10,7 +12,7 @@ use super::Stage;
 
 /// Every stage, in pipeline order.
 pub fn all() -> Vec<&'static dyn Stage> {
-    vec![&synth::Synth, &clean::Clean, &metrics::Metrics]
+    vec![&synth::Synth, &clean::Clean, &metrics::Metrics, &calibrate::Calibrate, &evaluate::Evaluate]
 }
 
 /// The stage named `name`.

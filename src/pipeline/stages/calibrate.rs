@@ -1,0 +1,419 @@
+//! Stage `calibrate` (MODEL.md section 7): for each method and run seed, one calibration of the
+//! MLP's weights against the Control reference, each its own cached unit under
+//! `derived/calibrate/<method>/run-<seed>/`, checkpointed and resumable.
+
+use super::metrics::ReferenceArtefact;
+use crate::atomic::{read_json, write_json};
+use crate::calibrate::{
+    self, Bounds, Centroids, CheckpointSettings, CvtArchive, Executor, ExecutorSettings, Member,
+    Problem, RunResult,
+};
+use crate::config::{MethodName, Settings};
+use crate::error::{Error, Result};
+use crate::pipeline::lock::{hash_file, Lock};
+use crate::pipeline::table::{ColumnData, Table};
+use crate::pipeline::{Context, Stage, Unit};
+use crate::seed::{derive_seed, evaluation_seed};
+use crate::sim::Evaluator;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The calibrate stage.
+pub struct Calibrate;
+
+/// Keys every calibration run reads. `calibrate.runs` and `calibrate.methods` are not among
+/// them: adding a seed or a method runs only the new units.
+const SHARED_PARAMS: &[&str] =
+    &["sim", "arena", "calibrate.budget", "calibrate.batch", "calibrate.domain"];
+
+fn method_params(method: MethodName) -> &'static [&'static str] {
+    match method {
+        MethodName::CvtMapElites => &["calibrate.map_elites"],
+        MethodName::CmaEs => &["calibrate.cma_es"],
+        MethodName::Nsga3 => &["calibrate.nsga3"],
+        MethodName::Random => &[],
+    }
+}
+
+/// Folder of one run.
+pub fn run_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
+    ctx.stage_dir("calibrate").join(method.as_str()).join(format!("run-{seed}"))
+}
+
+/// The unit id of one run.
+pub fn unit_id(method: MethodName, seed: u64) -> String {
+    format!("calibrate/{method}/run-{seed}")
+}
+
+/// `best.json`: the best genome of a run, usable by `shoal simulate --genome`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct BestGenome {
+    /// Method of the run.
+    pub method: MethodName,
+    /// Seed of the run.
+    pub run: u64,
+    /// The genome (MODEL.md section 5 layout).
+    pub genome: Vec<f64>,
+    /// Its biomimetism score S during the calibration.
+    #[serde(rename = "S")]
+    pub s: f64,
+    /// Its six similarities `I_D, I_L, I_P, I_E, I_A, I_W`.
+    pub scores: [f64; 6],
+    /// Global index of the evaluation that found it.
+    pub evaluation_index: u64,
+    /// Profile of the run.
+    pub profile: String,
+    /// Whether the Control was synthetic.
+    pub synthetic_control: bool,
+}
+
+/// The calibration problem: a genome is simulated from the initial state of
+/// `evaluation_seed(run seed, evaluation index)` and scored against the Control.
+pub struct SimProblem {
+    evaluator: Evaluator,
+    run_seed: u64,
+}
+
+impl SimProblem {
+    /// The problem of run `run_seed` against `reference`, with the simulator of `settings`.
+    pub fn new(settings: &Settings, reference: &ReferenceArtefact, run_seed: u64) -> Result<Self> {
+        let evaluator = Evaluator::new(
+            settings.sim.clone(),
+            reference.arena,
+            reference.fps,
+            reference.metrics.clone(),
+            reference.reference.clone(),
+        )?;
+        Ok(SimProblem { evaluator, run_seed })
+    }
+}
+
+impl Problem for SimProblem {
+    fn dimension(&self) -> usize {
+        self.evaluator.settings().genome_len()
+    }
+
+    fn n_features(&self) -> usize {
+        4
+    }
+
+    fn evaluate(&self, genome: &[f64], index: u64) -> calibrate::Evaluation {
+        self.evaluate_batch(&[genome.to_vec()], index).remove(0)
+    }
+
+    fn evaluate_batch(&self, genomes: &[Vec<f64>], first_index: u64) -> Vec<calibrate::Evaluation> {
+        let refs: Vec<&[f64]> = genomes.iter().map(Vec::as_slice).collect();
+        let seeds: Vec<u64> = (0..genomes.len() as u64)
+            .map(|k| evaluation_seed(self.run_seed, first_index + k))
+            .collect();
+        self.evaluator
+            .evaluate_batch(&refs, &seeds)
+            .into_iter()
+            .map(|e| {
+                let s = e.scores;
+                calibrate::Evaluation {
+                    objective: s.s,
+                    features: e.features.to_vec(),
+                    extra: vec![s.d, s.l, s.p, s.e, s.a, s.w],
+                }
+            })
+            .collect()
+    }
+}
+
+/// The centroids of the CVT, computed once per (cells, samples, seed) and kept as an artefact
+/// under `derived/calibrate/centroids/`.
+pub fn centroids(ctx: &Context) -> Result<Centroids> {
+    let c = &ctx.settings.calibrate.centroids;
+    let path = ctx
+        .stage_dir("calibrate")
+        .join("centroids")
+        .join(format!("cvt-{}-{}-{}.json", c.cells, c.samples, c.seed));
+    if let Ok(saved) = Centroids::load(&path) {
+        if saved.len() == c.cells && saved.n_features() == 4 {
+            return Ok(saved);
+        }
+    }
+    let domain = Bounds::uniform(4, 0.0, 1.0)?;
+    let centroids = Centroids::kmeans(&domain, c.cells, c.samples, c.seed)?;
+    centroids.save(&path)?;
+    Ok(centroids)
+}
+
+fn emitter(settings: &Settings, method: MethodName) -> Result<calibrate::Method> {
+    let c = &settings.calibrate;
+    let domain = Bounds::uniform(settings.sim.genome_len(), c.domain.0, c.domain.1)?;
+    Ok(match method {
+        MethodName::CvtMapElites => {
+            calibrate::Method::MapElites(calibrate::MapElites::new(c.map_elites.clone(), domain)?)
+        }
+        MethodName::CmaEs => calibrate::Method::CmaEs(Box::new(calibrate::CmaEs::new(
+            c.cma_es.clone(),
+            settings.sim.genome_len(),
+        )?)),
+        MethodName::Nsga3 => {
+            calibrate::Method::Nsga3(calibrate::Nsga3::new(c.nsga3.clone(), domain, 4)?)
+        }
+        MethodName::Random => {
+            calibrate::Method::RandomSearch(calibrate::RandomSearch::new(domain, c.batch)?)
+        }
+    })
+}
+
+fn genome_columns(mut table: Table, members: &[(u64, &[f64])]) -> Table {
+    let len = members.first().map(|(_, g)| g.len()).unwrap_or(0);
+    for k in 0..len {
+        let col = ColumnData::F64(members.iter().map(|(_, g)| g[k]).collect());
+        table = table.with(&format!("g{k:03}"), col);
+    }
+    table
+}
+
+fn score_columns(mut table: Table, evaluations: &[&calibrate::Evaluation]) -> Table {
+    for (k, name) in ["I_D", "I_L", "I_P", "I_E", "I_A", "I_W"].iter().enumerate() {
+        let col = ColumnData::F64(
+            evaluations.iter().map(|e| e.extra.get(k).copied().unwrap_or(f64::NAN)).collect(),
+        );
+        table = table.with(name, col);
+    }
+    table.with("S", ColumnData::F64(evaluations.iter().map(|e| e.objective).collect()))
+}
+
+/// Writes the outputs of a finished run; returns their paths.
+fn write_outputs(
+    ctx: &Context,
+    dir: &Path,
+    method: MethodName,
+    seed: u64,
+    result: &RunResult,
+    seconds: f64,
+    synthetic: bool,
+) -> Result<Vec<PathBuf>> {
+    let best: &Member = result.best.as_ref().ok_or_else(|| {
+        Error::Other(format!("{}: no valid evaluation in the whole run", unit_id(method, seed)))
+    })?;
+    let mut scores = [0.0; 6];
+    for (k, v) in best.evaluation.extra.iter().take(6).enumerate() {
+        scores[k] = *v;
+    }
+    let best_genome = BestGenome {
+        method,
+        run: seed,
+        genome: best.genome.clone(),
+        s: best.evaluation.objective,
+        scores,
+        evaluation_index: best.index,
+        profile: ctx.settings.profile.clone(),
+        synthetic_control: synthetic,
+    };
+    let mut outputs = Vec::new();
+    let best_path = dir.join("best.json");
+    write_json(&best_path, &best_genome)?;
+    outputs.push(best_path);
+
+    let h = &result.history;
+    let opt = |f: fn(&calibrate::HistoryRow) -> Option<f64>| {
+        ColumnData::F64(h.iter().map(|r| f(r).unwrap_or(f64::NAN)).collect())
+    };
+    let cells = ctx.settings.calibrate.centroids.cells as f64;
+    let history = Table::new()
+        .with("batch", ColumnData::U64(h.iter().map(|r| r.batch).collect()))
+        .with("evaluations", ColumnData::U64(h.iter().map(|r| r.evaluations).collect()))
+        .with("best_s", opt(|r| r.best))
+        .with("mean_s", opt(|r| r.mean))
+        .with("coverage", opt(|r| r.coverage))
+        .with("qd_score", opt(|r| r.qd_score))
+        .with(
+            "normalised_qd_score",
+            ColumnData::F64(h.iter().map(|r| r.qd_score.map(|q| q / cells).unwrap_or(f64::NAN)).collect()),
+        )
+        .with("invalid", ColumnData::U64(h.iter().map(|r| r.invalid).collect()));
+    for (name, table) in [("history", history)] {
+        let (csv, parquet) = (dir.join(format!("{name}.csv")), dir.join(format!("{name}.parquet")));
+        table.write_csv(&csv)?;
+        table.write_parquet(&parquet)?;
+        outputs.extend([csv, parquet]);
+    }
+
+    // The final archive (CVT-MAP-Elites) or population (the others).
+    let (name, table) = match &result.archive {
+        Some(elites) => {
+            let members: Vec<(u64, &[f64])> =
+                elites.iter().map(|e| (e.index, e.genome.as_slice())).collect();
+            let evals: Vec<&calibrate::Evaluation> = elites.iter().map(|e| &e.evaluation).collect();
+            let t = Table::new()
+                .with("cell", ColumnData::U64(elites.iter().map(|e| e.cell as u64).collect()))
+                .with("index", ColumnData::U64(elites.iter().map(|e| e.index).collect()));
+            ("archive", genome_columns(score_columns(t, &evals), &members))
+        }
+        None => {
+            let pop = &result.population;
+            let members: Vec<(u64, &[f64])> =
+                pop.iter().map(|m| (m.index, m.genome.as_slice())).collect();
+            let evals: Vec<&calibrate::Evaluation> = pop.iter().map(|m| &m.evaluation).collect();
+            let t = Table::new().with("index", ColumnData::U64(pop.iter().map(|m| m.index).collect()));
+            ("population", genome_columns(score_columns(t, &evals), &members))
+        }
+    };
+    let (csv, parquet) = (dir.join(format!("{name}.csv")), dir.join(format!("{name}.parquet")));
+    table.write_csv(&csv)?;
+    table.write_parquet(&parquet)?;
+    outputs.extend([csv, parquet]);
+
+    let provenance = serde_json::json!({
+        "method": method,
+        "run": seed,
+        "profile": ctx.settings.profile,
+        "shoal_version": env!("CARGO_PKG_VERSION"),
+        "evaluations": result.evaluations,
+        "batches": result.batches,
+        "invalid": result.invalid,
+        "stop": result.stop,
+        "seconds": seconds,
+        "archive": result.archive_stats,
+        "synthetic_control": synthetic,
+    });
+    let prov = dir.join("provenance.json");
+    write_json(&prov, &provenance)?;
+    outputs.push(prov);
+    Ok(outputs)
+}
+
+/// A key of the unit's parameters and reference, stored beside a checkpoint, so that a
+/// checkpoint of other settings is never resumed.
+fn checkpoint_key(unit: &Unit, reference_path: &Path) -> Result<String> {
+    let mut h = blake3::Hasher::new();
+    h.update(serde_json::to_string(&unit.params).unwrap_or_default().as_bytes());
+    h.update(hash_file(reference_path, None)?.blake3.as_bytes());
+    Ok(h.finalize().to_hex().to_string())
+}
+
+impl Stage for Calibrate {
+    fn name(&self) -> &'static str {
+        "calibrate"
+    }
+
+    fn about(&self) -> &'static str {
+        "calibrate the MLP controller with every method and run seed"
+    }
+
+    fn version(&self) -> u32 {
+        1
+    }
+
+    fn upstream(&self) -> &'static [&'static str] {
+        &["metrics"]
+    }
+
+    fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
+        let c = &ctx.settings.calibrate;
+        let reference = ReferenceArtefact::path(ctx);
+        let mut units = Vec::new();
+        for &method in &c.methods {
+            let keys: Vec<&str> = SHARED_PARAMS.iter().chain(method_params(method)).copied().collect();
+            for seed in 0..c.runs {
+                let mut params = ctx.params(&keys);
+                params.insert("run.method".into(), serde_json::json!(method));
+                params.insert("run.seed".into(), serde_json::json!(seed));
+                units.push(Unit { id: unit_id(method, seed), inputs: vec![reference.clone()], params });
+            }
+        }
+        Ok(units)
+    }
+
+    fn run(&self, ctx: &Context, unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
+        let method: MethodName = serde_json::from_value(unit.params["run.method"].clone())
+            .map_err(|e| Error::Other(format!("{}: bad unit: {e}", unit.id)))?;
+        let seed = unit.params["run.seed"].as_u64().unwrap_or(0);
+        let settings = ctx.settings;
+        let reference_path = ReferenceArtefact::path(ctx);
+        let reference = ReferenceArtefact::read(&reference_path)?;
+        let dir = run_dir(ctx, method, seed);
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        // Each method's run `seed` draws its own streams (initial genomes, mutations and the
+        // simulator's initial states), so that runs of different methods are independent samples.
+        let stream = derive_seed(&unit_id(method, 0), &[seed]);
+        let problem = SimProblem::new(settings, &reference, stream)?;
+        let checkpoint = dir.join("checkpoint.json");
+        let key_path = dir.join("checkpoint.key");
+        let key = checkpoint_key(unit, &reference_path)?;
+        let mut exec_settings = ExecutorSettings::new(settings.calibrate.budget as u64, stream);
+        exec_settings.checkpoint = Some(CheckpointSettings {
+            path: checkpoint.clone(),
+            every_batches: None,
+            every_seconds: Some(settings.calibrate.checkpoint_every_s),
+        });
+        let resumable = checkpoint.is_file()
+            && std::fs::read_to_string(&key_path).map(|k| k.trim() == key).unwrap_or(false);
+        let bar = progress_bar(ctx, &unit.id, settings.calibrate.budget as u64);
+        let started = std::time::Instant::now();
+        let result = crate::parallel::install(ctx.jobs, || {
+            let executor = if resumable {
+                if ctx.shows_progress() {
+                    eprintln!("{}: resuming from {}", unit.id, checkpoint.display());
+                }
+                Executor::resume(&problem, &checkpoint, exec_settings.clone())?
+            } else {
+                crate::atomic::write_atomic(&key_path, key.as_bytes())?;
+                let e = Executor::new(&problem, emitter(settings, method)?, exec_settings.clone());
+                if method == MethodName::CvtMapElites {
+                    let archive = CvtArchive::new(centroids(ctx)?, problem.dimension(), 0.0);
+                    e.with_archive(archive)?
+                } else {
+                    e
+                }
+            };
+            let bar = bar.clone();
+            let mut executor = executor.on_progress(move |p| {
+                if let Some(bar) = &bar {
+                    bar.set_position(p.evaluations);
+                    bar.set_message(format!(
+                        "best S {:.4}  {:.0} evals/s",
+                        p.best.unwrap_or(0.0),
+                        p.evaluations_per_second
+                    ));
+                }
+            });
+            executor.run()
+        })?;
+        if let Some(bar) = bar {
+            bar.finish_and_clear();
+        }
+        let seconds = started.elapsed().as_secs_f64();
+        let outputs =
+            write_outputs(ctx, &dir, method, seed, &result, seconds, reference.synthetic)?;
+        let _ = std::fs::remove_file(&checkpoint);
+        let _ = std::fs::remove_file(&key_path);
+        if ctx.shows_progress() {
+            eprintln!(
+                "{}: best S {:.4} after {} evaluations in {seconds:.1} s -> {}",
+                unit.id,
+                result.best_objective().unwrap_or(f64::NAN),
+                result.evaluations,
+                dir.display()
+            );
+        }
+        Ok(outputs)
+    }
+}
+
+/// A progress bar of `len` evaluations, when progress is shown.
+pub fn progress_bar(ctx: &Context, label: &str, len: u64) -> Option<indicatif::ProgressBar> {
+    if !ctx.shows_progress() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    let style = indicatif::ProgressStyle::with_template(
+        "{prefix:<26} [{bar:30}] {pos}/{len} evals  {msg}  ETA {eta}",
+    )
+    .map(|s| s.progress_chars("=> "))
+    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar.set_prefix(label.to_string());
+    Some(bar)
+}
+
+/// Reads a run's best genome.
+pub fn read_best(path: &Path) -> Result<BestGenome> {
+    read_json(path)
+}
