@@ -7,7 +7,9 @@ mod tools;
 
 pub use inputs::{ImportOptions, TrialInput};
 pub use pipeline_cmds::{run_pipeline, status};
-pub use tools::{batch_report, bench, compare, import, metrics_of_files, score_files, simulate, SimulateOptions};
+pub use tools::{
+    batch_report, bench, compare, import, metrics_of_files, score_files, simulate, SimulateOptions,
+};
 
 use crate::config::Settings;
 use crate::pipeline::{Context, Verbosity};

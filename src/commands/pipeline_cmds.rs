@@ -52,7 +52,11 @@ pub fn status(global: &Global) -> Result<()> {
     let settings = global.settings()?;
     let ctx = global.context(&settings);
     let all = stages::all();
-    println!("profile {}; lock {}", settings.profile, pipeline::stage::display_path(&ctx, &ctx.lock_path()));
+    println!(
+        "profile {}; lock {}",
+        settings.profile,
+        pipeline::stage::display_path(&ctx, &ctx.lock_path())
+    );
     for (id, state) in pipeline::status(&ctx, &all)? {
         match state {
             UnitState::Fresh => println!("{id:<28} fresh"),

@@ -3,6 +3,7 @@
 
 use super::inputs::{read_trial, trial_name, ImportOptions, TrialInput};
 use super::{run_pipeline, Global};
+use crate::atomic::write_atomic_with;
 use crate::config::Settings;
 use crate::data::{clean, Arena, Trial};
 use crate::error::{DataError, Error, Result};
@@ -10,15 +11,20 @@ use crate::metrics;
 use crate::pipeline::stages::metrics::ReferenceArtefact;
 use crate::pipeline::{RunOptions, Verbosity};
 use crate::stats;
-use crate::atomic::write_atomic_with;
 use std::path::{Path, PathBuf};
 
 /// `shoal import`: converts tracker files into one canonical trial CSV.
-pub fn import(global: &Global, files: &[PathBuf], options: &ImportOptions, out: &Path) -> Result<()> {
+pub fn import(
+    global: &Global,
+    files: &[PathBuf],
+    options: &ImportOptions,
+    out: &Path,
+) -> Result<()> {
     let settings = global.settings()?;
     let arena = options.input.arena(settings.arena)?;
     let name = trial_name(out);
-    let (trial, fps) = read_trial(&name, files, &options.input, Some(options), arena, settings.fps)?;
+    let (trial, fps) =
+        read_trial(&name, files, &options.input, Some(options), arena, settings.fps)?;
     write_atomic_with(out, |w| crate::data::canonical::write_csv(&trial, w))?;
     let gaps = trial.x.iter().filter(|v| !v.is_finite()).count();
     println!(
@@ -79,12 +85,7 @@ fn histogram_summary(key: &str, h: &crate::metrics::Histogram) -> String {
         f.iter().enumerate().map(|(k, p)| p * (spec.lo + (k as f64 + 0.5) * width)).sum::<f64>()
     });
     match (h.y_bins(), mean) {
-        (Some(y), _) => format!(
-            "{key}: {} x {} cells, {} samples",
-            spec.bins,
-            y.bins,
-            h.total()
-        ),
+        (Some(y), _) => format!("{key}: {} x {} cells, {} samples", spec.bins, y.bins, h.total()),
         (None, Some(m)) => format!(
             "{key}: {} bins over [{}, {}], {} samples, mean {m:.4}",
             spec.bins,

@@ -227,7 +227,6 @@ pub struct RawStats {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawFigures {
-    pub formats: Vec<String>,
     pub trajectory_seconds: f64,
     pub trajectory_agent: i64,
 }

@@ -117,10 +117,6 @@ pub struct StatsSettings {
 /// Figure settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FigureSettings {
-    /// Write PNG files.
-    pub png: bool,
-    /// Write SVG files.
-    pub svg: bool,
     /// Seconds of trajectory in figure 1.
     pub trajectory_seconds: f64,
     /// Agent shown in figure 1.
@@ -446,15 +442,7 @@ impl Validator<'_> {
             },
         };
         let f = &raw.figures;
-        for (i, fmt) in f.formats.iter().enumerate() {
-            self.one_of(&format!("figures.formats[{i}]"), fmt, &["png", "svg"])?;
-        }
-        if f.formats.is_empty() {
-            return Err(self.err("figures.formats", "expected at least one of \"png\", \"svg\""));
-        }
         let figures = FigureSettings {
-            png: f.formats.iter().any(|x| x == "png"),
-            svg: f.formats.iter().any(|x| x == "svg"),
             trajectory_seconds: self
                 .positive("figures.trajectory_seconds", f.trajectory_seconds)?,
             trajectory_agent: self.count("figures.trajectory_agent", f.trajectory_agent, 0)?,
@@ -586,6 +574,9 @@ impl Validator<'_> {
             }
             methods.push(method);
         }
+        if methods.is_empty() {
+            return Err(self.err("calibrate.methods", "expected at least one method"));
+        }
         let batch = self.count("calibrate.batch", c.batch, 1)?;
         let budget = self.count("calibrate.budget", c.budget, 1)?;
         if budget < batch {
@@ -601,7 +592,8 @@ impl Validator<'_> {
         let domain = calibrate::Bounds::uniform(genome_len, lo, hi)
             .map_err(|e| self.err("calibrate.domain", e.to_string()))?;
         let me = &c.map_elites;
-        let initial_batch = self.count("calibrate.map_elites.initial_batch", me.initial_batch, 1)?;
+        let initial_batch =
+            self.count("calibrate.map_elites.initial_batch", me.initial_batch, 1)?;
         if initial_batch > budget {
             return Err(self.err(
                 "calibrate.map_elites.initial_batch",
@@ -654,7 +646,8 @@ impl Validator<'_> {
             budget,
             batch,
             domain: (lo, hi),
-            checkpoint_every_s: self.positive("calibrate.checkpoint_every_s", c.checkpoint_every_s)?,
+            checkpoint_every_s: self
+                .positive("calibrate.checkpoint_every_s", c.checkpoint_every_s)?,
             map_elites: calibrate::MapElitesSettings { initial_batch, batch, mutation },
             centroids: CentroidSettings {
                 cells,
@@ -669,9 +662,12 @@ impl Validator<'_> {
                     .fraction("calibrate.nsga3.crossover_prob", ns.crossover_prob)?,
                 eta_crossover: self.positive("calibrate.nsga3.crossover_eta", ns.crossover_eta)?,
                 eta_mutation: self.positive("calibrate.nsga3.mutation_eta", ns.mutation_eta)?,
-                mutation_probability: Some(
-                    self.fraction("calibrate.nsga3.mutation_prob", ns.mutation_prob)?,
-                ),
+                mutation_probability: match self
+                    .fraction("calibrate.nsga3.mutation_prob", ns.mutation_prob)?
+                {
+                    0.0 => None,
+                    p => Some(p),
+                },
             },
         })
     }

@@ -225,7 +225,9 @@ fn write_outputs(
         .with("qd_score", opt(|r| r.qd_score))
         .with(
             "normalised_qd_score",
-            ColumnData::F64(h.iter().map(|r| r.qd_score.map(|q| q / cells).unwrap_or(f64::NAN)).collect()),
+            ColumnData::F64(
+                h.iter().map(|r| r.qd_score.map(|q| q / cells).unwrap_or(f64::NAN)).collect(),
+            ),
         )
         .with("invalid", ColumnData::U64(h.iter().map(|r| r.invalid).collect()));
     for (name, table) in [("history", history)] {
@@ -251,7 +253,8 @@ fn write_outputs(
             let members: Vec<(u64, &[f64])> =
                 pop.iter().map(|m| (m.index, m.genome.as_slice())).collect();
             let evals: Vec<&calibrate::Evaluation> = pop.iter().map(|m| &m.evaluation).collect();
-            let t = Table::new().with("index", ColumnData::U64(pop.iter().map(|m| m.index).collect()));
+            let t =
+                Table::new().with("index", ColumnData::U64(pop.iter().map(|m| m.index).collect()));
             ("population", genome_columns(score_columns(t, &evals), &members))
         }
     };
@@ -310,12 +313,17 @@ impl Stage for Calibrate {
         let reference = ReferenceArtefact::path(ctx);
         let mut units = Vec::new();
         for &method in &c.methods {
-            let keys: Vec<&str> = SHARED_PARAMS.iter().chain(method_params(method)).copied().collect();
+            let keys: Vec<&str> =
+                SHARED_PARAMS.iter().chain(method_params(method)).copied().collect();
             for seed in 0..c.runs {
                 let mut params = ctx.params(&keys);
                 params.insert("run.method".into(), serde_json::json!(method));
                 params.insert("run.seed".into(), serde_json::json!(seed));
-                units.push(Unit { id: unit_id(method, seed), inputs: vec![reference.clone()], params });
+                units.push(Unit {
+                    id: unit_id(method, seed),
+                    inputs: vec![reference.clone()],
+                    params,
+                });
             }
         }
         Ok(units)

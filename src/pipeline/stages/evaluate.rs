@@ -29,7 +29,10 @@ pub fn eval_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
 
 /// The seed of fresh trial `repeat` of run `run` (never one the calibration used).
 pub fn fresh_seed(base: u64, method: MethodName, run: u64, repeat: u64) -> u64 {
-    derive_seed("evaluate", &[base, MethodName::ALL.iter().position(|m| *m == method).unwrap_or(0) as u64, run, repeat])
+    derive_seed(
+        "evaluate",
+        &[base, MethodName::ALL.iter().position(|m| *m == method).unwrap_or(0) as u64, run, repeat],
+    )
 }
 
 /// `scores.json` of an evaluated run: one entry per fresh trial.
@@ -109,7 +112,8 @@ impl Stage for Evaluate {
                     let mut trial =
                         sim::simulate(&best.genome, &init, &s.sim, reference.arena, reference.fps)?;
                     trial.name = format!("{}-run-{}-trial-{r}", best.method, best.run);
-                    let set = metrics::histograms(&trial, &reference.metrics)?.with_name(trial.name.clone());
+                    let set = metrics::histograms(&trial, &reference.metrics)?
+                        .with_name(trial.name.clone());
                     Ok((trial, set))
                 })
                 .collect::<Result<Vec<_>>>()
@@ -123,7 +127,8 @@ impl Stage for Evaluate {
         let n = s.sim.agents;
         let mut table = Table::new();
         let mut repeat_col = Vec::new();
-        let (mut frame, mut agent, mut xs, mut ys) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut frame, mut agent, mut xs, mut ys) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for (r, (trial, _)) in trials.iter().enumerate() {
             for k in 0..trial.x.len() {
                 repeat_col.push(r as u64);
@@ -154,14 +159,21 @@ impl Stage for Evaluate {
         t.write_csv(&csv)?;
         t.write_parquet(&parquet)?;
         outputs.extend([csv, parquet]);
-        let run = EvaluatedRun { method: best.method, run: best.run, calibration_s: best.s, seeds, scores };
+        let run = EvaluatedRun {
+            method: best.method,
+            run: best.run,
+            calibration_s: best.s,
+            seeds,
+            scores,
+        };
         let json = dir.join("scores.json");
         write_json(&json, &run)?;
         outputs.push(json);
         if ctx.shows_progress() {
-            let median = crate::stats::Summary::of(&run.scores.iter().map(|x| x.s).collect::<Vec<_>>())
-                .map(|m| m.median)
-                .unwrap_or(f64::NAN);
+            let median =
+                crate::stats::Summary::of(&run.scores.iter().map(|x| x.s).collect::<Vec<_>>())
+                    .map(|m| m.median)
+                    .unwrap_or(f64::NAN);
             eprintln!(
                 "{}: S {:.4} in calibration, median {median:.4} over {repeats} fresh trials -> {}",
                 unit.id,

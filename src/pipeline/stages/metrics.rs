@@ -48,6 +48,15 @@ impl ReferenceArtefact {
     }
 }
 
+/// One row of `derived/metrics/scores.json`: a control trial's scores against the reference.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ControlScores {
+    /// The control trial.
+    pub trial: String,
+    /// Its scores.
+    pub scores: Scores,
+}
+
 /// A table of scores, one row per trial: `trial, I_D, I_L, I_P, I_E, I_A, I_W, S`.
 pub fn scores_table(names: &[String], scores: &[Scores]) -> Table {
     let col = |f: fn(&Scores) -> f64| ColumnData::F64(scores.iter().map(f).collect());
@@ -139,6 +148,13 @@ impl Stage for Metrics {
         let (csv, parquet) = (dir.join("scores.csv"), dir.join("scores.parquet"));
         table.write_csv(&csv)?;
         table.write_parquet(&parquet)?;
+        let json = dir.join("scores.json");
+        let rows: Vec<ControlScores> = names
+            .iter()
+            .zip(&scores)
+            .map(|(trial, scores)| ControlScores { trial: trial.clone(), scores: *scores })
+            .collect();
+        write_json(&json, &rows)?;
         if ctx.shows_progress() {
             let mean_s = scores.iter().map(|x| x.s).sum::<f64>() / scores.len() as f64;
             let how = if s.leave_one_out { "leave-one-out" } else { "including itself" };
@@ -149,6 +165,6 @@ impl Stage for Metrics {
                 dir.display()
             );
         }
-        Ok(vec![reference_path, histograms_path, csv, parquet])
+        Ok(vec![reference_path, histograms_path, csv, parquet, json])
     }
 }

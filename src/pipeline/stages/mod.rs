@@ -5,14 +5,26 @@
 pub mod calibrate;
 pub mod clean;
 pub mod evaluate;
+pub mod figures;
 pub mod metrics;
+pub mod report;
+pub mod stats;
 pub mod synth;
 
 use super::Stage;
 
 /// Every stage, in pipeline order.
 pub fn all() -> Vec<&'static dyn Stage> {
-    vec![&synth::Synth, &clean::Clean, &metrics::Metrics, &calibrate::Calibrate, &evaluate::Evaluate]
+    vec![
+        &synth::Synth,
+        &clean::Clean,
+        &metrics::Metrics,
+        &calibrate::Calibrate,
+        &evaluate::Evaluate,
+        &stats::Stats,
+        &figures::Figures,
+        &report::Report,
+    ]
 }
 
 /// The stage named `name`.

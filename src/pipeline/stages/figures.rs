@@ -1,0 +1,359 @@
+//! Stage `figures`: the paper's figures from the artefacts, into `reports/figures/` (PNG and SVG):
+//! trajectories (figure 2A), presence (2B), similarity scores (3), histograms (4), convergence
+//! and the CVT-MAP-Elites archive.
+
+use super::calibrate::{read_best, run_dir};
+use super::evaluate::eval_dir;
+use super::metrics::{clean_trials, read_clean_trial, ControlScores};
+use super::stats::{evaluated_runs, StatsArtefact, CONTROL};
+use crate::atomic::read_json;
+use crate::config::MethodName;
+use crate::error::{Error, Result};
+use crate::figures::{self, FigureFiles};
+use crate::metrics::{HistogramSet, Scores};
+use crate::pipeline::lock::Lock;
+use crate::pipeline::table::{ColumnData, Table};
+use crate::pipeline::{Context, Stage, Unit};
+use std::path::{Path, PathBuf};
+
+/// The figures stage.
+pub struct Figures;
+
+/// Each figure's file stem and caption, in report order.
+pub const FIGURES: [(&str, &str); 6] = [
+    ("fig1_trajectories", "One minute of one agent's trajectory: the Control and the best run of each method."),
+    ("fig2_presence", "Presence density in the arena (shared colour scale)."),
+    ("fig3_scores", "Similarity scores and biomimetism score S of the Control trials and of each method's evaluated best controllers; stars mark Mann-Whitney tests against the Control."),
+    ("fig4_histograms", "Histograms of the behavioural metrics: mean over trials and min-max band."),
+    ("fig5_convergence", "Best S against evaluations: median and range over the runs of each method."),
+    ("fig6_archive", "The CVT-MAP-Elites archive of the best run: elites' S in 2-D projections of the feature space."),
+];
+
+/// The run of `method` whose calibration reached the highest S (the lowest seed on ties).
+pub fn best_run(ctx: &Context, method: MethodName) -> Result<u64> {
+    let mut best = (0, f64::NEG_INFINITY);
+    for seed in 0..ctx.settings.calibrate.runs {
+        let s = read_best(&run_dir(ctx, method, seed).join("best.json"))?.s;
+        if s > best.1 {
+            best = (seed, s);
+        }
+    }
+    Ok(best.0)
+}
+
+fn column_f64<'a>(table: &'a Table, name: &str, file: &Path) -> Result<&'a [f64]> {
+    match table.column(name) {
+        Some(ColumnData::F64(v)) => Ok(v),
+        _ => Err(Error::Data(crate::DataError::file(file, format!("no float column `{name}`")))),
+    }
+}
+
+fn column_u64<'a>(table: &'a Table, name: &str, file: &Path) -> Result<&'a [u64]> {
+    match table.column(name) {
+        Some(ColumnData::U64(v)) => Ok(v),
+        _ => Err(Error::Data(crate::DataError::file(file, format!("no integer column `{name}`")))),
+    }
+}
+
+/// Case labels: the Control says whether it is synthetic.
+fn control_label(ctx: &Context) -> String {
+    if ctx.settings.control_is_synthetic() {
+        format!("{CONTROL} (synthetic)")
+    } else {
+        CONTROL.to_string()
+    }
+}
+
+fn mean_frequencies(
+    sets: &[&HistogramSet],
+    pick: fn(&HistogramSet) -> &crate::metrics::Histogram,
+) -> Vec<f64> {
+    let freqs: Vec<Vec<f64>> = sets.iter().filter_map(|h| pick(h).frequencies()).collect();
+    let len = freqs.first().map(Vec::len).unwrap_or(0);
+    let mut mean = vec![0.0; len];
+    for f in &freqs {
+        for (m, v) in mean.iter_mut().zip(f) {
+            *m += v / freqs.len() as f64;
+        }
+    }
+    mean
+}
+
+impl Stage for Figures {
+    fn name(&self) -> &'static str {
+        "figures"
+    }
+
+    fn about(&self) -> &'static str {
+        "draw the paper's figures into reports/figures (PNG and SVG)"
+    }
+
+    fn version(&self) -> u32 {
+        1
+    }
+
+    fn upstream(&self) -> &'static [&'static str] {
+        &["clean", "metrics", "calibrate", "evaluate", "stats"]
+    }
+
+    fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
+        let c = &ctx.settings.calibrate;
+        let mut inputs = super::stats::inputs(ctx);
+        inputs.push(StatsArtefact::path(ctx));
+        inputs.push(ctx.stage_dir("metrics").join("histograms.json"));
+        inputs.extend(clean_trials(ctx, lock).into_iter().take(1));
+        for &m in &c.methods {
+            for seed in 0..c.runs {
+                inputs.push(run_dir(ctx, m, seed).join("history.parquet"));
+                inputs.push(eval_dir(ctx, m, seed).join("histograms.json"));
+                inputs.push(eval_dir(ctx, m, seed).join("trajectories.parquet"));
+                if m == MethodName::CvtMapElites {
+                    inputs.push(run_dir(ctx, m, seed).join("archive.parquet"));
+                }
+            }
+        }
+        Ok(vec![Unit {
+            id: "figures".into(),
+            inputs,
+            params: ctx.params(&[
+                "figures",
+                "metrics",
+                "arena",
+                "calibrate.methods",
+                "calibrate.runs",
+            ]),
+        }])
+    }
+
+    fn run(&self, ctx: &Context, _unit: &Unit, lock: &Lock) -> Result<Vec<PathBuf>> {
+        let s = ctx.settings;
+        let dir = ctx.reports().join("figures");
+        let control = control_label(ctx);
+        let methods = &s.calibrate.methods;
+        let mut files: Vec<FigureFiles> = Vec::new();
+
+        // 1. Trajectories.
+        let frames = (s.figures.trajectory_seconds * s.fps).round().max(2.0) as usize;
+        let agent = s.figures.trajectory_agent;
+        let first_clean = clean_trials(ctx, lock)
+            .into_iter()
+            .next()
+            .ok_or_else(|| Error::Other("figures: no cleaned Control trial".into()))?;
+        let trial = read_clean_trial(ctx, &first_clean)?;
+        let agent_path = |xs: &[f64], ys: &[f64], n: usize, t_max: usize| -> (Vec<f64>, Vec<f64>) {
+            let t_max = t_max.min(xs.len() / n);
+            (
+                (0..t_max).map(|t| xs[t * n + agent.min(n - 1)]).collect(),
+                (0..t_max).map(|t| ys[t * n + agent.min(n - 1)]).collect(),
+            )
+        };
+        let (xs, ys) = agent_path(&trial.x, &trial.y, trial.n_agents, frames);
+        let mut cases =
+            vec![figures::TrajectoryCase { label: format!("{control}: {}", trial.name), xs, ys }];
+        for &m in methods {
+            let run = best_run(ctx, m)?;
+            let path = eval_dir(ctx, m, run).join("trajectories.parquet");
+            let table = Table::read_parquet(&path)?;
+            let trial_col = column_u64(&table, "trial", &path)?;
+            let n = s.sim.agents;
+            let rows = trial_col.iter().take_while(|&&t| t == 0).count();
+            let (x, y) = (column_f64(&table, "x", &path)?, column_f64(&table, "y", &path)?);
+            let (xs, ys) = agent_path(&x[..rows], &y[..rows], n, frames);
+            cases.push(figures::TrajectoryCase { label: format!("{m} (run {run})"), xs, ys });
+        }
+        files.push(figures::trajectories(
+            &dir,
+            FIGURES[0].0,
+            &figures::TrajectoriesInput {
+                title: format!(
+                    "Trajectories: {:.0} s of agent {agent}",
+                    s.figures.trajectory_seconds
+                ),
+                arena: s.arena,
+                cases,
+            },
+        )?);
+
+        // Histograms of the Control and of every method's evaluated trials.
+        let control_sets: Vec<HistogramSet> =
+            read_json(&ctx.stage_dir("metrics").join("histograms.json"))?;
+        let mut method_sets: Vec<(MethodName, Vec<HistogramSet>)> = Vec::new();
+        for &m in methods {
+            let mut sets = Vec::new();
+            for seed in 0..s.calibrate.runs {
+                let v: Vec<HistogramSet> =
+                    read_json(&eval_dir(ctx, m, seed).join("histograms.json"))?;
+                sets.extend(v);
+            }
+            method_sets.push((m, sets));
+        }
+        let all_cases: Vec<(String, Vec<&HistogramSet>)> =
+            std::iter::once((control.clone(), control_sets.iter().collect()))
+                .chain(method_sets.iter().map(|(m, v)| (m.to_string(), v.iter().collect())))
+                .collect();
+
+        // 2. Presence.
+        files.push(figures::presence(
+            &dir,
+            FIGURES[1].0,
+            &figures::PresenceInput {
+                title: "Presence density".into(),
+                arena: s.arena,
+                cells_x: s.metrics.presence_x,
+                cells_y: s.metrics.presence_y,
+                cases: all_cases
+                    .iter()
+                    .map(|(label, sets)| figures::PresenceCase {
+                        label: label.clone(),
+                        frequencies: mean_frequencies(sets, |h| &h.e),
+                    })
+                    .collect(),
+            },
+        )?);
+
+        // 3. Scores with significance marks against the Control.
+        let stats = StatsArtefact::read(&StatsArtefact::path(ctx))?;
+        let control_scores: Vec<ControlScores> =
+            read_json(&ctx.stage_dir("metrics").join("scores.json"))?;
+        let evaluated = evaluated_runs(ctx)?;
+        let keys: [(&str, fn(&Scores) -> f64); 5] = [
+            ("I_D", |x| x.d),
+            ("I_L", |x| x.l),
+            ("I_P", |x| x.p),
+            ("I_E", |x| x.e),
+            ("S", |x| x.s),
+        ];
+        let mut score_cases = vec![figures::ScoreCase {
+            label: control.clone(),
+            values: keys
+                .iter()
+                .map(|(_, g)| control_scores.iter().map(|c| g(&c.scores)).collect())
+                .collect(),
+        }];
+        for (m, runs) in &evaluated {
+            score_cases.push(figures::ScoreCase {
+                label: m.to_string(),
+                values: keys
+                    .iter()
+                    .map(|(_, g)| runs.iter().flat_map(|r| r.scores.iter().map(g)).collect())
+                    .collect(),
+            });
+        }
+        let mut marks = Vec::new();
+        for (m, _) in &evaluated {
+            for (key, _) in keys {
+                if let Some(t) = stats.find("evaluated", key, CONTROL, m.as_str()) {
+                    if t.test.p < stats.alpha {
+                        marks.push(figures::SignificanceMark {
+                            case_a: control.clone(),
+                            case_b: m.to_string(),
+                            score: key.to_string(),
+                            p: t.test.p,
+                        });
+                    }
+                }
+            }
+        }
+        files.push(figures::scores(
+            &dir,
+            FIGURES[2].0,
+            &figures::ScoresInput {
+                title: "Similarity to the Control".into(),
+                scores: keys.iter().map(|(k, _)| k.to_string()).collect(),
+                cases: score_cases,
+                marks,
+            },
+        )?);
+
+        // 4. Histograms.
+        let panel = |quantity: &str,
+                     unit: &str,
+                     spec: &crate::metrics::BinSpec,
+                     pick: fn(&HistogramSet) -> &crate::metrics::Histogram| {
+            figures::HistogramPanel {
+                quantity: quantity.into(),
+                unit: unit.into(),
+                edges: spec.edges(),
+                cases: all_cases
+                    .iter()
+                    .map(|(label, sets)| figures::HistogramCase {
+                        label: label.clone(),
+                        trials: sets.iter().filter_map(|h| pick(h).frequencies()).collect(),
+                    })
+                    .filter(|c| !c.trials.is_empty())
+                    .collect(),
+            }
+        };
+        let m = &s.metrics;
+        files.push(figures::histograms(
+            &dir,
+            FIGURES[3].0,
+            &figures::HistogramsInput {
+                title: "Behavioural metrics".into(),
+                spread: figures::Spread::MinMax,
+                panels: vec![
+                    panel("Inter-individual distance", "m", &m.distance, |h| &h.d),
+                    panel("Linear speed", "m/s", &m.speed, |h| &h.l),
+                    panel("Angular speed", "rad/s", &m.angular_speed, |h| &h.a),
+                    panel("Polarisation", "", &m.polarisation, |h| &h.p),
+                    panel("Distance to the nearest wall", "m", &m.wall, |h| &h.w),
+                ],
+            },
+        )?);
+
+        // 5. Convergence.
+        let mut conv = Vec::new();
+        for &method in methods {
+            let mut runs = Vec::new();
+            for seed in 0..s.calibrate.runs {
+                let path = run_dir(ctx, method, seed).join("history.parquet");
+                let t = Table::read_parquet(&path)?;
+                let evals = column_u64(&t, "evaluations", &path)?;
+                let best = column_f64(&t, "best_s", &path)?;
+                runs.push(
+                    evals
+                        .iter()
+                        .zip(best)
+                        .filter(|(_, b)| b.is_finite())
+                        .map(|(&e, &b)| (e, b))
+                        .collect(),
+                );
+            }
+            conv.push(figures::ConvergenceMethod { label: method.to_string(), runs });
+        }
+        files.push(figures::convergence(
+            &dir,
+            FIGURES[4].0,
+            &figures::ConvergenceInput { title: "Convergence".into(), methods: conv },
+        )?);
+
+        // 6. The archive of the best CVT-MAP-Elites run.
+        if methods.contains(&MethodName::CvtMapElites) {
+            let run = best_run(ctx, MethodName::CvtMapElites)?;
+            let path = run_dir(ctx, MethodName::CvtMapElites, run).join("archive.parquet");
+            let t = Table::read_parquet(&path)?;
+            let cols = ["I_D", "I_L", "I_P", "I_E", "S"]
+                .iter()
+                .map(|c| column_f64(&t, c, &path))
+                .collect::<Result<Vec<_>>>()?;
+            let elites = (0..t.rows())
+                .map(|r| figures::Elite {
+                    features: [cols[0][r], cols[1][r], cols[2][r], cols[3][r]],
+                    s: cols[4][r],
+                })
+                .collect();
+            files.push(figures::archive(
+                &dir,
+                FIGURES[5].0,
+                &figures::ArchiveInput {
+                    title: format!("CVT-MAP-Elites archive (run {run})"),
+                    elites,
+                },
+            )?);
+        }
+        if ctx.shows_progress() {
+            eprintln!("figures: {} figures (PNG and SVG) -> {}", files.len(), dir.display());
+        }
+        Ok(files.into_iter().flat_map(|f| [f.png, f.svg]).collect())
+    }
+}

@@ -1,0 +1,252 @@
+//! Stage `report`: `reports/report.md` and a self-contained `reports/report.html` with the
+//! protocol, a results table per method, the tests, the figures and the provenance.
+
+use super::figures::FIGURES;
+use super::stats::StatsArtefact;
+use crate::config::{MethodName, Settings};
+use crate::error::Result;
+use crate::pipeline::lock::Lock;
+use crate::pipeline::{Context, Stage, Unit};
+use crate::report::{self, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// The report stage.
+pub struct Report;
+
+/// Calendar date and time (UTC) of a Unix time, `YYYY-MM-DD HH:MM UTC`.
+pub fn utc_date(unix: u64) -> String {
+    let days = (unix / 86_400) as i64;
+    let secs = unix % 86_400;
+    // Howard Hinnant's civil-from-days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02} {:02}:{:02} UTC", secs / 3600, (secs % 3600) / 60)
+}
+
+/// Hash of the effective configuration (profile applied).
+pub fn config_hash(settings: &Settings) -> String {
+    let text = serde_json::to_string(&settings.effective).unwrap_or_default();
+    blake3::hash(text.as_bytes()).to_hex()[..16].to_string()
+}
+
+/// A description of the Control for the protocol.
+pub fn describe_control(settings: &Settings) -> (String, Vec<String>) {
+    let sources = settings
+        .control
+        .iter()
+        .map(|c| {
+            format!(
+                "{}: {} files {:?}{}",
+                c.spec.name,
+                c.spec.format.name(),
+                c.patterns,
+                if c.spec.synthetic { " (synthetic)" } else { "" }
+            )
+        })
+        .collect();
+    let text = if settings.control_is_synthetic() {
+        format!(
+            "SYNTHETIC: {} trials of {} agents x {} frames from the reference fish model of \
+             MODEL.md section 9 (no public recording of 10 groups of 5 zebrafish in a 1 m tank exists)",
+            settings.synth.trials, settings.synth.agents, settings.synth.frames
+        )
+    } else {
+        "tracking data (see the data sources)".to_string()
+    };
+    (text, sources)
+}
+
+fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
+    let s = ctx.settings;
+    let stats = StatsArtefact::read(&StatsArtefact::path(ctx))?;
+    let summary = |kind: &str, score: &str, group: &str| {
+        stats
+            .summaries
+            .iter()
+            .find(|r| r.kind == kind && r.score == score && r.group == group)
+            .map(|r| r.summary.clone())
+    };
+    let median = |score: &str, group: &str| {
+        summary("evaluated", score, group).map(|x| x.median).unwrap_or(f64::NAN)
+    };
+    let mut results = Vec::new();
+    for &m in &s.calibrate.methods {
+        let best = summary("best_s", "S", m.as_str());
+        results.push(MethodRow {
+            method: m.to_string(),
+            runs: s.calibrate.runs as usize,
+            best_s_median: best.as_ref().map(|b| b.median).unwrap_or(f64::NAN),
+            best_s_q1: best.as_ref().map(|b| b.q1).unwrap_or(f64::NAN),
+            best_s_q3: best.as_ref().map(|b| b.q3).unwrap_or(f64::NAN),
+            median_d: median("I_D", m.as_str()),
+            median_l: median("I_L", m.as_str()),
+            median_p: median("I_P", m.as_str()),
+            median_e: median("I_E", m.as_str()),
+            median_s: median("S", m.as_str()),
+        });
+    }
+    let tests = stats
+        .tests
+        .iter()
+        .map(|t| TestRow {
+            a: t.a.clone(),
+            b: t.b.clone(),
+            score: if t.kind == "best_s" {
+                "best S of the runs".into()
+            } else {
+                format!("{} (evaluated)", t.score)
+            },
+            u: t.test.u,
+            p: t.test.p,
+            effect_size: t.test.effect_size,
+            median_a: t.test.median1,
+            median_b: t.test.median2,
+            method: t.test.method.as_str().to_string(),
+        })
+        .collect();
+    let figures = FIGURES
+        .iter()
+        .filter(|(stem, _)| ctx.reports().join("figures").join(format!("{stem}.png")).is_file())
+        .map(|(stem, caption)| ReportFigure {
+            caption: caption.to_string(),
+            path: PathBuf::from("figures").join(format!("{stem}.png")),
+        })
+        .collect();
+    let (control, data_sources) = describe_control(s);
+    let c = &s.calibrate;
+    let mut budgets = vec![
+        ("evaluations per run".to_string(), c.budget as u64),
+        ("genomes per batch".to_string(), c.batch as u64),
+        ("frames per simulated trial".to_string(), s.sim.frames as u64),
+        ("fresh trials per best genome".to_string(), s.evaluate.repeats as u64),
+    ];
+    if c.methods.contains(&MethodName::CvtMapElites) {
+        budgets.push(("CVT-MAP-Elites initial batch".into(), c.map_elites.initial_batch as u64));
+        budgets.push(("CVT cells".into(), c.centroids.cells as u64));
+    }
+    let settings = vec![
+        ("arena".to_string(), format!("{} x {} m", s.arena.width, s.arena.height)),
+        ("frame rate".into(), format!("{} fps", s.fps)),
+        ("agents".into(), s.sim.agents.to_string()),
+        (
+            "controller".into(),
+            format!(
+                "MLP {}-{}-2 (tanh), {} weights",
+                s.sim.inputs(),
+                s.sim.hidden,
+                s.sim.genome_len()
+            ),
+        ),
+        ("genome domain".into(), format!("[{}, {}]", c.domain.0, c.domain.1)),
+        (
+            "statistics".into(),
+            format!(
+                "Mann-Whitney U, {}, {}, alpha {}",
+                s.stats.alternative, s.stats.method, s.stats.alpha
+            ),
+        ),
+        (
+            "Control scored".into(),
+            if s.leave_one_out {
+                "leave-one-out".into()
+            } else {
+                "against a reference including itself (optimistic)".into()
+            },
+        ),
+    ];
+    let mut stage_times: BTreeMap<String, f64> = BTreeMap::new();
+    let mut latest = 0;
+    for record in lock.units.values() {
+        *stage_times.entry(record.stage.clone()).or_default() += record.seconds;
+        latest = latest.max(record.finished_unix);
+    }
+    let order: Vec<&str> = super::all().iter().map(|st| st.name()).collect();
+    let mut stage_times: Vec<(String, f64)> = stage_times.into_iter().collect();
+    stage_times.sort_by_key(|(name, _)| order.iter().position(|o| o == name).unwrap_or(usize::MAX));
+    Ok(ReportData {
+        title: s.report_title.clone(),
+        synthetic_control: s.control_is_synthetic(),
+        protocol: Protocol {
+            profile: s.profile.clone(),
+            control,
+            data_sources,
+            methods: c.methods.iter().map(|m| m.to_string()).collect(),
+            budgets,
+            seeds: (0..c.runs).collect(),
+            settings,
+        },
+        results,
+        tests,
+        figures,
+        provenance: Provenance {
+            config_hash: config_hash(s),
+            shoal_version: env!("CARGO_PKG_VERSION").to_string(),
+            date: utc_date(latest),
+            stage_times,
+        },
+    })
+}
+
+impl Stage for Report {
+    fn name(&self) -> &'static str {
+        "report"
+    }
+
+    fn about(&self) -> &'static str {
+        "write reports/report.md and reports/report.html"
+    }
+
+    fn version(&self) -> u32 {
+        1
+    }
+
+    fn upstream(&self) -> &'static [&'static str] {
+        &["stats", "figures"]
+    }
+
+    fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
+        let mut inputs = vec![StatsArtefact::path(ctx)];
+        inputs.extend(
+            FIGURES
+                .iter()
+                .map(|(stem, _)| ctx.reports().join("figures").join(format!("{stem}.png"))),
+        );
+        inputs.retain(|p| p.is_file() || p.ends_with("stats.json"));
+        Ok(vec![Unit {
+            id: "report".into(),
+            inputs,
+            params: ctx.params(&[
+                "report",
+                "control",
+                "synth",
+                "sim",
+                "calibrate",
+                "evaluate",
+                "stats",
+                "arena",
+            ]),
+        }])
+    }
+
+    fn run(&self, ctx: &Context, _unit: &Unit, lock: &Lock) -> Result<Vec<PathBuf>> {
+        let data = report_data(ctx, lock)?;
+        let dir = ctx.reports();
+        let md = dir.join("report.md");
+        crate::atomic::write_atomic(&md, report::render_markdown(&data).as_bytes())?;
+        let html = dir.join("report.html");
+        crate::atomic::write_atomic(&html, report::render_html(&data, &dir)?.as_bytes())?;
+        if ctx.shows_progress() {
+            let note = if data.synthetic_control { " (Control: SYNTHETIC)" } else { "" };
+            eprintln!("report: {} and {}{note}", md.display(), html.display());
+        }
+        Ok(vec![md, html])
+    }
+}

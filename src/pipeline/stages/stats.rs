@@ -1,0 +1,266 @@
+//! Stage `stats` (MODEL.md section 8): Mann-Whitney U tests between every pair of methods on the
+//! best S of their runs, and between the Control and every method (and every pair of methods) on
+//! each score of the evaluated bests; medians and quartiles of every group.
+
+use super::calibrate::{read_best, run_dir};
+use super::evaluate::{eval_dir, EvaluatedRun};
+use super::metrics::ControlScores;
+use crate::atomic::{read_json, write_json};
+use crate::config::MethodName;
+use crate::error::Result;
+use crate::metrics::Scores;
+use crate::pipeline::lock::Lock;
+use crate::pipeline::table::{ColumnData, Table};
+use crate::pipeline::{Context, Stage, Unit};
+use crate::stats::{self, Alternative, Method, Summary};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The stats stage.
+pub struct Stats;
+
+/// Name of the Control group in tables and figures.
+pub const CONTROL: &str = "Control";
+
+/// The score keys, in report order, with how to read each from [`Scores`].
+pub const SCORE_KEYS: [(&str, fn(&Scores) -> f64); 7] = [
+    ("S", |s| s.s),
+    ("I_D", |s| s.d),
+    ("I_L", |s| s.l),
+    ("I_P", |s| s.p),
+    ("I_E", |s| s.e),
+    ("I_A", |s| s.a),
+    ("I_W", |s| s.w),
+];
+
+/// One test of `derived/stats/stats.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TestRecord {
+    /// `best_s` (best S of the runs) or `evaluated` (scores of the re-simulated bests).
+    pub kind: String,
+    /// Score tested (`S`, `I_D`, ...).
+    pub score: String,
+    /// First group (its U is reported).
+    pub a: String,
+    /// Second group.
+    pub b: String,
+    /// The test.
+    pub test: stats::MannWhitney,
+}
+
+/// One group summary of `derived/stats/stats.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SummaryRecord {
+    /// `best_s` or `evaluated`.
+    pub kind: String,
+    /// Score.
+    pub score: String,
+    /// Group (`Control` or a method).
+    pub group: String,
+    /// Median, quartiles, range, mean.
+    pub summary: Summary,
+}
+
+/// `derived/stats/stats.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct StatsArtefact {
+    /// Every test.
+    pub tests: Vec<TestRecord>,
+    /// Every summary.
+    pub summaries: Vec<SummaryRecord>,
+    /// Significance level of the marks.
+    pub alpha: f64,
+}
+
+impl StatsArtefact {
+    /// Path under the project.
+    pub fn path(ctx: &Context) -> PathBuf {
+        ctx.stage_dir("stats").join("stats.json")
+    }
+
+    /// Reads the artefact.
+    pub fn read(path: &Path) -> Result<StatsArtefact> {
+        read_json(path)
+    }
+
+    /// The test of `kind` and `score` between `a` and `b` (in either order).
+    pub fn find(&self, kind: &str, score: &str, a: &str, b: &str) -> Option<&TestRecord> {
+        self.tests.iter().find(|t| {
+            t.kind == kind && t.score == score && ((t.a == a && t.b == b) || (t.a == b && t.b == a))
+        })
+    }
+}
+
+/// The inputs of the stats stage for `methods`: best genomes, evaluated runs, control scores.
+pub fn inputs(ctx: &Context) -> Vec<PathBuf> {
+    let c = &ctx.settings.calibrate;
+    let mut inputs = vec![ctx.stage_dir("metrics").join("scores.json")];
+    for &m in &c.methods {
+        for seed in 0..c.runs {
+            inputs.push(run_dir(ctx, m, seed).join("best.json"));
+            inputs.push(eval_dir(ctx, m, seed).join("scores.json"));
+        }
+    }
+    inputs
+}
+
+/// The evaluated runs of every method, in configuration order.
+pub fn evaluated_runs(ctx: &Context) -> Result<Vec<(MethodName, Vec<EvaluatedRun>)>> {
+    let c = &ctx.settings.calibrate;
+    c.methods
+        .iter()
+        .map(|&m| {
+            let runs = (0..c.runs)
+                .map(|seed| EvaluatedRun::read(&eval_dir(ctx, m, seed).join("scores.json")))
+                .collect::<Result<Vec<_>>>()?;
+            Ok((m, runs))
+        })
+        .collect()
+}
+
+impl Stage for Stats {
+    fn name(&self) -> &'static str {
+        "stats"
+    }
+
+    fn about(&self) -> &'static str {
+        "Mann-Whitney U tests between methods and the Control; medians and quartiles"
+    }
+
+    fn version(&self) -> u32 {
+        1
+    }
+
+    fn upstream(&self) -> &'static [&'static str] {
+        &["metrics", "calibrate", "evaluate"]
+    }
+
+    fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
+        Ok(vec![Unit {
+            id: "stats".into(),
+            inputs: inputs(ctx),
+            params: ctx.params(&["stats", "calibrate.methods", "calibrate.runs"]),
+        }])
+    }
+
+    fn run(&self, ctx: &Context, _unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
+        let s = ctx.settings;
+        let alternative: Alternative = s.stats.alternative.parse()?;
+        let method: Method = s.stats.method.parse()?;
+        let c = &s.calibrate;
+        let mut tests = Vec::new();
+        let mut summaries = Vec::new();
+
+        // Best S of the runs, per method.
+        let mut best_groups = Vec::new();
+        for &m in &c.methods {
+            let values = (0..c.runs)
+                .map(|seed| Ok(read_best(&run_dir(ctx, m, seed).join("best.json"))?.s))
+                .collect::<Result<Vec<f64>>>()?;
+            best_groups.push((m.to_string(), values));
+        }
+        for (group, values) in &best_groups {
+            summaries.push(SummaryRecord {
+                kind: "best_s".into(),
+                score: "S".into(),
+                group: group.clone(),
+                summary: Summary::of(values)?,
+            });
+        }
+        for cmp in stats::compare_groups(&best_groups, alternative, method)? {
+            tests.push(TestRecord {
+                kind: "best_s".into(),
+                score: "S".into(),
+                a: cmp.first,
+                b: cmp.second,
+                test: cmp.test,
+            });
+        }
+
+        // Every score of the evaluated bests, with the Control first.
+        let control: Vec<ControlScores> = read_json(&ctx.stage_dir("metrics").join("scores.json"))?;
+        let evaluated = evaluated_runs(ctx)?;
+        for (key, get) in SCORE_KEYS {
+            let mut groups = vec![(
+                CONTROL.to_string(),
+                control.iter().map(|c| get(&c.scores)).collect::<Vec<f64>>(),
+            )];
+            for (m, runs) in &evaluated {
+                groups.push((
+                    m.to_string(),
+                    runs.iter().flat_map(|r| r.scores.iter().map(get)).collect(),
+                ));
+            }
+            for (group, values) in &groups {
+                summaries.push(SummaryRecord {
+                    kind: "evaluated".into(),
+                    score: key.into(),
+                    group: group.clone(),
+                    summary: Summary::of(values)?,
+                });
+            }
+            for cmp in stats::compare_groups(&groups, alternative, method)? {
+                tests.push(TestRecord {
+                    kind: "evaluated".into(),
+                    score: key.into(),
+                    a: cmp.first,
+                    b: cmp.second,
+                    test: cmp.test,
+                });
+            }
+        }
+
+        let dir = ctx.stage_dir("stats");
+        let artefact = StatsArtefact { tests, summaries, alpha: s.stats.alpha };
+        let json = StatsArtefact::path(ctx);
+        write_json(&json, &artefact)?;
+        let t = &artefact.tests;
+        let str_col = |f: fn(&TestRecord) -> String| ColumnData::Str(t.iter().map(f).collect());
+        let f64_col = |f: fn(&TestRecord) -> f64| ColumnData::F64(t.iter().map(f).collect());
+        let tests_table = Table::new()
+            .with("kind", str_col(|r| r.kind.clone()))
+            .with("score", str_col(|r| r.score.clone()))
+            .with("a", str_col(|r| r.a.clone()))
+            .with("b", str_col(|r| r.b.clone()))
+            .with("n_a", ColumnData::U64(t.iter().map(|r| r.test.n1 as u64).collect()))
+            .with("n_b", ColumnData::U64(t.iter().map(|r| r.test.n2 as u64).collect()))
+            .with("U", f64_col(|r| r.test.u))
+            .with("p", f64_col(|r| r.test.p))
+            .with("method", str_col(|r| r.test.method.as_str().to_string()))
+            .with("alternative", str_col(|r| r.test.alternative.as_str().to_string()))
+            .with("effect_size", f64_col(|r| r.test.effect_size))
+            .with("median_a", f64_col(|r| r.test.median1))
+            .with("median_b", f64_col(|r| r.test.median2));
+        let m = &artefact.summaries;
+        let sum_col =
+            |f: fn(&Summary) -> f64| ColumnData::F64(m.iter().map(|r| f(&r.summary)).collect());
+        let summary_table = Table::new()
+            .with("kind", ColumnData::Str(m.iter().map(|r| r.kind.clone()).collect()))
+            .with("score", ColumnData::Str(m.iter().map(|r| r.score.clone()).collect()))
+            .with("group", ColumnData::Str(m.iter().map(|r| r.group.clone()).collect()))
+            .with("n", ColumnData::U64(m.iter().map(|r| r.summary.n as u64).collect()))
+            .with("median", sum_col(|s| s.median))
+            .with("q1", sum_col(|s| s.q1))
+            .with("q3", sum_col(|s| s.q3))
+            .with("min", sum_col(|s| s.min))
+            .with("max", sum_col(|s| s.max))
+            .with("mean", sum_col(|s| s.mean));
+        let mut outputs = vec![json];
+        for (name, table) in [("tests", tests_table), ("summary", summary_table)] {
+            let (csv, parquet) =
+                (dir.join(format!("{name}.csv")), dir.join(format!("{name}.parquet")));
+            table.write_csv(&csv)?;
+            table.write_parquet(&parquet)?;
+            outputs.extend([csv, parquet]);
+        }
+        if ctx.shows_progress() {
+            eprintln!(
+                "stats: {} tests, {} summaries -> {}",
+                artefact.tests.len(),
+                m.len(),
+                dir.display()
+            );
+        }
+        Ok(outputs)
+    }
+}
