@@ -249,6 +249,10 @@ struct CalibrateArgs {
     /// Only this run (seed).
     #[arg(long)]
     run: Option<u64>,
+    /// Stop each calibration after this many batches in total, keeping its checkpoint; the next
+    /// `shoal calibrate` or `shoal run` resumes it (for job time limits).
+    #[arg(long, value_name = "N")]
+    stop_after_batches: Option<u64>,
     #[command(flatten)]
     stage: StageArgs,
 }
@@ -327,12 +331,17 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
     } else {
         shoal::pipeline::Verbosity::Normal
     };
+    let stop_after_batches = match &cli.command {
+        Command::Calibrate(a) => a.stop_after_batches,
+        _ => None,
+    };
     let global = Global {
         config: cli.config,
         profile: cli.profile,
         overrides: cli.set,
         jobs: cli.jobs.unwrap_or(0),
         verbosity,
+        stop_after_batches,
     };
     match cli.command {
         Command::Run(a) => commands::run_pipeline(

@@ -29,6 +29,8 @@ pub struct Global {
     pub jobs: usize,
     /// `-q` / `-v`.
     pub verbosity: Verbosity,
+    /// `shoal calibrate --stop-after-batches`.
+    pub stop_after_batches: Option<u64>,
 }
 
 impl Global {
@@ -49,6 +51,7 @@ impl Global {
             root: settings.root.clone(),
             jobs: self.jobs,
             verbosity: self.verbosity,
+            stop_after_batches: self.stop_after_batches,
         }
     }
 }

@@ -8,6 +8,8 @@ use crate::config::Settings;
 use crate::data::{clean, Arena, Trial};
 use crate::error::{DataError, Error, Result};
 use crate::metrics;
+use crate::report;
+use crate::sim;
 use crate::pipeline::stages::metrics::ReferenceArtefact;
 use crate::pipeline::{RunOptions, Verbosity};
 use crate::stats;
@@ -236,10 +238,136 @@ pub struct SimulateOptions {
     pub out: Option<PathBuf>,
 }
 
-/// `shoal simulate`.
+/// Reads a genome: a JSON array of numbers, or an object with a `genome` array (`best.json`).
+pub fn read_genome(path: &Path) -> Result<Vec<f64>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
+        Error::Data(DataError::line(path, e.line() as u64, format!("invalid JSON: {e}")))
+    })?;
+    let array = match &value {
+        serde_json::Value::Array(a) => a,
+        serde_json::Value::Object(o) => match o.get("genome") {
+            Some(serde_json::Value::Array(a)) => a,
+            _ => {
+                return Err(Error::Data(DataError::file(
+                    path,
+                    "expected a JSON array of numbers or an object with a `genome` array",
+                )))
+            }
+        },
+        _ => {
+            return Err(Error::Data(DataError::file(
+                path,
+                "expected a JSON array of numbers or an object with a `genome` array",
+            )))
+        }
+    };
+    array
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            v.as_f64().filter(|x| x.is_finite()).ok_or_else(|| {
+                Error::Data(DataError::at(path, format!("genome[{i}]"), format!("expected a finite number, found {v}")))
+            })
+        })
+        .collect()
+}
+
+/// The initial state file of `shoal simulate`.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InitialStateFile {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    heading: Vec<f64>,
+    #[serde(default)]
+    speed: Option<Vec<f64>>,
+    #[serde(default)]
+    angular_speed: Option<Vec<f64>>,
+}
+
+/// Reads an initial state; `speed` and `angular_speed` default to 0 for every agent.
+pub fn read_initial_state(path: &Path) -> Result<sim::InitialState> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let raw: InitialStateFile = serde_json::from_str(&text).map_err(|e| {
+        Error::Data(DataError::line(path, e.line() as u64, format!("invalid initial state: {e}")))
+    })?;
+    let n = raw.x.len();
+    if raw.y.len() != n || raw.heading.len() != n {
+        return Err(Error::Data(DataError::file(
+            path,
+            format!("x, y and heading must have one value per agent ({n}, {}, {})", raw.y.len(), raw.heading.len()),
+        )));
+    }
+    Ok(sim::InitialState {
+        x: raw.x,
+        y: raw.y,
+        heading: raw.heading,
+        speed: raw.speed.unwrap_or_else(|| vec![0.0; n]),
+        angular_speed: raw.angular_speed.unwrap_or_else(|| vec![0.0; n]),
+    })
+}
+
+/// `shoal simulate`: simulates a genome and writes the trajectory; prints its scores against the
+/// Control reference when the metrics stage has made one.
 pub fn simulate(global: &Global, options: &SimulateOptions) -> Result<()> {
-    let _ = (global, options);
-    Err(Error::Other("shoal simulate: not wired yet".into()))
+    let settings = global.settings()?;
+    let mut sim_settings = settings.sim.clone();
+    if let Some(f) = options.frames {
+        sim_settings.frames = f;
+    }
+    if let Some(n) = options.agents {
+        sim_settings.agents = n;
+    }
+    let genome = read_genome(&options.genome)?;
+    if genome.len() != sim_settings.genome_len() {
+        return Err(Error::Data(DataError::file(
+            &options.genome,
+            format!(
+                "the genome has {} numbers; {} agents and {} hidden units need {}",
+                genome.len(),
+                sim_settings.agents,
+                sim_settings.hidden,
+                sim_settings.genome_len()
+            ),
+        )));
+    }
+    let init = match &options.init {
+        Some(path) => read_initial_state(path)?,
+        None => sim::InitialState::random(&sim_settings, settings.arena, options.seed.unwrap_or(0)),
+    };
+    let mut trial = sim::simulate(&genome, &init, &sim_settings, settings.arena, settings.fps)?;
+    trial.name = trial_name(&options.genome);
+    if let Some(out) = &options.out {
+        write_atomic_with(out, |w| crate::data::canonical::write_csv(&trial, w))?;
+        println!(
+            "wrote {} frames x {} agents to {}",
+            trial.n_frames(),
+            trial.n_agents,
+            out.display()
+        );
+    }
+    let ctx = global.context(&settings);
+    let reference_path = ReferenceArtefact::path(&ctx);
+    if reference_path.is_file() {
+        let reference = ReferenceArtefact::read(&reference_path)?;
+        if reference.arena == settings.arena && trial.n_agents >= 2 {
+            let set = metrics::histograms(&trial, &reference.metrics)?;
+            let s = metrics::score(&set, &reference.reference);
+            let synthetic = if reference.synthetic { " (SYNTHETIC Control)" } else { "" };
+            println!(
+                "scores against the Control{synthetic}: I_D {:.3}  I_L {:.3}  I_P {:.3}  I_E {:.3}  I_A {:.3}  I_W {:.3}  S {:.4}",
+                s.d, s.l, s.p, s.e, s.a, s.w, s.s
+            );
+        }
+    } else if options.out.is_none() {
+        println!(
+            "simulated {} frames x {} agents (no --out given, and no Control reference yet: run `shoal metrics`)",
+            trial.n_frames(),
+            trial.n_agents
+        );
+    }
+    Ok(())
 }
 
 /// `shoal compare A B`: the Mann-Whitney U test on two samples a user brings.
@@ -281,13 +409,106 @@ pub fn compare(
     Ok(())
 }
 
-/// `shoal bench`.
+/// `shoal bench`: evaluations per second of the simulate-and-score hot path.
 pub fn bench(global: &Global, evals: usize, frames: usize) -> Result<()> {
-    let _ = (global, evals, frames);
-    Err(Error::Other("shoal bench: not wired yet".into()))
+    let settings = global.settings()?;
+    let ctx = global.context(&settings);
+    // Score against the pipeline's reference when there is one, as a calibration does.
+    let reference_path = ReferenceArtefact::path(&ctx);
+    let reference = if reference_path.is_file() {
+        Some(ReferenceArtefact::read(&reference_path)?.reference)
+    } else {
+        None
+    };
+    let report = crate::parallel::install(global.jobs, || {
+        sim::bench(&settings.sim, &settings.metrics, settings.arena, settings.fps, evals, frames, reference)
+    })?;
+    println!(
+        "evaluations_per_second={:.2} agent_steps_per_second={:.0} frames={} agents={} jobs={}",
+        report.evaluations_per_second,
+        report.agent_steps_per_second,
+        report.frames,
+        report.agents,
+        report.jobs
+    );
+    Ok(())
 }
 
-/// `shoal report --trials DIR`.
+/// The trials of a batch folder: each tracker file (for per-individual formats: the files
+/// directly in `dir` form one trial, and each sub-folder another), sorted by name.
+fn batch_trial_groups(dir: &Path, input: &TrialInput) -> Result<Vec<Vec<PathBuf>>> {
+    let per_individual = input.format(None)?.is_per_individual();
+    let listed = |d: &Path| -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
+        let mut files = Vec::new();
+        let mut dirs = Vec::new();
+        for entry in std::fs::read_dir(d).map_err(|e| Error::io(d, e))?.flatten() {
+            let path = entry.path();
+            let name = entry.file_name().to_string_lossy().to_string();
+            if name.starts_with('.') {
+                continue;
+            }
+            if path.is_dir() {
+                dirs.push(path);
+            } else {
+                let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+                if ["csv", "h5", "npy", "npz"].contains(&ext.as_str()) {
+                    files.push(path);
+                }
+            }
+        }
+        files.sort();
+        dirs.sort();
+        Ok((files, dirs))
+    };
+    let (files, dirs) = listed(dir)?;
+    let mut groups = Vec::new();
+    if per_individual {
+        if !files.is_empty() {
+            groups.push(files);
+        }
+        for d in dirs {
+            let (f, _) = listed(&d)?;
+            if !f.is_empty() {
+                groups.push(f);
+            }
+        }
+    } else {
+        groups.extend(files.into_iter().map(|f| vec![f]));
+    }
+    if groups.is_empty() {
+        return Err(Error::Data(DataError::file(dir, "no trial file (csv, h5, npy, npz) in this folder")));
+    }
+    Ok(groups)
+}
+
+/// Reads `--groups`: a CSV with columns `trial,group` (trial = the file or folder stem).
+fn read_groups(path: &Path) -> Result<std::collections::BTreeMap<String, String>> {
+    let mut reader = csv::Reader::from_path(path).map_err(|e| {
+        Error::Data(DataError::file(path, format!("cannot read the groups CSV: {e}")))
+    })?;
+    let headers = reader
+        .headers()
+        .map_err(|e| Error::Data(DataError::line(path, 1, format!("bad header: {e}"))))?
+        .clone();
+    let col = |name: &str| headers.iter().position(|h| h.trim() == name);
+    let (Some(ti), Some(gi)) = (col("trial"), col("group")) else {
+        return Err(Error::Data(DataError::line(path, 1, "expected the columns `trial,group`")));
+    };
+    let mut map = std::collections::BTreeMap::new();
+    for (k, record) in reader.records().enumerate() {
+        let line = k as u64 + 2;
+        let record = record.map_err(|e| Error::Data(DataError::line(path, line, e.to_string())))?;
+        let (Some(t), Some(g)) = (record.get(ti), record.get(gi)) else {
+            return Err(Error::Data(DataError::line(path, line, "expected a trial and a group")));
+        };
+        map.insert(t.trim().to_string(), g.trim().to_string());
+    }
+    Ok(map)
+}
+
+/// `shoal report --trials DIR`: scores a batch of new experimental trials against the Control
+/// and writes a report (Markdown, HTML, box plots, group tests) into `out`
+/// (default `reports/batch`).
 pub fn batch_report(
     global: &Global,
     dir: &Path,
@@ -295,6 +516,115 @@ pub fn batch_report(
     out: Option<&Path>,
     input: &TrialInput,
 ) -> Result<()> {
-    let _ = (global, dir, groups, out, input);
-    Err(Error::Other("shoal report --trials: not wired yet".into()))
+    let settings = global.settings()?;
+    let ctx = global.context(&settings);
+    let reference = control_reference(global, &settings, &[], input)?;
+    let group_of = match groups {
+        Some(p) => read_groups(p)?,
+        None => Default::default(),
+    };
+    let mut rows = Vec::new();
+    for files in batch_trial_groups(dir, input)? {
+        let stem = if files.len() > 1 || input.format(None)?.is_per_individual() {
+            files[0].parent().map(trial_name).unwrap_or_else(|| trial_name(&files[0]))
+        } else {
+            trial_name(&files[0])
+        };
+        let is_multi = input.format(None)?.is_per_individual();
+        let list = if is_multi { files.clone() } else { vec![files[0].clone()] };
+        for mut trial in load_trials(&settings, &list, input, reference.arena, reference.fps)? {
+            if is_multi {
+                trial.name = trial.name.replacen(&trial_name(&files[0]), &stem, 1);
+            }
+            let set = metrics::histograms(&trial, &reference.metrics)?;
+            let s = metrics::score(&set, &reference.reference);
+            let group = group_of.get(&stem).or_else(|| group_of.get(&trial.name)).cloned();
+            rows.push(report::TrialRow {
+                name: trial.name.clone(),
+                group,
+                d: s.d,
+                l: s.l,
+                p: s.p,
+                e: s.e,
+                a: s.a,
+                w: s.w,
+                s: s.s,
+            });
+        }
+    }
+    if let Some(p) = groups {
+        for name in group_of.keys() {
+            if !rows.iter().any(|r| r.name == *name || r.name.starts_with(&format!("{name}-part"))) {
+                eprintln!("{}: trial `{name}` is not in {}", p.display(), dir.display());
+            }
+        }
+    }
+    // Tests between the named groups, on every score.
+    let alternative: stats::Alternative = settings.stats.alternative.parse()?;
+    let method: stats::Method = settings.stats.method.parse()?;
+    let mut tests = Vec::new();
+    let names: Vec<String> = {
+        let mut g: Vec<String> = rows.iter().filter_map(|r| r.group.clone()).collect();
+        g.dedup();
+        let mut unique = Vec::new();
+        for x in g {
+            if !unique.contains(&x) {
+                unique.push(x);
+            }
+        }
+        unique
+    };
+    if names.len() >= 2 {
+        for (k, key) in report::BATCH_SCORES.iter().enumerate() {
+            let groups: Vec<(String, Vec<f64>)> = names
+                .iter()
+                .map(|g| {
+                    (g.clone(), rows.iter().filter(|r| r.group.as_ref() == Some(g)).map(|r| r.scores()[k]).collect())
+                })
+                .collect();
+            for cmp in stats::compare_groups(&groups, alternative, method)? {
+                tests.push(report::TestRow::from_comparison(key, &cmp));
+            }
+        }
+    }
+    let out_dir = out.map(Path::to_path_buf).unwrap_or_else(|| ctx.reports().join("batch"));
+    let (control, _) = crate::pipeline::stages::report::describe_control(&settings);
+    let mut data = report::BatchReportData {
+        title: format!("Batch report: {}", dir.display()),
+        reference: format!("{} control trial(s): {control}", reference.trials.len()),
+        synthetic_control: reference.synthetic,
+        trials: rows,
+        tests,
+        figures: Vec::new(),
+    };
+    let figure = report::batch_scores_figure(&out_dir.join("figures"), "batch_scores", &data)?;
+    data.figures.push(report::ReportFigure {
+        caption: "Scores of the trials against the Control, by group.".into(),
+        path: figure.png.strip_prefix(&out_dir).map(Path::to_path_buf).unwrap_or(figure.png.clone()),
+    });
+    let md = out_dir.join("batch_report.md");
+    crate::atomic::write_atomic(&md, report::render_batch_markdown(&data).as_bytes())?;
+    let html = out_dir.join("batch_report.html");
+    crate::atomic::write_atomic(&html, report::render_batch_html(&data, &out_dir)?.as_bytes())?;
+    let names: Vec<String> = data.trials.iter().map(|t| t.name.clone()).collect();
+    let scores: Vec<metrics::Scores> = data
+        .trials
+        .iter()
+        .map(|t| metrics::Scores { d: t.d, l: t.l, p: t.p, e: t.e, a: t.a, w: t.w, s: t.s })
+        .collect();
+    let table = crate::pipeline::stages::metrics::scores_table(&names, &scores).with(
+        "group",
+        crate::pipeline::table::ColumnData::Str(
+            data.trials.iter().map(|t| t.group.clone().unwrap_or_default()).collect(),
+        ),
+    );
+    table.write_csv(&out_dir.join("scores.csv"))?;
+    println!(
+        "scored {} trial(s) against the Control{}; {} test(s) between groups",
+        data.trials.len(),
+        if reference.synthetic { " (SYNTHETIC)" } else { "" },
+        data.tests.len()
+    );
+    println!("report: {} and {}", md.display(), html.display());
+    Ok(())
 }

@@ -35,6 +35,9 @@ pub struct Context<'a> {
     pub jobs: usize,
     /// How much to print.
     pub verbosity: Verbosity,
+    /// Stop each calibration after this many batches, leaving its checkpoint to resume from
+    /// (for job time limits); the unit then fails as interrupted.
+    pub stop_after_batches: Option<u64>,
 }
 
 impl Context<'_> {

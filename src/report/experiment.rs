@@ -43,7 +43,7 @@ pub struct Protocol {
     pub data_sources: Vec<String>,
     /// The calibration methods, in report order.
     pub methods: Vec<String>,
-    /// Evaluation budget of one run, per method: `(method, evaluations)`.
+    /// Budgets and sizes of the protocol: `(what, how many)`.
     pub budgets: Vec<(String, u64)>,
     /// Seeds of the runs.
     pub seeds: Vec<u64>,
@@ -226,7 +226,7 @@ pub(crate) fn document(data: &ReportData) -> Document {
     let budgets = protocol
         .budgets
         .iter()
-        .map(|(method, evaluations)| format!("{method}: {evaluations} evaluations"))
+        .map(|(what, count)| format!("{what}: {count}"))
         .collect::<Vec<_>>()
         .join("; ");
     let mut rows = vec![

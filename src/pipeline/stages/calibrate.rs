@@ -351,6 +351,7 @@ impl Stage for Calibrate {
             every_batches: None,
             every_seconds: Some(settings.calibrate.checkpoint_every_s),
         });
+        exec_settings.stop_after_batches = ctx.stop_after_batches;
         let resumable = checkpoint.is_file()
             && std::fs::read_to_string(&key_path).map(|k| k.trim() == key).unwrap_or(false);
         let bar = progress_bar(ctx, &unit.id, settings.calibrate.budget as u64);
@@ -386,6 +387,14 @@ impl Stage for Calibrate {
         })?;
         if let Some(bar) = bar {
             bar.finish_and_clear();
+        }
+        if result.stop == calibrate::StopCause::Requested {
+            return Err(Error::Other(format!(
+                "{}: stopped after {} batches as asked; its checkpoint {} resumes it at the next run",
+                unit.id,
+                result.batches,
+                checkpoint.display()
+            )));
         }
         let seconds = started.elapsed().as_secs_f64();
         let outputs =
