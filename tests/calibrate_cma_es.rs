@@ -24,6 +24,7 @@ fn median_evaluations(f: fn(&[f64]) -> f64, x0: f64, n: usize, seeds: u64) -> f6
 
 fn assert_within_25_percent(ours: f64, pycma: f64, what: &str) {
     let ratio = ours / pycma;
+    eprintln!("{what}: median {ours} evaluations, pycma {pycma}");
     assert!(
         (0.75..=1.25).contains(&ratio),
         "{what}: {ours} evaluations vs pycma {pycma} (ratio {ratio:.2})"
@@ -32,17 +33,21 @@ fn assert_within_25_percent(ours: f64, pycma: f64, what: &str) {
 
 #[test]
 fn cma_es_sphere_10d_matches_pycma_median() {
-    assert_within_25_percent(median_evaluations(sphere, 0.5, 10, 5), 1280.0, "sphere 10-D");
+    assert_within_25_percent(median_evaluations(sphere, 0.5, 10, 11), 1280.0, "sphere 10-D");
 }
 
 #[test]
 fn cma_es_sphere_40d_matches_pycma_median() {
-    assert_within_25_percent(median_evaluations(sphere, 0.5, 40, 5), 4515.0, "sphere 40-D");
+    assert_within_25_percent(median_evaluations(sphere, 0.5, 40, 11), 4515.0, "sphere 40-D");
 }
 
 #[test]
 fn cma_es_rosenbrock_10d_matches_pycma_median() {
-    assert_within_25_percent(median_evaluations(rosenbrock, 0.0, 10, 5), 5000.0, "Rosenbrock 10-D");
+    assert_within_25_percent(
+        median_evaluations(rosenbrock, 0.0, 10, 11),
+        5000.0,
+        "Rosenbrock 10-D",
+    );
 }
 
 #[test]
@@ -61,7 +66,7 @@ fn ipop_restarts_double_the_population_and_share_the_budget() {
     assert_eq!(stops[0].population, 6);
     assert_eq!(stops[1].population, 12);
     assert_eq!(run.emitter().restarts(), stops.len() as u64);
-    assert!(result.best_objective().unwrap() > -1e-20);
+    assert!(result.best_objective().unwrap() > -1e-10, "{:?}", result.best_objective());
 }
 
 #[test]

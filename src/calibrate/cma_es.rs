@@ -47,6 +47,9 @@ pub struct CmaEsSettings {
     /// Population factor at each restart (2: IPOP; 1: restarts with the same population).
     #[serde(with = "exact::float")]
     pub population_increase: f64,
+    /// Active CMA: negative weights for the worst samples in the rank-mu update (pycma's default
+    /// `CMA_active`; Hansen's 2016 tutorial). False gives the original rank-mu update.
+    pub active: bool,
     /// Most restarts (None: as many as the budget allows; 0: no restart).
     pub max_restarts: Option<u64>,
     /// TolFun: restart when the best f-values of the last `10 + ceil(30 n / lambda)` generations
@@ -62,8 +65,8 @@ pub struct CmaEsSettings {
 }
 
 impl CmaEsSettings {
-    /// pycma-like defaults for a start point and step size: default population, IPOP restarts,
-    /// tol_fun 1e-12, tol_x 1e-11, condition 1e14, unbounded.
+    /// pycma-like defaults for a start point and step size: default population, active CMA, IPOP
+    /// restarts, tol_fun 1e-12, tol_x 1e-11, condition 1e14, unbounded.
     pub fn new(start: Start, sigma0: f64) -> Self {
         CmaEsSettings {
             population: None,
@@ -72,6 +75,7 @@ impl CmaEsSettings {
             domain: None,
             reflect_into_domain: false,
             population_increase: 2.0,
+            active: true,
             max_restarts: None,
             tol_fun: 1e-12,
             tol_x: 1e-11,
@@ -140,21 +144,40 @@ struct Strategy {
 }
 
 impl Strategy {
-    fn new(n: usize, lambda: usize) -> Self {
+    /// Hansen's 2016 tutorial, equations 49 to 56; with `active`, the worst `lambda - mu` samples
+    /// get the negative weights of active CMA (pycma's default, `CMA_active`).
+    fn new(n: usize, lambda: usize, active: bool) -> Self {
         let nf = n as f64;
         let mu = lambda / 2;
         let raw: Vec<f64> =
-            (1..=mu).map(|i| ((lambda as f64 + 1.0) / 2.0).ln() - (i as f64).ln()).collect();
-        let sum: f64 = raw.iter().sum();
-        let weights: Vec<f64> = raw.iter().map(|w| w / sum).collect();
-        let mueff = 1.0 / weights.iter().map(|w| w * w).sum::<f64>();
+            (1..=lambda).map(|i| ((lambda as f64 + 1.0) / 2.0).ln() - (i as f64).ln()).collect();
+        let positive: f64 = raw[..mu].iter().sum();
+        let mueff = positive.powi(2) / raw[..mu].iter().map(|w| w * w).sum::<f64>();
         let cc = (4.0 + mueff / nf) / (nf + 4.0 + 2.0 * mueff / nf);
         let cs = (mueff + 2.0) / (nf + mueff + 5.0);
         let c1 = 2.0 / ((nf + 1.3).powi(2) + mueff);
-        let cmu = (1.0 - c1).min(2.0 * (mueff - 2.0 + 1.0 / mueff) / ((nf + 2.0).powi(2) + mueff));
+        let cmu =
+            (1.0 - c1 - 1e-8).min(2.0 * (mueff - 2.0 + 1.0 / mueff) / ((nf + 2.0).powi(2) + mueff));
         let damps = 1.0 + 2.0 * (((mueff - 1.0) / (nf + 1.0)).sqrt() - 1.0).max(0.0) + cs;
         let chi_n = nf.sqrt() * (1.0 - 1.0 / (4.0 * nf) + 1.0 / (21.0 * nf * nf));
         let eigen_gap = 0.5 * lambda as f64 / ((c1 + cmu) * nf);
+        let mut weights: Vec<f64> = raw[..mu].iter().map(|w| w / positive).collect();
+        let negative = &raw[mu..];
+        if active && !negative.is_empty() && negative.iter().any(|w| *w < 0.0) {
+            let negative_sum: f64 = negative.iter().filter(|w| **w < 0.0).map(|w| -w).sum();
+            let mueff_minus =
+                negative.iter().sum::<f64>().powi(2) / negative.iter().map(|w| w * w).sum::<f64>();
+            let alpha = (1.0 + c1 / cmu)
+                .min(1.0 + 2.0 * mueff_minus / (mueff + 2.0))
+                .min((1.0 - c1 - cmu) / (nf * cmu));
+            weights.extend(negative.iter().map(|w| {
+                if *w < 0.0 {
+                    alpha * w / negative_sum
+                } else {
+                    0.0
+                }
+            }));
+        }
         Strategy { lambda, mu, weights, mueff, cc, cs, c1, cmu, damps, chi_n, eigen_gap }
     }
 }
@@ -217,7 +240,7 @@ impl CmaEs {
                 settings.sigma0
             )));
         }
-        if !(settings.population_increase >= 1.0) {
+        if settings.population_increase.is_nan() || settings.population_increase < 1.0 {
             return Err(Error::Usage("CMA-ES: population_increase must be >= 1".into()));
         }
         let lambda = settings.population.unwrap_or(4 + (3.0 * (n as f64).ln()).floor() as usize);
@@ -243,7 +266,7 @@ impl CmaEs {
             d.check_dimension(n, "CMA-ES")?;
         }
         Ok(CmaEs {
-            strategy: Strategy::new(n, lambda),
+            strategy: Strategy::new(n, lambda, settings.active),
             settings,
             n,
             mean: vec![0.0; n],
@@ -346,7 +369,7 @@ impl CmaEs {
         let old_mean = self.mean.clone();
         let mut new_mean = vec![0.0; n];
         let mut z_w = vec![0.0; n];
-        for (w, &k) in s.weights.iter().zip(&order) {
+        for (w, &k) in s.weights[..s.mu].iter().zip(&order) {
             for j in 0..n {
                 new_mean[j] += w * self.pending_x[k][j];
                 z_w[j] += w * self.pending_z[k][j];
@@ -371,13 +394,28 @@ impl CmaEs {
             *p = (1.0 - s.cc) * *p + if hsig { norm_cc * y } else { 0.0 };
         }
 
-        // C = (1 - c1 - cmu + (1 - hsig) c1 cc (2 - cc)) C + c1 pc pc^T + cmu sum w y y^T,
+        // C = (1 - c1 - cmu sum w + (1 - hsig) c1 cc (2 - cc)) C + c1 pc pc^T + cmu sum w° y y^T
+        // (tutorial eq. 47; w° = w n / |C^(-1/2) y|^2 = w n / |z|^2 for the negative weights),
         // upper triangle only.
-        let decay = 1.0 - s.c1 - s.cmu + if hsig { 0.0 } else { s.c1 * s.cc * (2.0 - s.cc) };
-        let steps: Vec<Vec<f64>> = order[..s.mu]
+        let weight_sum: f64 = s.weights.iter().sum();
+        let decay =
+            1.0 - s.c1 - s.cmu * weight_sum + if hsig { 0.0 } else { s.c1 * s.cc * (2.0 - s.cc) };
+        let ranked: Vec<(f64, Vec<f64>)> = s
+            .weights
             .iter()
-            .map(|&k| {
-                self.pending_x[k].iter().zip(&old_mean).map(|(x, m)| (x - m) / self.sigma).collect()
+            .zip(&order)
+            .map(|(&w, &k)| {
+                let w = if w < 0.0 {
+                    w * n as f64 / norm(&self.pending_z[k]).powi(2).max(1e-300)
+                } else {
+                    w
+                };
+                let y = self.pending_x[k]
+                    .iter()
+                    .zip(&old_mean)
+                    .map(|(x, m)| (x - m) / self.sigma)
+                    .collect();
+                (w, y)
             })
             .collect();
         for i in 0..n {
@@ -386,7 +424,7 @@ impl CmaEs {
             for (c, p) in row.iter_mut().zip(&self.path_c[i..]) {
                 *c = decay * *c + pc_i * p;
             }
-            for (w, y) in s.weights.iter().zip(&steps) {
+            for (w, y) in &ranked {
                 let coefficient = s.cmu * w * y[i];
                 for (c, v) in row.iter_mut().zip(&y[i..]) {
                     *c += coefficient * v;
@@ -515,7 +553,7 @@ impl Emitter for CmaEs {
             self.restarts += 1;
             let lambda =
                 (self.strategy.lambda as f64 * self.settings.population_increase).round() as usize;
-            self.strategy = Strategy::new(self.n, lambda);
+            self.strategy = Strategy::new(self.n, lambda, self.settings.active);
             self.begin_search(rng);
         }
         let n = self.n;
@@ -626,4 +664,71 @@ fn median(v: &[f64]) -> f64 {
     let mut sorted = v.to_vec();
     sorted.sort_by(f64::total_cmp);
     median_of_sorted(&sorted)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn strategy_weights_follow_hansens_tutorial() {
+        let s = Strategy::new(10, 10, true);
+        assert_eq!((s.mu, s.weights.len()), (5, 10));
+        let positive: f64 = s.weights[..5].iter().sum();
+        assert!((positive - 1.0).abs() < 1e-15);
+        // mu_eff of lambda = 10 (Hansen's tutorial, table 1 gives 3.17).
+        assert!((s.mueff - 3.1672).abs() < 1e-4, "{}", s.mueff);
+        assert!(s.weights[..5].windows(2).all(|w| w[0] > w[1]));
+        assert!(s.weights[5..].iter().all(|w| *w <= 0.0));
+        let alpha = (1.0 + s.c1 / s.cmu).min((1.0 - s.c1 - s.cmu) / (10.0 * s.cmu));
+        let negative: f64 = s.weights[5..].iter().sum();
+        assert!(negative < 0.0 && -negative <= alpha + 1e-12);
+        assert_eq!(Strategy::new(10, 10, false).weights.len(), 5);
+    }
+
+    fn sphere_evaluations(genomes: &[Vec<f64>]) -> Vec<Evaluation> {
+        genomes
+            .iter()
+            .map(|x| Evaluation::new(-x.iter().map(|v| v * v).sum::<f64>(), vec![]))
+            .collect()
+    }
+
+    #[test]
+    fn a_generation_cut_short_leaves_the_distribution_unchanged() {
+        let mut cma = CmaEs::new(CmaEsSettings::new(Start::Point(vec![1.0; 4]), 0.3), 4).unwrap();
+        let mut rng = Rng::seed_from_u64(1);
+        let genomes = cma.ask(None, &mut rng).unwrap();
+        let before = (cma.mean.clone(), cma.sigma, cma.covariance.clone());
+        cma.tell(&genomes[..3], &sphere_evaluations(&genomes[..3]), 0, &mut rng);
+        assert_eq!((cma.mean.clone(), cma.sigma, cma.covariance.clone()), before);
+        assert_eq!(cma.population().len(), 3);
+    }
+
+    #[test]
+    fn nan_evaluations_rank_last() {
+        let mut cma = CmaEs::new(CmaEsSettings::new(Start::Point(vec![0.0; 3]), 1.0), 3).unwrap();
+        let mut rng = Rng::seed_from_u64(2);
+        let genomes = cma.ask(None, &mut rng).unwrap();
+        let mut evaluations = sphere_evaluations(&genomes);
+        evaluations[0].objective = f64::NAN;
+        evaluations[2].objective = f64::NAN;
+        cma.tell(&genomes, &evaluations, 0, &mut rng);
+        let best_valid = evaluations
+            .iter()
+            .filter(|e| !e.objective.is_nan())
+            .map(|e| -e.objective)
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(cma.best_history, vec![best_valid]);
+        // The median of the 7 ranked values, two of them NaN (ranked as +inf), is finite.
+        assert!(cma.median_history[0].is_finite());
+    }
+
+    #[test]
+    fn lambda_defaults_to_four_plus_three_log_n() {
+        let cma = CmaEs::new(CmaEsSettings::new(Start::Point(vec![0.0; 40]), 1.0), 40).unwrap();
+        assert_eq!(cma.population_size(), 15);
+        let bad = CmaEs::new(CmaEsSettings::new(Start::Uniform, 1.0), 3);
+        assert!(bad.is_err(), "a uniform start without a domain must be refused");
+    }
 }
