@@ -171,7 +171,8 @@ pub enum InsertOutcome {
     Improved,
     /// Its cell's elite is at least as good: discarded.
     NotImproved,
-    /// NaN objective or feature: discarded and counted in [`ArchiveStats::invalid`].
+    /// NaN objective or feature, or a genome or feature vector of the wrong length: discarded
+    /// and counted in [`ArchiveStats::invalid`].
     Invalid,
 }
 
@@ -271,10 +272,13 @@ impl CvtArchive {
 
     /// Offers an offspring (produced by evaluation `index`): it goes to the cell of its nearest
     /// centroid and becomes the elite there if the cell is empty or its objective is strictly
-    /// higher. An offspring with a NaN objective or feature is discarded and counted.
+    /// higher. An offspring with a NaN objective or feature (or of the wrong shape) is discarded
+    /// and counted.
     pub fn insert(&mut self, genome: &[f64], evaluation: &Evaluation, index: u64) -> InsertOutcome {
         self.offered += 1;
-        if !evaluation.is_valid() {
+        let shaped = genome.len() == self.solution_dim
+            && evaluation.features.len() == self.centroids.n_features();
+        if !shaped || !evaluation.is_valid() {
             self.invalid += 1;
             return InsertOutcome::Invalid;
         }
@@ -391,8 +395,12 @@ mod tests {
     }
 
     #[test]
-    fn nan_offspring_are_discarded_and_counted() {
+    fn nan_or_misshapen_offspring_are_discarded_and_counted() {
         let mut a = CvtArchive::new(square_centroids(), 1, 0.0);
+        let wrong_features = Evaluation::new(1.0, vec![0.0]);
+        assert_eq!(a.insert(&[0.0], &wrong_features, 2), InsertOutcome::Invalid);
+        let good = Evaluation::new(1.0, vec![0.0, 0.0]);
+        assert_eq!(a.insert(&[0.0, 1.0], &good, 3), InsertOutcome::Invalid);
         assert_eq!(
             a.insert(&[0.0], &Evaluation::new(f64::NAN, vec![0.0, 0.0]), 0),
             InsertOutcome::Invalid
@@ -402,7 +410,7 @@ mod tests {
             InsertOutcome::Invalid
         );
         let s = a.stats();
-        assert_eq!((s.filled, s.offered, s.invalid), (0, 2, 2));
+        assert_eq!((s.filled, s.offered, s.invalid), (0, 4, 4));
     }
 
     #[test]
