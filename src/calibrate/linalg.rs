@@ -36,6 +36,26 @@ pub fn symmetric_eigen(a: &[f64], n: usize) -> SymmetricEigen {
     SymmetricEigen { values, vectors }
 }
 
+/// `sum a_k b_k` with eight running partial sums (in a fixed order, so the result does not
+/// depend on anything but the inputs): unlike one running sum, it is not bound by the latency of
+/// floating-point addition and vectorises.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut partial = [0.0; 8];
+    let (a_blocks, b_blocks) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (a_rest, b_rest) = (a_blocks.remainder(), b_blocks.remainder());
+    for (x, y) in a_blocks.zip(b_blocks) {
+        for j in 0..8 {
+            partial[j] += x[j] * y[j];
+        }
+    }
+    let tail: f64 = a_rest.iter().zip(b_rest).map(|(x, y)| x * y).sum();
+    (partial[0] + partial[4])
+        + (partial[1] + partial[5])
+        + (partial[2] + partial[6])
+        + (partial[3] + partial[7])
+        + tail
+}
+
 /// `tred2` on the transposed storage: `v(a, b) = u[b * n + a]`.
 fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
     let at = |a: usize, b: usize| b * n + a;
@@ -71,10 +91,9 @@ fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
                 u[at(j, i)] = f;
                 // Column j of V below the diagonal is row j of u, contiguous.
                 let col = &u[j * n..j * n + i];
-                g = e[j] + col[j] * f;
-                for k in j + 1..i {
-                    g += col[k] * d[k];
-                    e[k] += col[k] * f;
+                g = e[j] + col[j] * f + dot(&col[j + 1..i], &d[j + 1..i]);
+                for (ek, ck) in e[j + 1..i].iter_mut().zip(&col[j + 1..i]) {
+                    *ek += ck * f;
                 }
                 e[j] = g;
             }
@@ -113,7 +132,7 @@ fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
             }
             for j in 0..=i {
                 let col = &mut head[j * n..j * n + i + 1];
-                let g: f64 = next[..=i].iter().zip(col.iter()).map(|(a, b)| a * b).sum();
+                let g = dot(&next[..=i], col);
                 for (c, dk) in col.iter_mut().zip(&d[..=i]) {
                     *c -= g * dk;
                 }
@@ -140,6 +159,7 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
     let mut f = 0.0;
     let mut tst1: f64 = 0.0;
     let eps = f64::EPSILON;
+    let mut rotations = Vec::with_capacity(n);
     for l in 0..n {
         tst1 = tst1.max(d[l].abs() + e[l].abs());
         let mut m = l;
@@ -168,6 +188,7 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
                 let (mut c, mut c2, mut c3) = (1.0, 1.0, 1.0);
                 let el1 = e[l + 1];
                 let (mut s, mut s2) = (0.0, 0.0);
+                rotations.clear();
                 for i in (l..m).rev() {
                     c3 = c2;
                     c2 = c;
@@ -180,20 +201,14 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
                     c = p / r;
                     p = c * d[i] - s * g;
                     d[i + 1] = h + s * (c * g + s * d[i]);
-                    let (low, high) = u.split_at_mut((i + 1) * n);
-                    let row_i = &mut low[i * n..];
-                    let row_next = &mut high[..n];
-                    for (a, b) in row_i.iter_mut().zip(row_next.iter_mut()) {
-                        let hb = *b;
-                        *b = s * *a + c * hb;
-                        *a = c * *a - s * hb;
-                    }
+                    rotations.push((c, s));
                 }
+                rotate_rows(u, n, m, &rotations);
                 p = -s * s2 * c3 * el1 * e[l] / dl1;
                 e[l] = s * p;
                 d[l] = c * p;
-                // 30 iterations per eigenvalue is EISPACK's limit; beyond it the value is as
-                // good as it gets in floating point.
+                // EISPACK gives up after 30 iterations; twice that only guards against an
+                // endless loop on pathological input (each iteration converges cubically).
                 if e[l].abs() <= eps * tst1 || iterations >= 60 {
                     break;
                 }
@@ -201,6 +216,21 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
         }
         d[l] += f;
         e[l] = 0.0;
+    }
+}
+
+/// Applies one QL sweep's Givens rotations to the rows of `u`: `rotations[k]` mixes rows
+/// `i = m - 1 - k` and `i + 1` as `(row_i, row_i+1) <- (c row_i - s row_i+1, s row_i + c row_i+1)`,
+/// in that order (rows are contiguous, so each rotation is one vectorised pass).
+fn rotate_rows(u: &mut [f64], n: usize, m: usize, rotations: &[(f64, f64)]) {
+    for (k, &(c, s)) in rotations.iter().enumerate() {
+        let i = m - 1 - k;
+        let (low, high) = u.split_at_mut((i + 1) * n);
+        for (a, b) in low[i * n..].iter_mut().zip(high[..n].iter_mut()) {
+            let h = *b;
+            *b = s * *a + c * h;
+            *a = c * *a - s * h;
+        }
     }
 }
 
