@@ -39,17 +39,21 @@ fn overhead() {
     settings.max_restarts = Some(0);
     let mut cma = CmaEs::new(settings, n).unwrap();
     let mut rng: Rng = shoal::seed::rng_for("bench", &[0]);
-    let mut spent = 0.0;
+    // Per-generation times; the median is robust to other processes on a shared machine.
+    let mut times = Vec::with_capacity(generations as usize);
     for g in 0..generations {
         let t = Instant::now();
         let genomes = cma.ask(None, &mut rng).unwrap();
-        spent += t.elapsed().as_secs_f64();
+        let mut spent = t.elapsed().as_secs_f64();
         let evaluations: Vec<Evaluation> =
             genomes.iter().map(|x| Evaluation::new(-sphere(x), vec![])).collect();
         let t = Instant::now();
         cma.tell(&genomes, &evaluations, g * lambda as u64, &mut rng);
         spent += t.elapsed().as_secs_f64();
+        times.push(spent * 1e3);
     }
+    times.sort_by(f64::total_cmp);
+    let mean_ms = times.iter().sum::<f64>() / times.len() as f64;
     let mut a = vec![0.0; n * n];
     let mut r: Rng = shoal::seed::rng_for("bench", &[1]);
     for i in 0..n {
@@ -59,16 +63,21 @@ fn overhead() {
             a[j * n + i] = v;
         }
     }
-    let t = Instant::now();
-    let reps = 10;
-    for _ in 0..reps {
-        std::hint::black_box(symmetric_eigen(&a, n));
-    }
-    let eigen_ms = t.elapsed().as_secs_f64() * 1e3 / reps as f64;
+    let mut eigen_ms: Vec<f64> = (0..10)
+        .map(|_| {
+            let t = Instant::now();
+            std::hint::black_box(symmetric_eigen(&a, n));
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    eigen_ms.sort_by(f64::total_cmp);
     println!(
-        "overhead: CMA-ES n={n} lambda={lambda}: {:.2} ms per generation (ask + tell, mean of {generations}; \
-         pycma 13.6 ms); one 232x232 eigendecomposition {eigen_ms:.1} ms",
-        spent * 1e3 / generations as f64
+        "overhead: CMA-ES n={n} lambda={lambda}, {generations} generations: ask + tell median {:.2} ms, \
+         mean {mean_ms:.2} ms, fastest {:.2} ms per generation (pycma 13.6 ms); \
+         232x232 eigendecomposition median {:.1} ms (done every second generation)",
+        times[times.len() / 2],
+        times[0],
+        eigen_ms[eigen_ms.len() / 2]
     );
 }
 
