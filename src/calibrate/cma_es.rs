@@ -84,6 +84,17 @@ impl CmaEsSettings {
     }
 }
 
+impl CmaEsSettings {
+    /// MODEL.md section 7's CMA-ES: population 120, sigma0 0.5, x0 uniform in `domain` at every
+    /// (re)start, IPOP restarts; the search itself is unbounded (the domain only places x0).
+    pub fn paper(domain: Bounds) -> Self {
+        let mut settings = CmaEsSettings::new(Start::Uniform, 0.5);
+        settings.population = Some(120);
+        settings.domain = Some(domain);
+        settings
+    }
+}
+
 /// Why a CMA-ES run (between restarts) stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -722,6 +733,16 @@ mod tests {
         assert_eq!(cma.best_history, vec![best_valid]);
         // The median of the 7 ranked values, two of them NaN (ranked as +inf), is finite.
         assert!(cma.median_history[0].is_finite());
+    }
+
+    #[test]
+    fn paper_settings_start_uniformly_with_120_samples() {
+        let domain = Bounds::uniform(232, -1.0, 1.0).unwrap();
+        let mut cma = CmaEs::new(CmaEsSettings::paper(domain), 232).unwrap();
+        let genomes = cma.ask(None, &mut Rng::seed_from_u64(0)).unwrap();
+        assert_eq!((genomes.len(), genomes[0].len()), (120, 232));
+        assert!(cma.mean().iter().all(|m| (-1.0..1.0).contains(m)));
+        assert_eq!(cma.sigma(), 0.5);
     }
 
     #[test]

@@ -10,6 +10,12 @@
 //! - the [`Executor`]: the loop, the budget (the last batch is cut to fit it exactly), the
 //!   evaluation index, the history, progress and checkpoint/resume.
 //!
+//! Rules every method shares: an evaluation with a NaN objective or feature is *invalid*: it is
+//! counted (history, archive statistics) but never enters an archive, a ranking (CMA-ES ranks it
+//! last; NSGA-III drops it) or the best-so-far. A run is a pure function of its inputs and seed:
+//! the problem sees global evaluation indices, batch `b` draws from `rng_for("calibrate", [seed,
+//! b])`, so thread count and checkpoint/resume never change a result.
+//!
 //! ```
 //! use shoal::calibrate::*;
 //! let problem = FnProblem::new(5, 0, |x: &[f64]| (-test_functions::sphere(x), vec![]));
