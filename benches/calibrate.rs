@@ -24,7 +24,7 @@ fn main() {
     }
     if run("sphere") {
         sphere_projection(32, 10, (781.0, 44.0, 0.26));
-        sphere_projection(1000, 5, (13_950.0, 1_460.0, 0.16));
+        sphere_projection(1000, 10, (13_950.0, 1_460.0, 0.16));
     }
     if run("nsga3") {
         nsga3_timing();
