@@ -30,14 +30,61 @@ fn import_converts_every_shared_format() {
     let p = Project::with_config("[arena]\nwidth = 2.0\nheight = 2.0\n");
     let d = |rel: &str| data.join(rel).to_string_lossy().to_string();
     let cases: Vec<(Vec<String>, Vec<&str>, usize, usize)> = vec![
-        (vec![d("3dzef20_cscan/3d_ZebraFish_07.csv")], vec!["--format", "long-csv", "--columns", "frame=frame,id=id,x=3d_x,y=3d_y", "--units", "cm"], 900, 5),
-        ((1..=5).map(|k| d(&format!("teelab_5fish/Clip0036_1C_4N_E4_4_bee{k}.csv"))).collect(), vec!["--format", "per-fish-csv", "--units", "cm", "--fps", "25"], 1884, 5),
-        (vec![d("idtrackerai_v6_format_example/trajectories.h5")], vec!["--format", "idtracker-h5", "--units", "px", "--scale", "2048"], 899, 1),
-        (vec![d("idtrackerai_v6_format_example/trajectories_csv/trajectories.csv")], vec!["--format", "idtracker-csv", "--units", "px", "--scale", "2048"], 899, 1),
-        (vec![d("trajectorytools/converted/trajectories_with_points/trajectories.csv")], vec!["--format", "auto", "--units", "px", "--scale", "2048"], 1000, 15),
-        ((0..8).map(|k| d(&format!("trex_8guppies/raw_csv/test_fish{k}.csv"))).collect(), vec!["--format", "trex-csv", "--units", "cm"], 500, 8),
-        ((0..8).map(|k| d(&format!("trex_8guppies/corrected_npz/test_fish{k}.npz"))).collect(), vec!["--format", "trex-npz", "--units", "cm"], 500, 8),
-        (vec![d("trajectorytools/test_trajectories.npy")], vec!["--format", "npy", "--units", "px", "--scale", "1000", "--fps", "32"], 300, 100),
+        (
+            vec![d("3dzef20_cscan/3d_ZebraFish_07.csv")],
+            vec![
+                "--format",
+                "long-csv",
+                "--columns",
+                "frame=frame,id=id,x=3d_x,y=3d_y",
+                "--units",
+                "cm",
+            ],
+            900,
+            5,
+        ),
+        (
+            (1..=5).map(|k| d(&format!("teelab_5fish/Clip0036_1C_4N_E4_4_bee{k}.csv"))).collect(),
+            vec!["--format", "per-fish-csv", "--units", "cm", "--fps", "25"],
+            1884,
+            5,
+        ),
+        (
+            vec![d("idtrackerai_v6_format_example/trajectories.h5")],
+            vec!["--format", "idtracker-h5", "--units", "px", "--scale", "2048"],
+            899,
+            1,
+        ),
+        (
+            vec![d("idtrackerai_v6_format_example/trajectories_csv/trajectories.csv")],
+            vec!["--format", "idtracker-csv", "--units", "px", "--scale", "2048"],
+            899,
+            1,
+        ),
+        (
+            vec![d("trajectorytools/converted/trajectories_with_points/trajectories.csv")],
+            vec!["--format", "auto", "--units", "px", "--scale", "2048"],
+            1000,
+            15,
+        ),
+        (
+            (0..8).map(|k| d(&format!("trex_8guppies/raw_csv/test_fish{k}.csv"))).collect(),
+            vec!["--format", "trex-csv", "--units", "cm"],
+            500,
+            8,
+        ),
+        (
+            (0..8).map(|k| d(&format!("trex_8guppies/corrected_npz/test_fish{k}.npz"))).collect(),
+            vec!["--format", "trex-npz", "--units", "cm"],
+            500,
+            8,
+        ),
+        (
+            vec![d("trajectorytools/test_trajectories.npy")],
+            vec!["--format", "npy", "--units", "px", "--scale", "2000", "--fps", "32"],
+            300,
+            100,
+        ),
     ];
     for (k, (files, flags, frames, agents)) in cases.iter().enumerate() {
         let out = p.path(&format!("out{k}.csv"));
@@ -62,10 +109,16 @@ fn import_names_the_file_and_line_of_bad_input() {
         .says(&["bad.csv", "line 3", "abc"]);
     assert!(!p.path("o.csv").exists(), "no partial artefact");
     std::fs::write(p.path("empty.csv"), "").unwrap();
-    p.shoal(&["import", "empty.csv", "--format", "long-csv", "--out", "o.csv"]).code(1).says(&["empty.csv"]);
+    p.shoal(&["import", "empty.csv", "--format", "long-csv", "--out", "o.csv"])
+        .code(1)
+        .says(&["empty.csv"]);
     std::fs::write(p.path("nocol.csv"), "frame,id,x\n0,1,0.1\n").unwrap();
-    p.shoal(&["import", "nocol.csv", "--format", "long-csv", "--out", "o.csv"]).code(1).says(&["nocol.csv", "y"]);
-    p.shoal(&["import", "nocol.csv", "--format", "excel", "--out", "o.csv"]).code(2).says(&["unknown format"]);
+    p.shoal(&["import", "nocol.csv", "--format", "long-csv", "--out", "o.csv"])
+        .code(1)
+        .says(&["nocol.csv", "y"]);
+    p.shoal(&["import", "nocol.csv", "--format", "excel", "--out", "o.csv"])
+        .code(2)
+        .says(&["unknown format"]);
     p.shoal(&["import", "nocol.csv", "--units", "px", "--out", "o.csv"]).code(2).says(&["--scale"]);
 }
 
@@ -91,14 +144,24 @@ fn batch_report_scores_real_five_fish_recordings_against_the_control() {
         std::fs::create_dir_all(&dir).unwrap();
         for k in 1..=5 {
             let name = format!("Clip0036_1C_4N_E4_4_bee{k}.csv");
-            std::os::unix::fs::symlink(data.join("teelab_5fish").join(&name), dir.join(&name)).unwrap();
+            std::os::unix::fs::symlink(data.join("teelab_5fish").join(&name), dir.join(&name))
+                .unwrap();
         }
         let _ = group;
     }
     std::fs::write(p.path("groups.csv"), "trial,group\nteelab-a,first\nteelab-b,second\n").unwrap();
     p.shoal(&[
-        "report", "--trials", "batch", "--format", "per-fish-csv", "--units", "cm", "--fps", "25",
-        "--groups", "groups.csv",
+        "report",
+        "--trials",
+        "batch",
+        "--format",
+        "per-fish-csv",
+        "--units",
+        "cm",
+        "--fps",
+        "25",
+        "--groups",
+        "groups.csv",
     ])
     .ok()
     .says(&["scored 2 trial(s)", "SYNTHETIC"]);

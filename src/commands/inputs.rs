@@ -156,6 +156,7 @@ pub fn read_trial(
 ) -> Result<(Trial, f64)> {
     let columns = import_options.and_then(|o| o.columns.as_deref());
     let format = input.format(columns)?;
+    let units = input.units()?;
     if matches!(format, Format::Auto) && files.len() == 1 && is_canonical_csv(&files[0]) {
         let fps = input.fps.unwrap_or(default_fps);
         let trial = crate::data::canonical::read_csv(&files[0], fps, arena)?;
@@ -173,7 +174,7 @@ pub fn read_trial(
         ),
         None => ((0.0, 0.0), false),
     };
-    let conversion = Conversion { units: input.units()?, offset, flip_y };
+    let conversion = Conversion { units, offset, flip_y };
     let trial = import::to_trial(name, &raw, &conversion, arena, fps)?;
     Ok((trial, fps))
 }

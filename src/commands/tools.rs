@@ -8,10 +8,10 @@ use crate::config::Settings;
 use crate::data::{clean, Arena, Trial};
 use crate::error::{DataError, Error, Result};
 use crate::metrics;
-use crate::report;
-use crate::sim;
 use crate::pipeline::stages::metrics::ReferenceArtefact;
 use crate::pipeline::{RunOptions, Verbosity};
+use crate::report;
+use crate::sim;
 use crate::stats;
 use std::path::{Path, PathBuf};
 
@@ -267,7 +267,11 @@ pub fn read_genome(path: &Path) -> Result<Vec<f64>> {
         .enumerate()
         .map(|(i, v)| {
             v.as_f64().filter(|x| x.is_finite()).ok_or_else(|| {
-                Error::Data(DataError::at(path, format!("genome[{i}]"), format!("expected a finite number, found {v}")))
+                Error::Data(DataError::at(
+                    path,
+                    format!("genome[{i}]"),
+                    format!("expected a finite number, found {v}"),
+                ))
             })
         })
         .collect()
@@ -296,7 +300,11 @@ pub fn read_initial_state(path: &Path) -> Result<sim::InitialState> {
     if raw.y.len() != n || raw.heading.len() != n {
         return Err(Error::Data(DataError::file(
             path,
-            format!("x, y and heading must have one value per agent ({n}, {}, {})", raw.y.len(), raw.heading.len()),
+            format!(
+                "x, y and heading must have one value per agent ({n}, {}, {})",
+                raw.y.len(),
+                raw.heading.len()
+            ),
         )));
     }
     Ok(sim::InitialState {
@@ -421,7 +429,15 @@ pub fn bench(global: &Global, evals: usize, frames: usize) -> Result<()> {
         None
     };
     let report = crate::parallel::install(global.jobs, || {
-        sim::bench(&settings.sim, &settings.metrics, settings.arena, settings.fps, evals, frames, reference)
+        sim::bench(
+            &settings.sim,
+            &settings.metrics,
+            settings.arena,
+            settings.fps,
+            evals,
+            frames,
+            reference,
+        )
     })?;
     println!(
         "evaluations_per_second={:.2} agent_steps_per_second={:.0} frames={} agents={} jobs={}",
@@ -450,7 +466,8 @@ fn batch_trial_groups(dir: &Path, input: &TrialInput) -> Result<Vec<Vec<PathBuf>
             if path.is_dir() {
                 dirs.push(path);
             } else {
-                let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+                let ext =
+                    path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
                 if ["csv", "h5", "npy", "npz"].contains(&ext.as_str()) {
                     files.push(path);
                 }
@@ -476,7 +493,10 @@ fn batch_trial_groups(dir: &Path, input: &TrialInput) -> Result<Vec<Vec<PathBuf>
         groups.extend(files.into_iter().map(|f| vec![f]));
     }
     if groups.is_empty() {
-        return Err(Error::Data(DataError::file(dir, "no trial file (csv, h5, npy, npz) in this folder")));
+        return Err(Error::Data(DataError::file(
+            dir,
+            "no trial file (csv, h5, npy, npz) in this folder",
+        )));
     }
     Ok(groups)
 }
@@ -554,7 +574,8 @@ pub fn batch_report(
     }
     if let Some(p) = groups {
         for name in group_of.keys() {
-            if !rows.iter().any(|r| r.name == *name || r.name.starts_with(&format!("{name}-part"))) {
+            if !rows.iter().any(|r| r.name == *name || r.name.starts_with(&format!("{name}-part")))
+            {
                 eprintln!("{}: trial `{name}` is not in {}", p.display(), dir.display());
             }
         }
@@ -579,7 +600,13 @@ pub fn batch_report(
             let groups: Vec<(String, Vec<f64>)> = names
                 .iter()
                 .map(|g| {
-                    (g.clone(), rows.iter().filter(|r| r.group.as_ref() == Some(g)).map(|r| r.scores()[k]).collect())
+                    (
+                        g.clone(),
+                        rows.iter()
+                            .filter(|r| r.group.as_ref() == Some(g))
+                            .map(|r| r.scores()[k])
+                            .collect(),
+                    )
                 })
                 .collect();
             for cmp in stats::compare_groups(&groups, alternative, method)? {
@@ -600,7 +627,11 @@ pub fn batch_report(
     let figure = report::batch_scores_figure(&out_dir.join("figures"), "batch_scores", &data)?;
     data.figures.push(report::ReportFigure {
         caption: "Scores of the trials against the Control, by group.".into(),
-        path: figure.png.strip_prefix(&out_dir).map(Path::to_path_buf).unwrap_or(figure.png.clone()),
+        path: figure
+            .png
+            .strip_prefix(&out_dir)
+            .map(Path::to_path_buf)
+            .unwrap_or(figure.png.clone()),
     });
     let md = out_dir.join("batch_report.md");
     crate::atomic::write_atomic(&md, report::render_batch_markdown(&data).as_bytes())?;

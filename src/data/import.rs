@@ -75,7 +75,7 @@ pub fn to_trial(
         return Err(DataError::file(
             name,
             format!(
-                "units {:?} give {scale} metres per unit, expected a positive number",
+                "units {} give {scale} metres per unit, expected a positive number",
                 conversion.units
             ),
         )
@@ -128,7 +128,7 @@ fn check_inside(trial: &Trial, conversion: &Conversion, scale: f64) -> Result<()
             "agent {agent} is at ({x:.3}, {y:.3}) m, far outside the {w} x {h} m arena \
              ({count} positions lie more than {:.0} % of the arena's size beyond a wall; \
              positions span x {lo_x:.3}..{hi_x:.3} m, y {lo_y:.3}..{hi_y:.3} m). The units \
-             ({:?}, {scale} m per unit), the offset {:?} or the arena size must be wrong",
+             ({}, {scale} m per unit), the offset {:?} or the arena size must be wrong",
             OUTSIDE_TOLERANCE * 100.0,
             conversion.units,
             conversion.offset

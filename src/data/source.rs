@@ -124,3 +124,14 @@ impl Units {
         }
     }
 }
+
+impl std::fmt::Display for Units {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Units::Metres => write!(f, "m"),
+            Units::Centimetres => write!(f, "cm"),
+            Units::Pixels { px_per_m } => write!(f, "px at {px_per_m} px/m"),
+            Units::ArenaSize { width, height } => write!(f, "arena units ({width} x {height})"),
+        }
+    }
+}

@@ -243,8 +243,8 @@ pub(crate) fn document(data: &ReportData) -> Document {
     blocks.push(heading("Results"));
     blocks.push(Block::Paragraph(
         "Best S: median (first to third quartile) over runs of each run's best \
-         biomimetism score. Score columns: medians over runs of the scores of each run's best \
-         genome."
+         biomimetism score during calibration. Score columns: medians over the fresh trials on \
+         which each run's best genome was re-simulated (seeds the calibration never saw)."
             .into(),
     ));
     let right = |name: &str| (name.to_string(), Align::Right);

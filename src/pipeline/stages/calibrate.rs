@@ -186,7 +186,6 @@ fn write_outputs(
     method: MethodName,
     seed: u64,
     result: &RunResult,
-    seconds: f64,
     synthetic: bool,
 ) -> Result<Vec<PathBuf>> {
     let best: &Member = result.best.as_ref().ok_or_else(|| {
@@ -272,7 +271,6 @@ fn write_outputs(
         "batches": result.batches,
         "invalid": result.invalid,
         "stop": result.stop,
-        "seconds": seconds,
         "archive": result.archive_stats,
         "synthetic_control": synthetic,
     });
@@ -397,8 +395,7 @@ impl Stage for Calibrate {
             )));
         }
         let seconds = started.elapsed().as_secs_f64();
-        let outputs =
-            write_outputs(ctx, &dir, method, seed, &result, seconds, reference.synthetic)?;
+        let outputs = write_outputs(ctx, &dir, method, seed, &result, reference.synthetic)?;
         let _ = std::fs::remove_file(&checkpoint);
         let _ = std::fs::remove_file(&key_path);
         if ctx.shows_progress() {
