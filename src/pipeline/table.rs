@@ -159,6 +159,17 @@ impl Table {
     }
 }
 
+/// The canonical trial layout `frame, agent, x, y` as a table (one row per frame and agent).
+pub fn trial_table(trial: &crate::data::Trial) -> Table {
+    let n = trial.n_agents;
+    let rows = trial.x.len();
+    Table::new()
+        .with("frame", ColumnData::U64((0..rows).map(|k| (k / n.max(1)) as u64).collect()))
+        .with("agent", ColumnData::U64((0..rows).map(|k| (k % n.max(1)) as u64).collect()))
+        .with("x", ColumnData::F64(trial.x.clone()))
+        .with("y", ColumnData::F64(trial.y.clone()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -191,15 +202,4 @@ mod tests {
         t.write_csv(&p).unwrap();
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "a,b\n0.25,1\n,2\n");
     }
-}
-
-/// The canonical trial layout `frame, agent, x, y` as a table (one row per frame and agent).
-pub fn trial_table(trial: &crate::data::Trial) -> Table {
-    let n = trial.n_agents;
-    let rows = trial.x.len();
-    Table::new()
-        .with("frame", ColumnData::U64((0..rows).map(|k| (k / n.max(1)) as u64).collect()))
-        .with("agent", ColumnData::U64((0..rows).map(|k| (k % n.max(1)) as u64).collect()))
-        .with("x", ColumnData::F64(trial.x.clone()))
-        .with("y", ColumnData::F64(trial.y.clone()))
 }

@@ -229,12 +229,10 @@ fn write_outputs(
             ),
         )
         .with("invalid", ColumnData::U64(h.iter().map(|r| r.invalid).collect()));
-    for (name, table) in [("history", history)] {
-        let (csv, parquet) = (dir.join(format!("{name}.csv")), dir.join(format!("{name}.parquet")));
-        table.write_csv(&csv)?;
-        table.write_parquet(&parquet)?;
-        outputs.extend([csv, parquet]);
-    }
+    let (csv, parquet) = (dir.join("history.csv"), dir.join("history.parquet"));
+    history.write_csv(&csv)?;
+    history.write_parquet(&parquet)?;
+    outputs.extend([csv, parquet]);
 
     // The final archive (CVT-MAP-Elites) or population (the others).
     let (name, table) = match &result.archive {

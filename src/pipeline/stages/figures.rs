@@ -5,12 +5,12 @@
 use super::calibrate::{read_best, run_dir};
 use super::evaluate::eval_dir;
 use super::metrics::{clean_trials, read_clean_trial, ControlScores};
-use super::stats::{evaluated_runs, StatsArtefact, CONTROL};
+use super::stats::{evaluated_runs, ScoreGetter, StatsArtefact, CONTROL};
 use crate::atomic::read_json;
 use crate::config::MethodName;
 use crate::error::{Error, Result};
 use crate::figures::{self, FigureFiles};
-use crate::metrics::{HistogramSet, Scores};
+use crate::metrics::HistogramSet;
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Stage, Unit};
@@ -216,7 +216,7 @@ impl Stage for Figures {
         let control_scores: Vec<ControlScores> =
             read_json(&ctx.stage_dir("metrics").join("scores.json"))?;
         let evaluated = evaluated_runs(ctx)?;
-        let keys: [(&str, fn(&Scores) -> f64); 5] = [
+        let keys: [(&str, ScoreGetter); 5] = [
             ("I_D", |x| x.d),
             ("I_L", |x| x.l),
             ("I_P", |x| x.p),

@@ -72,7 +72,7 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
             .summaries
             .iter()
             .find(|r| r.kind == kind && r.score == score && r.group == group)
-            .map(|r| r.summary.clone())
+            .map(|r| r.summary)
     };
     let median = |score: &str, group: &str| {
         summary("evaluated", score, group).map(|x| x.median).unwrap_or(f64::NAN)

@@ -22,8 +22,11 @@ pub struct Stats;
 /// Name of the Control group in tables and figures.
 pub const CONTROL: &str = "Control";
 
+/// How to read one score from [`Scores`].
+pub type ScoreGetter = fn(&Scores) -> f64;
+
 /// The score keys, in report order, with how to read each from [`Scores`].
-pub const SCORE_KEYS: [(&str, fn(&Scores) -> f64); 7] = [
+pub const SCORE_KEYS: [(&str, ScoreGetter); 7] = [
     ("S", |s| s.s),
     ("I_D", |s| s.d),
     ("I_L", |s| s.l),
