@@ -17,6 +17,8 @@ use crate::sim::SimSettings;
 const REFERENCE_TRIALS: usize = 3;
 /// Random genomes tried for those trials (some never move, and give empty histograms).
 const REFERENCE_TRIES: u64 = 64;
+/// Frames of those trials at most: frequencies need no more, and the set-up stays short.
+const REFERENCE_FRAMES: usize = 3000;
 
 /// What one benchmark run measured.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -35,6 +37,32 @@ pub struct BenchReport {
     pub evaluations_per_second: f64,
     /// Agent steps per second: `evaluations * agents * (frames - 1) / seconds`.
     pub agent_steps_per_second: f64,
+    /// CPU time of all the process's threads during the evaluations (s), where the kernel
+    /// reports it (Linux): on a shared machine `seconds` also counts time spent waiting for a
+    /// core, this does not.
+    pub cpu_seconds: Option<f64>,
+}
+
+impl BenchReport {
+    /// Agent steps per CPU second: the throughput of one fully available core.
+    pub fn agent_steps_per_cpu_second(&self) -> Option<f64> {
+        self.cpu_seconds.map(|cpu| self.agent_steps() / cpu.max(f64::MIN_POSITIVE))
+    }
+
+    fn agent_steps(&self) -> f64 {
+        (self.evaluations * self.agents * self.frames.saturating_sub(1)) as f64
+    }
+}
+
+/// Nanoseconds that the threads of this process have spent on a CPU, from
+/// `/proc/self/task/*/schedstat` (Linux); `None` elsewhere.
+fn process_cpu_ns() -> Option<u64> {
+    let mut total = 0;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        total += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(total)
 }
 
 /// Evaluates `evals` random genomes (uniform in [-1, 1]) of `frames` frames with `settings`
@@ -61,21 +89,27 @@ pub fn bench(
     let genome_refs: Vec<&[f64]> = genomes.iter().map(Vec::as_slice).collect();
     let seeds: Vec<u64> = (0..evals as u64).map(|k| evaluation_seed(0, k)).collect();
 
-    let start = Instant::now();
+    let (start, cpu_start) = (Instant::now(), process_cpu_ns());
     let evaluations = evaluator.evaluate_batch(&genome_refs, &seeds);
     let seconds = start.elapsed().as_secs_f64().max(f64::MIN_POSITIVE);
+    let cpu_seconds = match (cpu_start, process_cpu_ns()) {
+        (Some(a), Some(b)) => Some(b.saturating_sub(a) as f64 * 1e-9),
+        _ => None,
+    };
     debug_assert_eq!(evaluations.len(), evals);
 
-    let agent_steps = (evals * settings.agents * frames.saturating_sub(1)) as f64;
-    Ok(BenchReport {
+    let mut report = BenchReport {
         evaluations: evals,
         frames,
         agents: settings.agents,
         jobs: rayon::current_num_threads(),
         seconds,
         evaluations_per_second: evals as f64 / seconds,
-        agent_steps_per_second: agent_steps / seconds,
-    })
+        agent_steps_per_second: 0.0,
+        cpu_seconds,
+    };
+    report.agent_steps_per_second = report.agent_steps() / seconds;
+    Ok(report)
 }
 
 /// Genome `k` of the benchmark, uniform in [-1, 1].
@@ -91,6 +125,8 @@ fn random_reference(
     arena: Arena,
     fps: f64,
 ) -> Result<Reference> {
+    let settings =
+        &SimSettings { frames: settings.frames.min(REFERENCE_FRAMES), ..settings.clone() };
     let mut sets = Vec::with_capacity(REFERENCE_TRIALS);
     for k in 0..REFERENCE_TRIES {
         let genome = random_genome(settings, u64::MAX - k);
@@ -124,5 +160,8 @@ mod tests {
         let expected = report.evaluations_per_second * 5.0 * 39.0;
         assert!((report.agent_steps_per_second - expected).abs() <= 1e-9 * expected);
         assert!(report.jobs >= 1);
+        if let Some(cpu) = report.agent_steps_per_cpu_second() {
+            assert!(cpu > 0.0);
+        }
     }
 }

@@ -15,6 +15,10 @@
 //!
 //! Inputs of all agents are built (1-3) before any agent moves (4): the update is synchronous.
 
+// Lane loops index several arrays in lockstep by the lane number; that is the form that
+// vectorises, and iterator chains would hide it.
+#![allow(clippy::needless_range_loop)]
+
 use crate::data::trial::Arena;
 use crate::sim::mlp::Mlp;
 use crate::sim::real::{self, Real};
@@ -50,7 +54,7 @@ pub(crate) struct Engine<R: Real, const L: usize> {
     /// Controller outputs of agent i at `2 i` and `2 i + 1`.
     output: Vec<Lanes<R, L>>,
     hidden_units: Vec<Lanes<R, L>>,
-    neighbours: Neighbours<R, L>,
+    neighbours: Vec<Neighbour<R, L>>,
     /// Compare-exchange pairs that sort N - 1 neighbours.
     network: Vec<(usize, usize)>,
 }
@@ -72,13 +76,14 @@ struct Constants<R> {
     dt: R,
 }
 
-/// The N - 1 neighbours of the focal agent and what the sort carries with them.
-struct Neighbours<R: Real, const L: usize> {
-    distance: Vec<Lanes<R, L>>,
-    index: Vec<Lanes<R, L>>,
-    bearing: Vec<Lanes<R, L>>,
-    alignment: Vec<Lanes<R, L>>,
-    speed_difference: Vec<Lanes<R, L>>,
+/// One of the N - 1 neighbours of the focal agent and what the sort carries with it.
+#[derive(Clone, Copy)]
+struct Neighbour<R: Real, const L: usize> {
+    distance: Lanes<R, L>,
+    index: Lanes<R, L>,
+    bearing: Lanes<R, L>,
+    alignment: Lanes<R, L>,
+    speed_difference: Lanes<R, L>,
 }
 
 impl<R: Real, const L: usize> Engine<R, L> {
@@ -123,13 +128,16 @@ impl<R: Real, const L: usize> Engine<R, L> {
             input: lanes(n * inputs),
             output: lanes(2 * n),
             hidden_units: lanes(k),
-            neighbours: Neighbours {
-                distance: lanes(n.saturating_sub(1)),
-                index: lanes(n.saturating_sub(1)),
-                bearing: lanes(n.saturating_sub(1)),
-                alignment: lanes(n.saturating_sub(1)),
-                speed_difference: lanes(n.saturating_sub(1)),
-            },
+            neighbours: vec![
+                Neighbour {
+                    distance: zero(),
+                    index: zero(),
+                    bearing: zero(),
+                    alignment: zero(),
+                    speed_difference: zero(),
+                };
+                n.saturating_sub(1)
+            ],
             network: sorting_network(n.saturating_sub(1)),
         }
     }
@@ -224,21 +232,20 @@ impl<R: Real, const L: usize> Engine<R, L> {
         let c = self.constants;
         let others = n - 1;
         let nb = &mut self.neighbours;
-        for m in 0..others {
+        for (m, neighbour) in nb.iter_mut().enumerate() {
             let j = if m < i { m } else { m + 1 };
-            let index = R::from_f64(j as f64);
-            let (hi, hj, vi, vj) =
-                (&self.heading[i], &self.heading[j], &self.speed[i], &self.speed[j]);
-            nb.distance[m] = self.distance[i * n + j];
-            nb.bearing[m] = self.bearing[i * n + j];
-            nb.index[m] = [index; L];
+            let (hi, hj) = (&self.heading[i], &self.heading[j]);
+            let (vi, vj) = (&self.speed[i], &self.speed[j]);
+            neighbour.distance = self.distance[i * n + j];
+            neighbour.bearing = self.bearing[i * n + j];
+            neighbour.index = [R::from_f64(j as f64); L];
             for l in 0..L {
-                nb.alignment[m][l] = real::wrap_difference(hj[l] - hi[l]);
-                nb.speed_difference[m][l] = vj[l] - vi[l];
+                neighbour.alignment[l] = real::wrap_difference(hj[l] - hi[l]);
+                neighbour.speed_difference[l] = vj[l] - vi[l];
             }
         }
         for &(a, b) in &self.network {
-            nb.compare_exchange(a, b);
+            compare_exchange(nb, a, b);
         }
 
         let base = i * self.inputs;
@@ -248,12 +255,12 @@ impl<R: Real, const L: usize> Engine<R, L> {
             input[0][l] = self.speed[i][l] * c.inv_v_max;
             input[1][l] = self.angular_speed[i][l] * c.inv_omega_max;
         }
-        for m in 0..others {
+        for (m, neighbour) in nb.iter().enumerate() {
             for l in 0..L {
-                input[2 + m][l] = nb.distance[m][l] * c.inv_diagonal;
-                input[2 + others + m][l] = nb.bearing[m][l] * c.inv_pi;
-                input[2 + 2 * others + m][l] = nb.alignment[m][l] * c.inv_pi;
-                input[2 + 3 * others + m][l] = nb.speed_difference[m][l] * c.inv_v_max;
+                input[2 + m][l] = neighbour.distance[l] * c.inv_diagonal;
+                input[2 + others + m][l] = neighbour.bearing[l] * c.inv_pi;
+                input[2 + 2 * others + m][l] = neighbour.alignment[l] * c.inv_pi;
+                input[2 + 3 * others + m][l] = neighbour.speed_difference[l] * c.inv_v_max;
             }
         }
         let wall = 2 + 4 * others;
@@ -339,29 +346,35 @@ impl<R: Real, const L: usize> Engine<R, L> {
     }
 }
 
-impl<R: Real, const L: usize> Neighbours<R, L> {
-    /// Puts the smaller of neighbours `a < b` by (distance, index) at `a`, in every lane.
-    #[inline(always)]
-    fn compare_exchange(&mut self, a: usize, b: usize) {
-        let (da, db) = (self.distance[a], self.distance[b]);
-        let (ia, ib) = (self.index[a], self.index[b]);
-        let mut swap = [false; L];
-        for l in 0..L {
-            swap[l] = (db[l] < da[l]) | ((db[l] == da[l]) & (ib[l] < ia[l]));
-        }
-        for values in [
-            &mut self.distance,
-            &mut self.index,
-            &mut self.bearing,
-            &mut self.alignment,
-            &mut self.speed_difference,
-        ] {
-            let (va, vb) = (values[a], values[b]);
-            for l in 0..L {
-                values[a][l] = if swap[l] { vb[l] } else { va[l] };
-                values[b][l] = if swap[l] { va[l] } else { vb[l] };
-            }
-        }
+/// Puts the smaller of neighbours `a < b` by (distance, index) at `a`, in every lane.
+#[inline(always)]
+fn compare_exchange<R: Real, const L: usize>(nb: &mut [Neighbour<R, L>], a: usize, b: usize) {
+    let (head, tail) = nb.split_at_mut(b);
+    exchange(&mut head[a], &mut tail[0]);
+}
+
+/// The body of [`compare_exchange`]: two distinct `&mut` parameters tell the compiler that `x`
+/// and `y` do not overlap, which the lane loop needs to vectorise.
+#[inline(always)]
+fn exchange<R: Real, const L: usize>(x: &mut Neighbour<R, L>, y: &mut Neighbour<R, L>) {
+    for l in 0..L {
+        let swap = (y.distance[l] < x.distance[l])
+            | ((y.distance[l] == x.distance[l]) & (y.index[l] < x.index[l]));
+        let (p, q) = (x.distance[l], y.distance[l]);
+        x.distance[l] = if swap { q } else { p };
+        y.distance[l] = if swap { p } else { q };
+        let (p, q) = (x.index[l], y.index[l]);
+        x.index[l] = if swap { q } else { p };
+        y.index[l] = if swap { p } else { q };
+        let (p, q) = (x.bearing[l], y.bearing[l]);
+        x.bearing[l] = if swap { q } else { p };
+        y.bearing[l] = if swap { p } else { q };
+        let (p, q) = (x.alignment[l], y.alignment[l]);
+        x.alignment[l] = if swap { q } else { p };
+        y.alignment[l] = if swap { p } else { q };
+        let (p, q) = (x.speed_difference[l], y.speed_difference[l]);
+        x.speed_difference[l] = if swap { q } else { p };
+        y.speed_difference[l] = if swap { p } else { q };
     }
 }
 

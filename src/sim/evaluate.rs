@@ -185,18 +185,19 @@ impl Evaluator {
         let n = self.settings.agents;
         let count = genomes.len();
         let mut engine = Engine::<R, L>::new(&self.settings, self.arena, self.fps);
-        let mut simulable = vec![false; count];
-        for lane in 0..L {
-            let g = lane.min(count - 1);
-            // A genome with a non-finite value keeps the engine's zero weights (finite, unscored).
-            if let Ok(mlp) = Mlp::new(genomes[g], self.settings.inputs(), self.settings.hidden) {
-                let init = InitialState::random(&self.settings, self.arena, seeds[g]);
-                engine.load(lane, &mlp, &init);
-                if lane < count {
-                    simulable[lane] = true;
+        // A genome with a non-finite value keeps the engine's zero weights (finite, unscored).
+        let mut simulable: Vec<bool> = (0..L)
+            .map(|lane| {
+                let g = lane.min(count - 1);
+                let mlp = Mlp::new(genomes[g], self.settings.inputs(), self.settings.hidden);
+                if let Ok(mlp) = &mlp {
+                    let init = InitialState::random(&self.settings, self.arena, seeds[g]);
+                    engine.load(lane, mlp, &init);
                 }
-            }
-        }
+                mlp.is_ok()
+            })
+            .collect();
+        simulable.truncate(count);
         let mut accumulators: Vec<HistogramAccumulator> = (0..count)
             .map(|_| HistogramAccumulator::new(&self.metrics, self.arena, self.fps, n))
             .collect();

@@ -152,7 +152,8 @@ pub(crate) mod tests {
 
     #[test]
     fn validate_names_the_bad_key() {
-        let cases: [(fn(&mut SimSettings), &str); 6] = [
+        type Spoil = fn(&mut SimSettings);
+        let cases: [(Spoil, &str); 6] = [
             (|s| s.agents = 0, "sim.agents"),
             (|s| s.hidden = 0, "sim.hidden"),
             (|s| s.v_max = 0.0, "sim.v_max"),

@@ -205,7 +205,7 @@ impl Real for f32 {
         (std::f64::consts::FRAC_PI_4 - std::f32::consts::FRAC_PI_4 as f64) as f32;
     // Cephes sinf.c (pi/4 split, doubled): the first two parts have few bits, so q * part is
     // exact for |q| <= 2.
-    const HALF_PI_PARTS: [f32; 3] = [1.5703125, 4.837512969970703125e-4, 7.549789954891882e-8];
+    const HALF_PI_PARTS: [f32; 3] = [1.5703125, 4.837_513e-4, 7.549_79e-8];
     const ROUNDING_MAGIC: f32 = 12_582_912.0; // 1.5 * 2^23
     const ATAN_SPLIT: f32 = 0.414_213_57; // tan(pi/8)
 
@@ -229,8 +229,8 @@ impl Real for f32 {
         const CLAMP: f32 = 7.905_311;
         let x = clamp(self, -CLAMP, CLAMP);
         let x2 = x * x;
-        let p = x2 * -2.760_768_5e-16 + 2.000_187_9e-13;
-        let p = x2 * p + -8.604_671_5e-11;
+        let p = x2 * -2.760_768_5e-16 + 2.000_188e-13;
+        let p = x2 * p + -8.604_672e-11;
         let p = x2 * p + 5.122_297e-8;
         let p = x2 * p + 1.485_722_4e-5;
         let p = x2 * p + 6.372_619_3e-4;
@@ -278,7 +278,7 @@ impl Real for f64 {
     const QUARTER_PI_LOW: f64 = 3.061_616_997_868_383e-17; // pi/4 - f64(pi/4)
                                                            // Cephes sin.c (pi/4 split, doubled).
     const HALF_PI_PARTS: [f64; 3] =
-        [1.570_796_251_296_997_1, 7.549_789_415_861_596e-8, 5.390_302_858_158_119e-15];
+        [1.570_796_251_296_997, 7.549_789_415_861_596e-8, 5.390_302_858_158_119e-15];
     const ROUNDING_MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
     const ATAN_SPLIT: f64 = 0.66;
 
@@ -332,12 +332,12 @@ impl Real for f64 {
         let z = r * r;
         let s = z * 1.589_623_015_765_465_7e-10 - 2.505_074_776_285_780_7e-8;
         let s = z * s + 2.755_731_362_138_572_5e-6;
-        let s = z * s - 1.984_126_982_958_953_9e-4;
+        let s = z * s - 1.984_126_982_958_954e-4;
         let s = z * s + 8.333_333_333_322_118e-3;
-        let s = z * s - 1.666_666_666_666_663_1e-1;
+        let s = z * s - 1.666_666_666_666_663e-1;
         let sin = r + r * (z * s);
-        let c = z * -1.135_853_652_138_768_2e-11 + 2.087_570_084_197_473_2e-9;
-        let c = z * c - 2.755_731_417_929_673_8e-7;
+        let c = z * -1.135_853_652_138_768_2e-11 + 2.087_570_084_197_473e-9;
+        let c = z * c - 2.755_731_417_929_674e-7;
         let c = z * c + 2.480_158_728_885_170_5e-5;
         let c = z * c - 1.388_888_888_887_305_6e-3;
         let c = z * c + 4.166_666_666_666_659e-2;
