@@ -8,8 +8,8 @@
 //!
 //! One step:
 //! 1. pair geometry: distance and both bearings of every pair i < j (one shared `atan2` core);
-//! 2. inputs of every agent: neighbours sorted by (distance, index) with a sorting network that
-//!    carries their bearing, alignment and speed difference, then the nearest wall;
+//! 2. inputs of every agent: each neighbour's rank by (distance, index) decides the slot of its
+//!    distance, bearing, alignment and speed difference; then the nearest wall;
 //! 3. the MLP of every agent (outputs y1, y2);
 //! 4. the motion update of every agent, with the clamps.
 //!
@@ -34,7 +34,7 @@ pub(crate) struct Engine<R: Real, const L: usize> {
     hidden: usize,
     inputs: usize,
     constants: Constants<R>,
-    /// `W1[k][i]` at `k * I + i`, lane-major.
+    /// `W1[k][i]` at `i * K + k` (input-major, so a block of hidden units reads one run).
     w1: Vec<Lanes<R, L>>,
     b1: Vec<Lanes<R, L>>,
     /// `W2[o][k]` at `o * K + k`.
@@ -55,8 +55,6 @@ pub(crate) struct Engine<R: Real, const L: usize> {
     output: Vec<Lanes<R, L>>,
     hidden_units: Vec<Lanes<R, L>>,
     neighbours: Vec<Neighbour<R, L>>,
-    /// Compare-exchange pairs that sort N - 1 neighbours.
-    network: Vec<(usize, usize)>,
 }
 
 /// Settings turned into lane constants (reciprocals, so the hot loop only multiplies).
@@ -76,14 +74,15 @@ struct Constants<R> {
     dt: R,
 }
 
-/// One of the N - 1 neighbours of the focal agent and what the sort carries with it.
+/// One of the N - 1 neighbours of the focal agent (in index order) and its rank by distance.
 #[derive(Clone, Copy)]
 struct Neighbour<R: Real, const L: usize> {
     distance: Lanes<R, L>,
-    index: Lanes<R, L>,
     bearing: Lanes<R, L>,
     alignment: Lanes<R, L>,
     speed_difference: Lanes<R, L>,
+    /// How many neighbours come before this one by (distance, index), as a float.
+    rank: Lanes<R, L>,
 }
 
 impl<R: Real, const L: usize> Engine<R, L> {
@@ -131,14 +130,13 @@ impl<R: Real, const L: usize> Engine<R, L> {
             neighbours: vec![
                 Neighbour {
                     distance: zero(),
-                    index: zero(),
                     bearing: zero(),
                     alignment: zero(),
                     speed_difference: zero(),
+                    rank: zero(),
                 };
                 n.saturating_sub(1)
             ],
-            network: sorting_network(n.saturating_sub(1)),
         }
     }
 
@@ -148,7 +146,7 @@ impl<R: Real, const L: usize> Engine<R, L> {
         debug_assert_eq!(init.agents(), self.agents);
         for k in 0..self.hidden {
             for i in 0..self.inputs {
-                self.w1[k * self.inputs + i][lane] = R::from_f64(mlp.w1(k, i));
+                self.w1[i * self.hidden + k][lane] = R::from_f64(mlp.w1(k, i));
             }
             self.b1[k][lane] = R::from_f64(mlp.b1(k));
             for o in 0..2 {
@@ -231,39 +229,64 @@ impl<R: Real, const L: usize> Engine<R, L> {
         let n = self.agents;
         let c = self.constants;
         let others = n - 1;
-        let nb = &mut self.neighbours;
-        for (m, neighbour) in nb.iter_mut().enumerate() {
+        for m in 0..others {
             let j = if m < i { m } else { m + 1 };
-            let (hi, hj) = (&self.heading[i], &self.heading[j]);
-            let (vi, vj) = (&self.speed[i], &self.speed[j]);
-            neighbour.distance = self.distance[i * n + j];
-            neighbour.bearing = self.bearing[i * n + j];
-            neighbour.index = [R::from_f64(j as f64); L];
-            for l in 0..L {
-                neighbour.alignment[l] = real::wrap_difference(hj[l] - hi[l]);
-                neighbour.speed_difference[l] = vj[l] - vi[l];
-            }
+            self.neighbours[m] = Neighbour {
+                distance: self.distance[i * n + j],
+                bearing: self.bearing[i * n + j],
+                alignment: map2(&self.heading[j], &self.heading[i], |hj, hi| {
+                    real::wrap_difference(hj - hi)
+                }),
+                speed_difference: map2(&self.speed[j], &self.speed[i], |vj, vi| vj - vi),
+                rank: [R::ZERO; L],
+            };
         }
-        for &(a, b) in &self.network {
-            compare_exchange(nb, a, b);
+        // The rank of a neighbour is how many others come before it by (distance, index); its
+        // inputs then go to that slot. Counting and picking with 0/1 factors is exact (one
+        // term is the value, the others are zeros) and vectorises without any shuffle.
+        for m in 0..others {
+            let mut rank = [R::ZERO; L];
+            let own = self.neighbours[m].distance;
+            for (m2, other) in self.neighbours.iter().enumerate() {
+                if m2 == m {
+                    continue;
+                }
+                let wins_ties = m2 < m; // the lower index comes first at equal distance
+                for l in 0..L {
+                    let before =
+                        (other.distance[l] < own[l]) | (wins_ties & (other.distance[l] == own[l]));
+                    rank[l] = rank[l] + if before { R::ONE } else { R::ZERO };
+                }
+            }
+            self.neighbours[m].rank = rank;
         }
 
         let base = i * self.inputs;
         let input = &mut self.input[base..base + self.inputs];
-        let (x, y, heading) = (&self.x[i], &self.y[i], &self.heading[i]);
-        for l in 0..L {
-            input[0][l] = self.speed[i][l] * c.inv_v_max;
-            input[1][l] = self.angular_speed[i][l] * c.inv_omega_max;
-        }
-        for (m, neighbour) in nb.iter().enumerate() {
-            for l in 0..L {
-                input[2 + m][l] = neighbour.distance[l] * c.inv_diagonal;
-                input[2 + others + m][l] = neighbour.bearing[l] * c.inv_pi;
-                input[2 + 2 * others + m][l] = neighbour.alignment[l] * c.inv_pi;
-                input[2 + 3 * others + m][l] = neighbour.speed_difference[l] * c.inv_v_max;
+        input[0] = map1(&self.speed[i], |v| v * c.inv_v_max);
+        input[1] = map1(&self.angular_speed[i], |omega| omega * c.inv_omega_max);
+        for slot in 0..others {
+            let slot_rank = R::from_f64(slot as f64);
+            let mut sorted = [[R::ZERO; L]; 4];
+            for neighbour in &self.neighbours {
+                for l in 0..L {
+                    let pick = if neighbour.rank[l] == slot_rank { R::ONE } else { R::ZERO };
+                    sorted[0][l] = sorted[0][l] + pick * neighbour.distance[l];
+                    sorted[1][l] = sorted[1][l] + pick * neighbour.bearing[l];
+                    sorted[2][l] = sorted[2][l] + pick * neighbour.alignment[l];
+                    sorted[3][l] = sorted[3][l] + pick * neighbour.speed_difference[l];
+                }
             }
+            let [distance, bearing, alignment, speed_difference] = sorted;
+            input[2 + slot] = map1(&distance, |d| d * c.inv_diagonal);
+            input[2 + others + slot] = map1(&bearing, |b| b * c.inv_pi);
+            input[2 + 2 * others + slot] = map1(&alignment, |a| a * c.inv_pi);
+            input[2 + 3 * others + slot] = map1(&speed_difference, |dv| dv * c.inv_v_max);
         }
-        let wall = 2 + 4 * others;
+
+        let (x, y, heading) = (&self.x[i], &self.y[i], &self.heading[i]);
+        let mut wall_distance = [R::ZERO; L];
+        let mut wall_direction = [R::ZERO; L];
         for l in 0..L {
             // Nearest wall; on a tie the first of left, right, bottom, top wins (strict <).
             let (mut nearest, mut alpha) = (x[l], R::PI);
@@ -279,29 +302,32 @@ impl<R: Real, const L: usize> Engine<R, L> {
             if top < nearest {
                 (nearest, alpha) = (top, R::HALF_PI);
             }
-            input[wall][l] = nearest * c.inv_half_min_side;
-            input[wall + 1][l] = real::wrap_difference(alpha - heading[l]) * c.inv_pi;
+            wall_distance[l] = nearest * c.inv_half_min_side;
+            wall_direction[l] = real::wrap_difference(alpha - heading[l]) * c.inv_pi;
         }
+        let wall = 2 + 4 * others;
+        input[wall] = wall_distance;
+        input[wall + 1] = wall_direction;
     }
 
     /// Phase 3: `y = tanh(W2 tanh(W1 x + b1) + b2)` for every agent, summing in index order.
     #[inline(always)]
     fn run_controllers(&mut self) {
-        let (inputs, hidden) = (self.inputs, self.hidden);
+        let hidden = self.hidden;
         for a in 0..self.agents {
-            let x = &self.input[a * inputs..(a + 1) * inputs];
-            for k in 0..hidden {
-                let weights = &self.w1[k * inputs..(k + 1) * inputs];
-                let mut sum = self.b1[k];
-                for (w, xi) in weights.iter().zip(x) {
-                    for l in 0..L {
-                        sum[l] = sum[l] + w[l] * xi[l];
-                    }
-                }
-                for v in sum.iter_mut() {
-                    *v = v.tanh();
-                }
-                self.hidden_units[k] = sum;
+            // Blocks of 5 (the paper's K = 10 is two), then 2, then 1.
+            let mut k = 0;
+            while k + 5 <= hidden {
+                self.hidden_block::<5>(a, k);
+                k += 5;
+            }
+            while k + 2 <= hidden {
+                self.hidden_block::<2>(a, k);
+                k += 2;
+            }
+            while k < hidden {
+                self.hidden_block::<1>(a, k);
+                k += 1;
             }
             for o in 0..2 {
                 let weights = &self.w2[o * hidden..(o + 1) * hidden];
@@ -311,11 +337,31 @@ impl<R: Real, const L: usize> Engine<R, L> {
                         sum[l] = sum[l] + w[l] * h[l];
                     }
                 }
-                for v in sum.iter_mut() {
-                    *v = v.tanh();
-                }
-                self.output[2 * a + o] = sum;
+                self.output[2 * a + o] = map1(&sum, R::tanh);
             }
+        }
+    }
+
+    /// Hidden units `k .. k + B` of agent `a`: `B` sums side by side share each input load and
+    /// run as independent dependency chains. Each sum still adds its terms in input order.
+    #[inline(always)]
+    fn hidden_block<const B: usize>(&mut self, a: usize, k: usize) {
+        let (inputs, hidden) = (self.inputs, self.hidden);
+        let x = &self.input[a * inputs..(a + 1) * inputs];
+        let mut sums = [[R::ZERO; L]; B];
+        for (q, sum) in sums.iter_mut().enumerate() {
+            *sum = self.b1[k + q];
+        }
+        for (i, xi) in x.iter().enumerate() {
+            let weights = &self.w1[i * hidden + k..i * hidden + k + B];
+            for (sum, w) in sums.iter_mut().zip(weights) {
+                for l in 0..L {
+                    sum[l] = sum[l] + w[l] * xi[l];
+                }
+            }
+        }
+        for (q, sum) in sums.iter().enumerate() {
+            self.hidden_units[k + q] = map1(sum, R::tanh);
         }
     }
 
@@ -346,46 +392,28 @@ impl<R: Real, const L: usize> Engine<R, L> {
     }
 }
 
-/// Puts the smaller of neighbours `a < b` by (distance, index) at `a`, in every lane.
+/// `[f(a_l)]` over the lanes.
 #[inline(always)]
-fn compare_exchange<R: Real, const L: usize>(nb: &mut [Neighbour<R, L>], a: usize, b: usize) {
-    let (head, tail) = nb.split_at_mut(b);
-    exchange(&mut head[a], &mut tail[0]);
-}
-
-/// The body of [`compare_exchange`]: two distinct `&mut` parameters tell the compiler that `x`
-/// and `y` do not overlap, which the lane loop needs to vectorise.
-#[inline(always)]
-fn exchange<R: Real, const L: usize>(x: &mut Neighbour<R, L>, y: &mut Neighbour<R, L>) {
+fn map1<R: Real, const L: usize>(a: &Lanes<R, L>, f: impl Fn(R) -> R) -> Lanes<R, L> {
+    let mut out = [R::ZERO; L];
     for l in 0..L {
-        let swap = (y.distance[l] < x.distance[l])
-            | ((y.distance[l] == x.distance[l]) & (y.index[l] < x.index[l]));
-        let (p, q) = (x.distance[l], y.distance[l]);
-        x.distance[l] = if swap { q } else { p };
-        y.distance[l] = if swap { p } else { q };
-        let (p, q) = (x.index[l], y.index[l]);
-        x.index[l] = if swap { q } else { p };
-        y.index[l] = if swap { p } else { q };
-        let (p, q) = (x.bearing[l], y.bearing[l]);
-        x.bearing[l] = if swap { q } else { p };
-        y.bearing[l] = if swap { p } else { q };
-        let (p, q) = (x.alignment[l], y.alignment[l]);
-        x.alignment[l] = if swap { q } else { p };
-        y.alignment[l] = if swap { p } else { q };
-        let (p, q) = (x.speed_difference[l], y.speed_difference[l]);
-        x.speed_difference[l] = if swap { q } else { p };
-        y.speed_difference[l] = if swap { p } else { q };
+        out[l] = f(a[l]);
     }
+    out
 }
 
-/// Compare-exchange pairs `(a, b)`, `a < b`, that sort `n` values: the optimal 5-comparator
-/// network for the paper's 4 neighbours, odd-even transposition sort (n rounds) otherwise.
-pub(crate) fn sorting_network(n: usize) -> Vec<(usize, usize)> {
-    match n {
-        0 | 1 => Vec::new(),
-        4 => vec![(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)],
-        _ => (0..n).flat_map(|round| (round % 2..n - 1).step_by(2).map(|a| (a, a + 1))).collect(),
+/// `[f(a_l, b_l)]` over the lanes.
+#[inline(always)]
+fn map2<R: Real, const L: usize>(
+    a: &Lanes<R, L>,
+    b: &Lanes<R, L>,
+    f: impl Fn(R, R) -> R,
+) -> Lanes<R, L> {
+    let mut out = [R::ZERO; L];
+    for l in 0..L {
+        out[l] = f(a[l], b[l]);
     }
+    out
 }
 
 /// `wrap` for an arbitrary finite f64 angle (a given initial heading).
@@ -651,26 +679,6 @@ mod tests {
         assert!((engine.heading[0][0] - theta).abs() < 1e-15);
         assert!((engine.x[0][0] - (0.4 + v / 15.0 * theta.cos())).abs() < 1e-15);
         assert!((engine.y[0][0] - (0.6 + v / 15.0 * theta.sin())).abs() < 1e-15);
-    }
-
-    #[test]
-    fn sorting_networks_sort_with_ties_by_index() {
-        // Every key assignment over {0, 1, 2} for n = 1..=6; the result must equal a stable sort.
-        for n in 1..=6 {
-            let network = sorting_network(n);
-            for code in 0..3_usize.pow(n as u32) {
-                let keys: Vec<usize> = (0..n).map(|k| code / 3_usize.pow(k as u32) % 3).collect();
-                let mut items: Vec<(usize, usize)> = keys.iter().copied().zip(0..n).collect();
-                for &(a, b) in &network {
-                    if items[b] < items[a] {
-                        items.swap(a, b);
-                    }
-                }
-                let mut expected: Vec<(usize, usize)> = keys.iter().copied().zip(0..n).collect();
-                expected.sort();
-                assert_eq!(items, expected, "n = {n}, keys {keys:?}");
-            }
-        }
     }
 
     #[test]
