@@ -188,12 +188,14 @@ fn reference_reads_the_specification_like_the_engine_on_a_still_group() {
 #[test]
 fn f64_engine_is_within_1e6_m_of_the_reference_over_30_steps() {
     let worst = deviations_over(30, Precision::F64, 40).into_iter().fold(0.0, f64::max);
+    eprintln!("f64: worst deviation over 30 steps {worst:e} m");
     assert!(worst < 1e-6, "worst deviation {worst:e} m");
 }
 
 #[test]
 fn f32_engine_is_within_1e4_m_of_the_reference_over_30_steps() {
     let worst = deviations_over(30, Precision::F32, 40).into_iter().fold(0.0, f64::max);
+    eprintln!("f32: worst deviation over 30 steps {worst:e} m");
     assert!(worst < 1e-4, "worst deviation {worst:e} m");
 }
 
@@ -249,6 +251,11 @@ fn f32_engine_histograms_match_the_reference_over_2000_steps() {
     // see them. The honest yardstick is the reference against itself from another initial
     // state of the same genome: the engine must be as close to the reference as the reference
     // is to itself, up to the noise of 12 genomes (0.03 on a mean similarity).
+    //
+    // Measured (I_D, I_L, I_P, I_E): engine vs reference 0.89 0.95 0.86 0.67; reference vs
+    // itself 0.79 0.91 0.71 0.38; a different genome 0.49 0.45 0.56 0.16, so an engine with
+    // the wrong dynamics fails; every 7th weight off by 0.05 gives 0.76 0.90 0.70 0.49, at the
+    // edge (the 30-step test catches such errors long before).
     let s = paper_settings(2001, Precision::F32);
     let cases = 12;
     let engine_vs_reference = mean_similarities(&s, cases, |genome, k| {
@@ -264,6 +271,7 @@ fn f32_engine_histograms_match_the_reference_over_2000_steps() {
             reference_simulation(genome, &init, &s, ARENA),
         )
     });
+    eprintln!("engine vs reference {engine_vs_reference:.4?}, reference vs itself {reference_vs_itself:.4?}");
     for (key, (engine, itself)) in
         ["D", "L", "P", "E"].iter().zip(engine_vs_reference.iter().zip(&reference_vs_itself))
     {

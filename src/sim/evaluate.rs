@@ -20,10 +20,13 @@ use crate::sim::real::Real;
 use crate::sim::state::InitialState;
 use crate::sim::{Precision, SimSettings};
 
-/// Lanes of an f32 block: two AVX2 registers per operation, which hides instruction latency.
+/// Lanes of a block, in either precision: a trip count the loop vectoriser takes (with 8 it
+/// unrolls the lane loops instead and vectorises them poorly), two (f32) or four (f64) AVX2
+/// registers per operation to hide latency, and few enough that the state stays in L1. Of 8, 16
+/// and 32, 16 measured fastest for both precisions.
 const F32_LANES: usize = 16;
-/// Lanes of an f64 block.
-const F64_LANES: usize = 8;
+/// See [`F32_LANES`].
+const F64_LANES: usize = 16;
 
 /// Simulates `genome` from `init` for `settings.frames` frames (MODEL.md section 5) in the
 /// precision of `settings`, and records the trajectory as a trial named `simulation`.
