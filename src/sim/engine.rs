@@ -457,21 +457,55 @@ unsafe fn run_frames_avx2<R: Real, const L: usize>(
     run_frames(engine, frames, record)
 }
 
+/// Instruction sets the engine can run with, widest first. (An AVX-512 path measured no faster
+/// on the AMD EPYC of the benchmarks, which splits 512-bit operations in two, so there is none.)
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum InstructionSet {
+    /// AVX2 (x86-64).
+    Avx2,
+    /// Whatever the build targets (SSE2 on x86-64).
+    Baseline,
+}
+
+impl InstructionSet {
+    /// The widest instruction set of this CPU.
+    pub(crate) fn detect() -> InstructionSet {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return InstructionSet::Avx2;
+            }
+        }
+        InstructionSet::Baseline
+    }
+}
+
 /// Runs `frames` frames of every lane, calling `record` on frame 0 and after every step, with
 /// the widest instruction set this CPU offers. The instruction set changes speed only: the code
-/// uses no fused multiply-add, so every path gives bit-identical results.
+/// uses no fused multiply-add and only correctly rounded operations, so every path gives
+/// bit-identical results.
 pub(crate) fn simulate_frames<R: Real, const L: usize>(
+    engine: &mut Engine<R, L>,
+    frames: usize,
+    record: impl FnMut(&Engine<R, L>),
+) {
+    simulate_frames_with(InstructionSet::detect(), engine, frames, record)
+}
+
+/// [`simulate_frames`] with a given instruction set, which must be available.
+fn simulate_frames_with<R: Real, const L: usize>(
+    isa: InstructionSet,
     engine: &mut Engine<R, L>,
     frames: usize,
     mut record: impl FnMut(&Engine<R, L>),
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        unsafe { run_frames_avx2(engine, frames, &mut record) };
-        return;
+    match isa {
+        // SAFETY: `isa` comes from `InstructionSet::detect` (or a test that checked it), so the
+        // CPU supports AVX2.
+        #[cfg(target_arch = "x86_64")]
+        InstructionSet::Avx2 => unsafe { run_frames_avx2(engine, frames, &mut record) },
+        _ => run_frames(engine, frames, &mut record),
     }
-    run_frames(engine, frames, &mut record)
 }
 
 #[cfg(test)]
@@ -679,6 +713,32 @@ mod tests {
         assert!((engine.heading[0][0] - theta).abs() < 1e-15);
         assert!((engine.x[0][0] - (0.4 + v / 15.0 * theta.cos())).abs() < 1e-15);
         assert!((engine.y[0][0] - (0.6 + v / 15.0 * theta.sin())).abs() < 1e-15);
+    }
+
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        let settings = paper_settings();
+        let genome: Vec<f64> =
+            (0..settings.genome_len()).map(|k| ((k * 53 % 97) as f64 / 48.0) - 1.0).collect();
+        let mlp = Mlp::new(&genome, 20, 10).unwrap();
+        let run = |isa: InstructionSet| {
+            let mut f32_engine = Engine::<f32, 16>::new(&settings, SQUARE, 15.0);
+            let mut f64_engine = Engine::<f64, 16>::new(&settings, SQUARE, 15.0);
+            for lane in 0..16 {
+                let init = InitialState::random(&settings, SQUARE, lane as u64);
+                f32_engine.load(lane, &mlp, &init);
+                f64_engine.load(lane, &mlp, &init);
+            }
+            let mut trace = Vec::new();
+            simulate_frames_with(isa, &mut f32_engine, 300, |e| {
+                trace.extend(e.x[2].map(f64::from))
+            });
+            simulate_frames_with(isa, &mut f64_engine, 300, |e| trace.extend(e.y[4]));
+            trace
+        };
+        let baseline = run(InstructionSet::Baseline);
+        let isa = InstructionSet::detect();
+        assert!(run(isa) == baseline, "{isa:?} differs from the baseline");
     }
 
     #[test]
