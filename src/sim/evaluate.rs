@@ -10,7 +10,7 @@
 use rayon::prelude::*;
 
 use crate::data::trial::{Arena, Trial};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::metrics::{
     score, HistogramAccumulator, HistogramSet, MetricsSettings, Reference, Scores,
 };
@@ -102,7 +102,8 @@ pub struct Evaluator {
 
 impl Evaluator {
     /// An evaluator of trials of `settings` in `arena` at `fps`, scored with `metrics` against
-    /// `reference` (which must come from the same metrics settings). Errors on invalid settings.
+    /// `reference`. Errors on invalid settings and on a reference whose bins differ from those
+    /// of `metrics` (it must come from the same metrics settings).
     pub fn new(
         settings: SimSettings,
         arena: Arena,
@@ -111,6 +112,17 @@ impl Evaluator {
         reference: Reference,
     ) -> Result<Evaluator> {
         settings.validate(arena, fps)?;
+        let empty = HistogramAccumulator::new(&metrics, arena, fps, settings.agents).finish();
+        for ((key, histogram), (_, frequencies)) in empty.keyed().iter().zip(reference.keyed()) {
+            let bins = histogram.counts().len();
+            if frequencies.len() != bins {
+                return Err(Error::Other(format!(
+                    "the reference has {} bins for {key}, the metrics settings {bins}: build it \
+                     with the same metrics settings",
+                    frequencies.len()
+                )));
+            }
+        }
         Ok(Evaluator { settings, arena, fps, metrics, reference })
     }
 
@@ -414,6 +426,17 @@ pub(crate) mod tests {
         let batch = evaluator.evaluate_batch(&[&bad, &good], &[1, 2]);
         assert_eq!(batch[0].scores.s, 0.0);
         assert_eq!(batch[1], evaluator.evaluate(&good, 2));
+    }
+
+    #[test]
+    fn evaluator_rejects_a_reference_with_other_bins() {
+        let settings = SimSettings { frames: 50, ..paper_settings() };
+        let reference = reference(&settings);
+        let mut metrics = paper_metrics();
+        metrics.speed.bins = 25;
+        let message =
+            Evaluator::new(settings, SQUARE, 15.0, metrics, reference).unwrap_err().to_string();
+        assert!(message.contains("30 bins for L, the metrics settings 25"), "{message}");
     }
 
     #[test]

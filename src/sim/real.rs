@@ -511,6 +511,30 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        #[test]
+        fn atan2_pair_matches_libm_both_ways(y in -2.0f64..2.0, x in -2.0f64..2.0) {
+            let (forward, backward) = atan2_pair(y, x);
+            proptest::prop_assert!(angle_error(forward, y.atan2(x)) < 1e-15);
+            proptest::prop_assert!(angle_error(backward, (-y).atan2(-x)) < 1e-15);
+        }
+
+        #[test]
+        fn wrap_lands_in_range_a_whole_number_of_turns_away(a in -100.0f64..100.0) {
+            let w = wrap(a);
+            let pi = std::f64::consts::PI;
+            proptest::prop_assert!(w > -pi && w <= pi);
+            let turns = (a - w) / (2.0 * pi);
+            proptest::prop_assert!((turns - turns.round()).abs() < 1e-12);
+        }
+
+        #[test]
+        fn sin_cos_f32_stays_on_the_unit_circle(a in -3.1415926f32..3.1415926) {
+            let (s, c) = sin_cos(a);
+            proptest::prop_assert!(((s * s + c * c) as f64 - 1.0).abs() < 1e-6);
+        }
+    }
+
     #[test]
     fn exp_matches_libm_on_its_range() {
         let mut err: f64 = 0.0;
