@@ -8,12 +8,16 @@
 //!
 //! One step:
 //! 1. pair geometry: distance and both bearings of every pair i < j (one shared `atan2` core);
-//! 2. inputs of every agent: neighbours sorted by (distance, index) with a sorting network that
-//!    carries their bearing, alignment and speed difference, then the nearest wall;
+//! 2. inputs of every agent: each neighbour's rank by (distance, index) decides the slot of its
+//!    distance, bearing, alignment and speed difference; then the nearest wall;
 //! 3. the MLP of every agent (outputs y1, y2);
 //! 4. the motion update of every agent, with the clamps.
 //!
 //! Inputs of all agents are built (1-3) before any agent moves (4): the update is synchronous.
+
+// Lane loops index several arrays in lockstep by the lane number; that is the form that
+// vectorises, and iterator chains would hide it.
+#![allow(clippy::needless_range_loop)]
 
 use crate::data::trial::Arena;
 use crate::sim::mlp::Mlp;
@@ -30,7 +34,7 @@ pub(crate) struct Engine<R: Real, const L: usize> {
     hidden: usize,
     inputs: usize,
     constants: Constants<R>,
-    /// `W1[k][i]` at `k * I + i`, lane-major.
+    /// `W1[k][i]` at `i * K + k` (input-major, so a block of hidden units reads one run).
     w1: Vec<Lanes<R, L>>,
     b1: Vec<Lanes<R, L>>,
     /// `W2[o][k]` at `o * K + k`.
@@ -50,9 +54,7 @@ pub(crate) struct Engine<R: Real, const L: usize> {
     /// Controller outputs of agent i at `2 i` and `2 i + 1`.
     output: Vec<Lanes<R, L>>,
     hidden_units: Vec<Lanes<R, L>>,
-    neighbours: Neighbours<R, L>,
-    /// Compare-exchange pairs that sort N - 1 neighbours.
-    network: Vec<(usize, usize)>,
+    neighbours: Vec<Neighbour<R, L>>,
 }
 
 /// Settings turned into lane constants (reciprocals, so the hot loop only multiplies).
@@ -72,13 +74,15 @@ struct Constants<R> {
     dt: R,
 }
 
-/// The N - 1 neighbours of the focal agent and what the sort carries with them.
-struct Neighbours<R: Real, const L: usize> {
-    distance: Vec<Lanes<R, L>>,
-    index: Vec<Lanes<R, L>>,
-    bearing: Vec<Lanes<R, L>>,
-    alignment: Vec<Lanes<R, L>>,
-    speed_difference: Vec<Lanes<R, L>>,
+/// One of the N - 1 neighbours of the focal agent (in index order) and its rank by distance.
+#[derive(Clone, Copy)]
+struct Neighbour<R: Real, const L: usize> {
+    distance: Lanes<R, L>,
+    bearing: Lanes<R, L>,
+    alignment: Lanes<R, L>,
+    speed_difference: Lanes<R, L>,
+    /// How many neighbours come before this one by (distance, index), as a float.
+    rank: Lanes<R, L>,
 }
 
 impl<R: Real, const L: usize> Engine<R, L> {
@@ -123,14 +127,16 @@ impl<R: Real, const L: usize> Engine<R, L> {
             input: lanes(n * inputs),
             output: lanes(2 * n),
             hidden_units: lanes(k),
-            neighbours: Neighbours {
-                distance: lanes(n.saturating_sub(1)),
-                index: lanes(n.saturating_sub(1)),
-                bearing: lanes(n.saturating_sub(1)),
-                alignment: lanes(n.saturating_sub(1)),
-                speed_difference: lanes(n.saturating_sub(1)),
-            },
-            network: sorting_network(n.saturating_sub(1)),
+            neighbours: vec![
+                Neighbour {
+                    distance: zero(),
+                    bearing: zero(),
+                    alignment: zero(),
+                    speed_difference: zero(),
+                    rank: zero(),
+                };
+                n.saturating_sub(1)
+            ],
         }
     }
 
@@ -140,7 +146,7 @@ impl<R: Real, const L: usize> Engine<R, L> {
         debug_assert_eq!(init.agents(), self.agents);
         for k in 0..self.hidden {
             for i in 0..self.inputs {
-                self.w1[k * self.inputs + i][lane] = R::from_f64(mlp.w1(k, i));
+                self.w1[i * self.hidden + k][lane] = R::from_f64(mlp.w1(k, i));
             }
             self.b1[k][lane] = R::from_f64(mlp.b1(k));
             for o in 0..2 {
@@ -223,40 +229,64 @@ impl<R: Real, const L: usize> Engine<R, L> {
         let n = self.agents;
         let c = self.constants;
         let others = n - 1;
-        let nb = &mut self.neighbours;
         for m in 0..others {
             let j = if m < i { m } else { m + 1 };
-            let index = R::from_f64(j as f64);
-            let (hi, hj, vi, vj) =
-                (&self.heading[i], &self.heading[j], &self.speed[i], &self.speed[j]);
-            nb.distance[m] = self.distance[i * n + j];
-            nb.bearing[m] = self.bearing[i * n + j];
-            nb.index[m] = [index; L];
-            for l in 0..L {
-                nb.alignment[m][l] = real::wrap_difference(hj[l] - hi[l]);
-                nb.speed_difference[m][l] = vj[l] - vi[l];
-            }
+            self.neighbours[m] = Neighbour {
+                distance: self.distance[i * n + j],
+                bearing: self.bearing[i * n + j],
+                alignment: map2(&self.heading[j], &self.heading[i], |hj, hi| {
+                    real::wrap_difference(hj - hi)
+                }),
+                speed_difference: map2(&self.speed[j], &self.speed[i], |vj, vi| vj - vi),
+                rank: [R::ZERO; L],
+            };
         }
-        for &(a, b) in &self.network {
-            nb.compare_exchange(a, b);
+        // The rank of a neighbour is how many others come before it by (distance, index); its
+        // inputs then go to that slot. Counting and picking with 0/1 factors is exact (one
+        // term is the value, the others are zeros) and vectorises without any shuffle.
+        for m in 0..others {
+            let mut rank = [R::ZERO; L];
+            let own = self.neighbours[m].distance;
+            for (m2, other) in self.neighbours.iter().enumerate() {
+                if m2 == m {
+                    continue;
+                }
+                let wins_ties = m2 < m; // the lower index comes first at equal distance
+                for l in 0..L {
+                    let before =
+                        (other.distance[l] < own[l]) | (wins_ties & (other.distance[l] == own[l]));
+                    rank[l] = rank[l] + if before { R::ONE } else { R::ZERO };
+                }
+            }
+            self.neighbours[m].rank = rank;
         }
 
         let base = i * self.inputs;
         let input = &mut self.input[base..base + self.inputs];
-        let (x, y, heading) = (&self.x[i], &self.y[i], &self.heading[i]);
-        for l in 0..L {
-            input[0][l] = self.speed[i][l] * c.inv_v_max;
-            input[1][l] = self.angular_speed[i][l] * c.inv_omega_max;
-        }
-        for m in 0..others {
-            for l in 0..L {
-                input[2 + m][l] = nb.distance[m][l] * c.inv_diagonal;
-                input[2 + others + m][l] = nb.bearing[m][l] * c.inv_pi;
-                input[2 + 2 * others + m][l] = nb.alignment[m][l] * c.inv_pi;
-                input[2 + 3 * others + m][l] = nb.speed_difference[m][l] * c.inv_v_max;
+        input[0] = map1(&self.speed[i], |v| v * c.inv_v_max);
+        input[1] = map1(&self.angular_speed[i], |omega| omega * c.inv_omega_max);
+        for slot in 0..others {
+            let slot_rank = R::from_f64(slot as f64);
+            let mut sorted = [[R::ZERO; L]; 4];
+            for neighbour in &self.neighbours {
+                for l in 0..L {
+                    let pick = if neighbour.rank[l] == slot_rank { R::ONE } else { R::ZERO };
+                    sorted[0][l] = sorted[0][l] + pick * neighbour.distance[l];
+                    sorted[1][l] = sorted[1][l] + pick * neighbour.bearing[l];
+                    sorted[2][l] = sorted[2][l] + pick * neighbour.alignment[l];
+                    sorted[3][l] = sorted[3][l] + pick * neighbour.speed_difference[l];
+                }
             }
+            let [distance, bearing, alignment, speed_difference] = sorted;
+            input[2 + slot] = map1(&distance, |d| d * c.inv_diagonal);
+            input[2 + others + slot] = map1(&bearing, |b| b * c.inv_pi);
+            input[2 + 2 * others + slot] = map1(&alignment, |a| a * c.inv_pi);
+            input[2 + 3 * others + slot] = map1(&speed_difference, |dv| dv * c.inv_v_max);
         }
-        let wall = 2 + 4 * others;
+
+        let (x, y, heading) = (&self.x[i], &self.y[i], &self.heading[i]);
+        let mut wall_distance = [R::ZERO; L];
+        let mut wall_direction = [R::ZERO; L];
         for l in 0..L {
             // Nearest wall; on a tie the first of left, right, bottom, top wins (strict <).
             let (mut nearest, mut alpha) = (x[l], R::PI);
@@ -272,29 +302,32 @@ impl<R: Real, const L: usize> Engine<R, L> {
             if top < nearest {
                 (nearest, alpha) = (top, R::HALF_PI);
             }
-            input[wall][l] = nearest * c.inv_half_min_side;
-            input[wall + 1][l] = real::wrap_difference(alpha - heading[l]) * c.inv_pi;
+            wall_distance[l] = nearest * c.inv_half_min_side;
+            wall_direction[l] = real::wrap_difference(alpha - heading[l]) * c.inv_pi;
         }
+        let wall = 2 + 4 * others;
+        input[wall] = wall_distance;
+        input[wall + 1] = wall_direction;
     }
 
     /// Phase 3: `y = tanh(W2 tanh(W1 x + b1) + b2)` for every agent, summing in index order.
     #[inline(always)]
     fn run_controllers(&mut self) {
-        let (inputs, hidden) = (self.inputs, self.hidden);
+        let hidden = self.hidden;
         for a in 0..self.agents {
-            let x = &self.input[a * inputs..(a + 1) * inputs];
-            for k in 0..hidden {
-                let weights = &self.w1[k * inputs..(k + 1) * inputs];
-                let mut sum = self.b1[k];
-                for (w, xi) in weights.iter().zip(x) {
-                    for l in 0..L {
-                        sum[l] = sum[l] + w[l] * xi[l];
-                    }
-                }
-                for v in sum.iter_mut() {
-                    *v = v.tanh();
-                }
-                self.hidden_units[k] = sum;
+            // Blocks of 5 (the paper's K = 10 is two), then 2, then 1.
+            let mut k = 0;
+            while k + 5 <= hidden {
+                self.hidden_block::<5>(a, k);
+                k += 5;
+            }
+            while k + 2 <= hidden {
+                self.hidden_block::<2>(a, k);
+                k += 2;
+            }
+            while k < hidden {
+                self.hidden_block::<1>(a, k);
+                k += 1;
             }
             for o in 0..2 {
                 let weights = &self.w2[o * hidden..(o + 1) * hidden];
@@ -304,11 +337,31 @@ impl<R: Real, const L: usize> Engine<R, L> {
                         sum[l] = sum[l] + w[l] * h[l];
                     }
                 }
-                for v in sum.iter_mut() {
-                    *v = v.tanh();
-                }
-                self.output[2 * a + o] = sum;
+                self.output[2 * a + o] = map1(&sum, R::tanh);
             }
+        }
+    }
+
+    /// Hidden units `k .. k + B` of agent `a`: `B` sums side by side share each input load and
+    /// run as independent dependency chains. Each sum still adds its terms in input order.
+    #[inline(always)]
+    fn hidden_block<const B: usize>(&mut self, a: usize, k: usize) {
+        let (inputs, hidden) = (self.inputs, self.hidden);
+        let x = &self.input[a * inputs..(a + 1) * inputs];
+        let mut sums = [[R::ZERO; L]; B];
+        for (q, sum) in sums.iter_mut().enumerate() {
+            *sum = self.b1[k + q];
+        }
+        for (i, xi) in x.iter().enumerate() {
+            let weights = &self.w1[i * hidden + k..i * hidden + k + B];
+            for (sum, w) in sums.iter_mut().zip(weights) {
+                for l in 0..L {
+                    sum[l] = sum[l] + w[l] * xi[l];
+                }
+            }
+        }
+        for (q, sum) in sums.iter().enumerate() {
+            self.hidden_units[k + q] = map1(sum, R::tanh);
         }
     }
 
@@ -339,40 +392,28 @@ impl<R: Real, const L: usize> Engine<R, L> {
     }
 }
 
-impl<R: Real, const L: usize> Neighbours<R, L> {
-    /// Puts the smaller of neighbours `a < b` by (distance, index) at `a`, in every lane.
-    #[inline(always)]
-    fn compare_exchange(&mut self, a: usize, b: usize) {
-        let (da, db) = (self.distance[a], self.distance[b]);
-        let (ia, ib) = (self.index[a], self.index[b]);
-        let mut swap = [false; L];
-        for l in 0..L {
-            swap[l] = (db[l] < da[l]) | ((db[l] == da[l]) & (ib[l] < ia[l]));
-        }
-        for values in [
-            &mut self.distance,
-            &mut self.index,
-            &mut self.bearing,
-            &mut self.alignment,
-            &mut self.speed_difference,
-        ] {
-            let (va, vb) = (values[a], values[b]);
-            for l in 0..L {
-                values[a][l] = if swap[l] { vb[l] } else { va[l] };
-                values[b][l] = if swap[l] { va[l] } else { vb[l] };
-            }
-        }
+/// `[f(a_l)]` over the lanes.
+#[inline(always)]
+fn map1<R: Real, const L: usize>(a: &Lanes<R, L>, f: impl Fn(R) -> R) -> Lanes<R, L> {
+    let mut out = [R::ZERO; L];
+    for l in 0..L {
+        out[l] = f(a[l]);
     }
+    out
 }
 
-/// Compare-exchange pairs `(a, b)`, `a < b`, that sort `n` values: the optimal 5-comparator
-/// network for the paper's 4 neighbours, odd-even transposition sort (n rounds) otherwise.
-pub(crate) fn sorting_network(n: usize) -> Vec<(usize, usize)> {
-    match n {
-        0 | 1 => Vec::new(),
-        4 => vec![(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)],
-        _ => (0..n).flat_map(|round| (round % 2..n - 1).step_by(2).map(|a| (a, a + 1))).collect(),
+/// `[f(a_l, b_l)]` over the lanes.
+#[inline(always)]
+fn map2<R: Real, const L: usize>(
+    a: &Lanes<R, L>,
+    b: &Lanes<R, L>,
+    f: impl Fn(R, R) -> R,
+) -> Lanes<R, L> {
+    let mut out = [R::ZERO; L];
+    for l in 0..L {
+        out[l] = f(a[l], b[l]);
     }
+    out
 }
 
 /// `wrap` for an arbitrary finite f64 angle (a given initial heading).
@@ -416,21 +457,55 @@ unsafe fn run_frames_avx2<R: Real, const L: usize>(
     run_frames(engine, frames, record)
 }
 
+/// Instruction sets the engine can run with, widest first. (An AVX-512 path measured no faster
+/// on the AMD EPYC of the benchmarks, which splits 512-bit operations in two, so there is none.)
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum InstructionSet {
+    /// AVX2 (x86-64).
+    Avx2,
+    /// Whatever the build targets (SSE2 on x86-64).
+    Baseline,
+}
+
+impl InstructionSet {
+    /// The widest instruction set of this CPU.
+    pub(crate) fn detect() -> InstructionSet {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return InstructionSet::Avx2;
+            }
+        }
+        InstructionSet::Baseline
+    }
+}
+
 /// Runs `frames` frames of every lane, calling `record` on frame 0 and after every step, with
 /// the widest instruction set this CPU offers. The instruction set changes speed only: the code
-/// uses no fused multiply-add, so every path gives bit-identical results.
+/// uses no fused multiply-add and only correctly rounded operations, so every path gives
+/// bit-identical results.
 pub(crate) fn simulate_frames<R: Real, const L: usize>(
+    engine: &mut Engine<R, L>,
+    frames: usize,
+    record: impl FnMut(&Engine<R, L>),
+) {
+    simulate_frames_with(InstructionSet::detect(), engine, frames, record)
+}
+
+/// [`simulate_frames`] with a given instruction set, which must be available.
+fn simulate_frames_with<R: Real, const L: usize>(
+    isa: InstructionSet,
     engine: &mut Engine<R, L>,
     frames: usize,
     mut record: impl FnMut(&Engine<R, L>),
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        unsafe { run_frames_avx2(engine, frames, &mut record) };
-        return;
+    match isa {
+        // SAFETY: `isa` comes from `InstructionSet::detect` (or a test that checked it), so the
+        // CPU supports AVX2.
+        #[cfg(target_arch = "x86_64")]
+        InstructionSet::Avx2 => unsafe { run_frames_avx2(engine, frames, &mut record) },
+        _ => run_frames(engine, frames, &mut record),
     }
-    run_frames(engine, frames, &mut record)
 }
 
 #[cfg(test)]
@@ -641,23 +716,29 @@ mod tests {
     }
 
     #[test]
-    fn sorting_networks_sort_with_ties_by_index() {
-        // Every key assignment over {0, 1, 2} for n = 1..=6; the result must equal a stable sort.
-        for n in 1..=6 {
-            let network = sorting_network(n);
-            for code in 0..3_usize.pow(n as u32) {
-                let keys: Vec<usize> = (0..n).map(|k| code / 3_usize.pow(k as u32) % 3).collect();
-                let mut items: Vec<(usize, usize)> = keys.iter().copied().zip(0..n).collect();
-                for &(a, b) in &network {
-                    if items[b] < items[a] {
-                        items.swap(a, b);
-                    }
-                }
-                let mut expected: Vec<(usize, usize)> = keys.iter().copied().zip(0..n).collect();
-                expected.sort();
-                assert_eq!(items, expected, "n = {n}, keys {keys:?}");
+    fn every_instruction_set_gives_the_same_bits() {
+        let settings = paper_settings();
+        let genome: Vec<f64> =
+            (0..settings.genome_len()).map(|k| ((k * 53 % 97) as f64 / 48.0) - 1.0).collect();
+        let mlp = Mlp::new(&genome, 20, 10).unwrap();
+        let run = |isa: InstructionSet| {
+            let mut f32_engine = Engine::<f32, 16>::new(&settings, SQUARE, 15.0);
+            let mut f64_engine = Engine::<f64, 16>::new(&settings, SQUARE, 15.0);
+            for lane in 0..16 {
+                let init = InitialState::random(&settings, SQUARE, lane as u64);
+                f32_engine.load(lane, &mlp, &init);
+                f64_engine.load(lane, &mlp, &init);
             }
-        }
+            let mut trace = Vec::new();
+            simulate_frames_with(isa, &mut f32_engine, 300, |e| {
+                trace.extend(e.x[2].map(f64::from))
+            });
+            simulate_frames_with(isa, &mut f64_engine, 300, |e| trace.extend(e.y[4]));
+            trace
+        };
+        let baseline = run(InstructionSet::Baseline);
+        let isa = InstructionSet::detect();
+        assert!(run(isa) == baseline, "{isa:?} differs from the baseline");
     }
 
     #[test]

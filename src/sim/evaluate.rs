@@ -10,7 +10,7 @@
 use rayon::prelude::*;
 
 use crate::data::trial::{Arena, Trial};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::metrics::{
     score, HistogramAccumulator, HistogramSet, MetricsSettings, Reference, Scores,
 };
@@ -20,10 +20,13 @@ use crate::sim::real::Real;
 use crate::sim::state::InitialState;
 use crate::sim::{Precision, SimSettings};
 
-/// Lanes of an f32 block: two AVX2 registers per operation, which hides instruction latency.
+/// Lanes of a block, in either precision: a trip count the loop vectoriser takes (with 8 it
+/// unrolls the lane loops instead and vectorises them poorly), two (f32) or four (f64) AVX2
+/// registers per operation to hide latency, and few enough that the state stays in L1. Of 8, 16
+/// and 32, 16 measured fastest for both precisions.
 const F32_LANES: usize = 16;
-/// Lanes of an f64 block.
-const F64_LANES: usize = 8;
+/// See [`F32_LANES`].
+const F64_LANES: usize = 16;
 
 /// Simulates `genome` from `init` for `settings.frames` frames (MODEL.md section 5) in the
 /// precision of `settings`, and records the trajectory as a trial named `simulation`.
@@ -99,7 +102,8 @@ pub struct Evaluator {
 
 impl Evaluator {
     /// An evaluator of trials of `settings` in `arena` at `fps`, scored with `metrics` against
-    /// `reference` (which must come from the same metrics settings). Errors on invalid settings.
+    /// `reference`. Errors on invalid settings and on a reference whose bins differ from those
+    /// of `metrics` (it must come from the same metrics settings).
     pub fn new(
         settings: SimSettings,
         arena: Arena,
@@ -108,6 +112,17 @@ impl Evaluator {
         reference: Reference,
     ) -> Result<Evaluator> {
         settings.validate(arena, fps)?;
+        let empty = HistogramAccumulator::new(&metrics, arena, fps, settings.agents).finish();
+        for ((key, histogram), (_, frequencies)) in empty.keyed().iter().zip(reference.keyed()) {
+            let bins = histogram.counts().len();
+            if frequencies.len() != bins {
+                return Err(Error::Other(format!(
+                    "the reference has {} bins for {key}, the metrics settings {bins}: build it \
+                     with the same metrics settings",
+                    frequencies.len()
+                )));
+            }
+        }
         Ok(Evaluator { settings, arena, fps, metrics, reference })
     }
 
@@ -185,33 +200,87 @@ impl Evaluator {
         let n = self.settings.agents;
         let count = genomes.len();
         let mut engine = Engine::<R, L>::new(&self.settings, self.arena, self.fps);
-        let mut simulable = vec![false; count];
-        for lane in 0..L {
-            let g = lane.min(count - 1);
-            // A genome with a non-finite value keeps the engine's zero weights (finite, unscored).
-            if let Ok(mlp) = Mlp::new(genomes[g], self.settings.inputs(), self.settings.hidden) {
-                let init = InitialState::random(&self.settings, self.arena, seeds[g]);
-                engine.load(lane, &mlp, &init);
-                if lane < count {
-                    simulable[lane] = true;
+        // A genome with a non-finite value keeps the engine's zero weights (finite, unscored).
+        let mut simulable: Vec<bool> = (0..L)
+            .map(|lane| {
+                let g = lane.min(count - 1);
+                let mlp = Mlp::new(genomes[g], self.settings.inputs(), self.settings.hidden);
+                if let Ok(mlp) = &mlp {
+                    let init = InitialState::random(&self.settings, self.arena, seeds[g]);
+                    engine.load(lane, mlp, &init);
                 }
-            }
-        }
-        let mut accumulators: Vec<HistogramAccumulator> = (0..count)
-            .map(|_| HistogramAccumulator::new(&self.metrics, self.arena, self.fps, n))
+                mlp.is_ok()
+            })
             .collect();
-        let (mut xs, mut ys) = (vec![0.0; n], vec![0.0; n]);
-        simulate_frames(&mut engine, self.settings.frames, |e| {
-            for (lane, accumulator) in accumulators.iter_mut().enumerate() {
-                e.positions(lane, &mut xs, &mut ys);
-                accumulator.push_frame(&xs, &ys);
-            }
-        });
-        accumulators
+        simulable.truncate(count);
+        let mut frames = FrameBuffer::new(count, n, self.metrics_accumulator());
+        simulate_frames(&mut engine, self.settings.frames, |e| frames.push(e));
+        frames.flush();
+        frames
+            .accumulators
             .iter()
             .zip(simulable)
             .map(|(accumulator, ok)| ok.then(|| accumulator.finish()))
             .collect()
+    }
+
+    fn metrics_accumulator(&self) -> HistogramAccumulator {
+        HistogramAccumulator::new(&self.metrics, self.arena, self.fps, self.settings.agents)
+    }
+}
+
+/// Frames buffered between the engine and the histogram accumulators of its lanes.
+///
+/// Feeding every lane's accumulator after every step makes the engine's and the sixteen
+/// accumulators' memory take turns in the L1 cache; feeding each accumulator [`CHUNK`] frames
+/// in a row keeps one working set hot at a time (L1 misses per agent-step: 14 before, 3 after,
+/// in cachegrind; about 4 % faster).
+struct FrameBuffer {
+    accumulators: Vec<HistogramAccumulator>,
+    agents: usize,
+    /// Positions, `[lane][frame][x of every agent, then y of every agent]`.
+    positions: Vec<f64>,
+    buffered: usize,
+}
+
+/// Frames buffered per lane before they go to the accumulators.
+const CHUNK: usize = 32;
+
+impl FrameBuffer {
+    fn new(lanes: usize, agents: usize, accumulator: HistogramAccumulator) -> FrameBuffer {
+        FrameBuffer {
+            accumulators: vec![accumulator; lanes],
+            agents,
+            positions: vec![0.0; lanes * CHUNK * 2 * agents],
+            buffered: 0,
+        }
+    }
+
+    /// Stores the current positions of every scored lane of `engine`.
+    fn push<R: Real, const L: usize>(&mut self, engine: &Engine<R, L>) {
+        let n = self.agents;
+        for lane in 0..self.accumulators.len() {
+            let at = (lane * CHUNK + self.buffered) * 2 * n;
+            let (xs, ys) = self.positions[at..at + 2 * n].split_at_mut(n);
+            engine.positions(lane, xs, ys);
+        }
+        self.buffered += 1;
+        if self.buffered == CHUNK {
+            self.flush();
+        }
+    }
+
+    /// Feeds the buffered frames to the accumulators, lane by lane.
+    fn flush(&mut self) {
+        let n = self.agents;
+        for (lane, accumulator) in self.accumulators.iter_mut().enumerate() {
+            let frames = &self.positions[lane * CHUNK * 2 * n..][..self.buffered * 2 * n];
+            for frame in frames.chunks_exact(2 * n) {
+                let (xs, ys) = frame.split_at(n);
+                accumulator.push_frame(xs, ys);
+            }
+        }
+        self.buffered = 0;
     }
 }
 
@@ -357,6 +426,17 @@ pub(crate) mod tests {
         let batch = evaluator.evaluate_batch(&[&bad, &good], &[1, 2]);
         assert_eq!(batch[0].scores.s, 0.0);
         assert_eq!(batch[1], evaluator.evaluate(&good, 2));
+    }
+
+    #[test]
+    fn evaluator_rejects_a_reference_with_other_bins() {
+        let settings = SimSettings { frames: 50, ..paper_settings() };
+        let reference = reference(&settings);
+        let mut metrics = paper_metrics();
+        metrics.speed.bins = 25;
+        let message =
+            Evaluator::new(settings, SQUARE, 15.0, metrics, reference).unwrap_err().to_string();
+        assert!(message.contains("30 bins for L, the metrics settings 25"), "{message}");
     }
 
     #[test]
