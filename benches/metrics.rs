@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
 use shoal::data::trial::{Arena, Trial};
-use shoal::metrics::{histograms, BinSpec, HistogramAccumulator, MetricsSettings};
+use shoal::metrics::{histograms, HistogramAccumulator, MetricsSettings};
 
 const FRAMES: usize = 27_000;
 const AGENTS: usize = 5;
@@ -21,19 +21,9 @@ fn repeats() -> usize {
     std::env::var("SHOAL_BENCH_REPEATS").ok().and_then(|v| v.parse().ok()).unwrap_or(31)
 }
 
-/// The defaults of MODEL.md section 3 for a 1 m square arena.
+/// The defaults of MODEL.md section 3 for a 1 m square arena (the embedded pipeline.toml).
 fn default_settings() -> MetricsSettings {
-    MetricsSettings {
-        s_min: 0.001,
-        distance: BinSpec { bins: 30, lo: 0.0, hi: 1.5 },
-        speed: BinSpec { bins: 30, lo: 0.0, hi: 0.3 },
-        polarisation: BinSpec { bins: 20, lo: 0.0, hi: 1.0 },
-        presence_x: 20,
-        presence_y: 20,
-        angular_speed: BinSpec { bins: 40, lo: -2.0 * PI, hi: 2.0 * PI },
-        wall: BinSpec { bins: 25, lo: 0.0, hi: 0.5 },
-        leave_one_out: false,
-    }
+    shoal::config::Settings::embedded("paper").expect("the embedded configuration is valid").metrics
 }
 
 /// A persistent random walk bouncing inside the arena, with 5 % of still frames.

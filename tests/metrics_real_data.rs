@@ -4,26 +4,17 @@
 
 mod common;
 
-use std::f64::consts::PI;
 use std::path::Path;
 
 use shoal::data::trial::{Arena, Trial};
 use shoal::metrics::quantities::speeds;
 use shoal::metrics::{histograms, score_controls, BinSpec, HistogramSet, MetricsSettings};
 
-/// Section 3's defaults, with the presence grid and the wall range fitted to `arena`.
+/// Section 3's defaults (the embedded pipeline.toml), with the wall range fitted to `arena`.
 fn settings_for(arena: Arena) -> MetricsSettings {
-    MetricsSettings {
-        s_min: 0.001,
-        distance: BinSpec { bins: 30, lo: 0.0, hi: 1.5 },
-        speed: BinSpec { bins: 30, lo: 0.0, hi: 0.3 },
-        polarisation: BinSpec { bins: 20, lo: 0.0, hi: 1.0 },
-        presence_x: 20,
-        presence_y: 20,
-        angular_speed: BinSpec { bins: 40, lo: -2.0 * PI, hi: 2.0 * PI },
-        wall: BinSpec { bins: 25, lo: 0.0, hi: arena.half_min_side() },
-        leave_one_out: false,
-    }
+    let mut m = shoal::config::Settings::embedded("paper").expect("valid embedded config").metrics;
+    m.wall = BinSpec { bins: 25, lo: 0.0, hi: arena.half_min_side() };
+    m
 }
 
 fn field(record: &csv::StringRecord, k: usize) -> f64 {

@@ -194,8 +194,6 @@ pub fn load_merged(
     profile: Option<&str>,
     overrides: &[String],
 ) -> Result<MergedConfig, ConfigError> {
-    let embedded = PathBuf::from("<embedded pipeline.toml>");
-    let mut merged = parse_table(DEFAULT_CONFIG, &embedded)?;
     let (file, text) = match path {
         Some(p) => {
             let text = std::fs::read_to_string(p).map_err(|e| ConfigError {
@@ -214,6 +212,23 @@ pub fn load_merged(
             }
         }
     };
+    merge(file, text, profile, overrides)
+}
+
+/// The embedded default configuration alone (whatever is in the current directory), with a
+/// profile: the defaults of MODEL.md as tests, benchmarks and examples use them.
+pub fn load_embedded(profile: &str) -> Result<MergedConfig, ConfigError> {
+    merge(None, None, Some(profile), &[])
+}
+
+fn merge(
+    file: Option<PathBuf>,
+    text: Option<String>,
+    profile: Option<&str>,
+    overrides: &[String],
+) -> Result<MergedConfig, ConfigError> {
+    let embedded = PathBuf::from("<embedded pipeline.toml>");
+    let mut merged = parse_table(DEFAULT_CONFIG, &embedded)?;
     let locator_file = file.clone().unwrap_or_else(|| embedded.clone());
     if let (Some(f), Some(t)) = (&file, &text) {
         let user = parse_table(t, f)?;

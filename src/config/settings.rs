@@ -222,6 +222,12 @@ impl Settings {
         Settings::validate(&merged)
     }
 
+    /// The embedded default configuration with `profile` (`paper` gives every default of
+    /// MODEL.md), ignoring any `pipeline.toml` in the current directory.
+    pub fn embedded(profile: &str) -> Result<Settings, ConfigError> {
+        Settings::validate(&super::load::load_embedded(profile)?)
+    }
+
     /// Validates a merged configuration.
     pub fn validate(merged: &MergedConfig) -> Result<Settings, ConfigError> {
         Validator { merged }.settings()
@@ -692,6 +698,19 @@ mod tests {
         assert_eq!(paper.calibrate.budget, 60000);
         assert_eq!(paper.synth.frames, 27000);
         assert_eq!(paper.calibrate.runs, 10);
+    }
+
+    #[test]
+    fn embedded_paper_settings_are_the_model_defaults() {
+        let s = Settings::embedded("paper").unwrap();
+        assert_eq!(s.metrics.distance, BinSpec { bins: 30, lo: 0.0, hi: 1.5 });
+        assert_eq!(s.metrics.angular_speed.hi, 2.0 * std::f64::consts::PI);
+        assert_eq!(
+            (s.sim.v_max, s.sim.dv_max, s.sim.omega_max, s.sim.domega_max),
+            (0.4, 0.04, 6.0, 1.5)
+        );
+        assert_eq!(s.sim.frames, 27000);
+        assert_eq!(s.clean.max_gap, 15);
     }
 
     #[test]
