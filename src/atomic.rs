@@ -33,6 +33,20 @@ where
     Ok(())
 }
 
+/// A temporary file in `dir` (ending in `suffix`, for writers that pick a format from the
+/// name), to be renamed over its destination with `persist`. It gets the usual permissions
+/// (tempfile's default is owner-only, wrong for artefacts meant to be shared); the umask applies.
+pub fn temporary_beside(dir: &Path, suffix: &str) -> Result<tempfile::NamedTempFile> {
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".tmp-").suffix(suffix);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    builder.tempfile_in(dir).map_err(|e| Error::io(dir, e))
+}
+
 /// Serialises `value` as pretty JSON to `path`, atomically.
 pub fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
     let bytes = serde_json::to_vec_pretty(value)

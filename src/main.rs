@@ -448,7 +448,18 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
     }
 }
 
+/// A closed pipe (`shoal status | head`) ends the program quietly, as for other Unix tools,
+/// instead of a panic in `println!`.
+fn restore_default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: setting a signal's disposition to its default before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    restore_default_sigpipe();
     let cli = Cli::parse();
     match dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,7 +2,6 @@
 //! viridis colour map for values, print sizes and text sizes, and the one function that draws a
 //! figure into both a PNG and an SVG file.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -153,7 +152,7 @@ pub(crate) fn render(dir: &Path, stem: &str, figure: &impl Figure) -> Result<Fig
     let size = figure.size();
 
     // The image encoder picks the format from the extension, hence the suffix.
-    let png_tmp = temporary_beside(dir, ".png")?;
+    let png_tmp = crate::atomic::temporary_beside(dir, ".png")?;
     {
         let root = BitMapBackend::new(png_tmp.path(), size).into_drawing_area();
         paint(&root, figure).map_err(|e| drawing_failed(&files.png, e))?;
@@ -165,24 +164,8 @@ pub(crate) fn render(dir: &Path, stem: &str, figure: &impl Figure) -> Result<Fig
         let root = SVGBackend::with_string(&mut svg_text, size).into_drawing_area();
         paint(&root, figure).map_err(|e| drawing_failed(&files.svg, e))?;
     }
-    let mut svg_tmp = temporary_beside(dir, ".svg")?;
-    svg_tmp.write_all(svg_text.as_bytes()).map_err(|e| Error::io(&files.svg, e))?;
-    svg_tmp.persist(&files.svg).map_err(|e| Error::io(&files.svg, e.error))?;
+    crate::atomic::write_atomic(&files.svg, svg_text.as_bytes())?;
     Ok(files)
-}
-
-/// A temporary file in `dir` ending in `suffix`, created with the usual permissions (tempfile's
-/// default is owner-only, wrong for figures meant to be shared).
-fn temporary_beside(dir: &Path, suffix: &str) -> Result<tempfile::NamedTempFile> {
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(".figure-").suffix(suffix);
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        // The process umask still applies, as for any new file.
-        builder.permissions(std::fs::Permissions::from_mode(0o666));
-    }
-    builder.tempfile_in(dir).map_err(|e| Error::io(dir, e))
 }
 
 fn drawing_failed(path: &Path, e: impl std::fmt::Display) -> Error {
