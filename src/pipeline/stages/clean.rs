@@ -93,7 +93,8 @@ impl Stage for Clean {
         write_json(&report_path, &report)?;
         outputs.push(report_path);
         if ctx.shows_progress() {
-            eprintln!("{}", report.summary());
+            // The summary of what cleaning changed is the stage's result: stdout.
+            println!("{}", report.summary());
             let synthetic = if s.control_is_synthetic() { " (SYNTHETIC Control)" } else { "" };
             eprintln!("clean: {kept} trials{synthetic} written to {}", dir.display());
         }
