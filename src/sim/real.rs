@@ -529,7 +529,7 @@ mod tests {
         }
 
         #[test]
-        fn sin_cos_f32_stays_on_the_unit_circle(a in -3.1415926f32..3.1415926) {
+        fn sin_cos_f32_stays_on_the_unit_circle(a in -std::f32::consts::PI..std::f32::consts::PI) {
             let (s, c) = sin_cos(a);
             proptest::prop_assert!(((s * s + c * c) as f64 - 1.0).abs() < 1e-6);
         }
