@@ -247,15 +247,15 @@ impl<R: Real, const L: usize> Engine<R, L> {
         for m in 0..others {
             let mut rank = [R::ZERO; L];
             let own = self.neighbours[m].distance;
-            for (m2, other) in self.neighbours.iter().enumerate() {
-                if m2 == m {
-                    continue;
-                }
-                let wins_ties = m2 < m; // the lower index comes first at equal distance
+            // A lower index comes first at equal distance.
+            for lower in &self.neighbours[..m] {
                 for l in 0..L {
-                    let before =
-                        (other.distance[l] < own[l]) | (wins_ties & (other.distance[l] == own[l]));
-                    rank[l] = rank[l] + if before { R::ONE } else { R::ZERO };
+                    rank[l] = rank[l] + if lower.distance[l] <= own[l] { R::ONE } else { R::ZERO };
+                }
+            }
+            for higher in &self.neighbours[m + 1..] {
+                for l in 0..L {
+                    rank[l] = rank[l] + if higher.distance[l] < own[l] { R::ONE } else { R::ZERO };
                 }
             }
             self.neighbours[m].rank = rank;
@@ -352,8 +352,9 @@ impl<R: Real, const L: usize> Engine<R, L> {
         for (q, sum) in sums.iter_mut().enumerate() {
             *sum = self.b1[k + q];
         }
-        for (i, xi) in x.iter().enumerate() {
-            let weights = &self.w1[i * hidden + k..i * hidden + k + B];
+        for (xi, row) in x.iter().zip(self.w1.chunks_exact(hidden)) {
+            // The callers keep k + B <= hidden.
+            let weights: &[Lanes<R, L>; B] = row[k..k + B].try_into().expect("k + B <= hidden");
             for (sum, w) in sums.iter_mut().zip(weights) {
                 for l in 0..L {
                     sum[l] = sum[l] + w[l] * xi[l];
