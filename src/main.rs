@@ -138,6 +138,15 @@ struct MetricsArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    input: TrialArgs,
+    #[command(flatten)]
+    stage: StageArgs,
+}
+
+/// How to read trial files given on the command line.
+#[derive(Args)]
+struct TrialArgs {
     /// Arena size W,H in metres (default: pipeline.toml).
     #[arg(long, value_name = "W,H")]
     arena: Option<String>,
@@ -153,8 +162,18 @@ struct MetricsArgs {
     /// Pixels per metre, with --units px.
     #[arg(long, value_name = "PX_PER_M")]
     scale: Option<f64>,
-    #[command(flatten)]
-    stage: StageArgs,
+}
+
+impl TrialArgs {
+    fn into_input(self) -> commands::TrialInput {
+        commands::TrialInput {
+            format: self.format,
+            units: self.units,
+            scale: self.scale,
+            fps: self.fps,
+            arena: self.arena,
+        }
+    }
 }
 
 #[derive(Args)]
@@ -168,21 +187,8 @@ struct ScoreArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
-    /// Arena size W,H in metres (default: pipeline.toml).
-    #[arg(long, value_name = "W,H")]
-    arena: Option<String>,
-    /// Frame rate (default: pipeline.toml, or the file's own).
-    #[arg(long)]
-    fps: Option<f64>,
-    /// Format of the trial files (default: auto).
-    #[arg(long, default_value = "auto")]
-    format: String,
-    /// Units of the trial files.
-    #[arg(long, default_value = "m")]
-    units: String,
-    /// Pixels per metre, with --units px.
-    #[arg(long, value_name = "PX_PER_M")]
-    scale: Option<f64>,
+    #[command(flatten)]
+    input: TrialArgs,
 }
 
 #[derive(Args)]
@@ -190,24 +196,11 @@ struct ImportArgs {
     /// Input files (one per individual for per-individual formats, in order).
     #[arg(required = true)]
     files: Vec<PathBuf>,
-    /// long-csv, idtracker-csv, idtracker-h5, idtracker-npy, trex-csv, trex-npz, per-fish-csv, npy, auto.
-    #[arg(long, default_value = "auto")]
-    format: String,
+    #[command(flatten)]
+    input: TrialArgs,
     /// Column names of a long CSV: frame=COL,id=COL,x=COL,y=COL.
     #[arg(long)]
     columns: Option<String>,
-    /// m, cm or px (with --scale).
-    #[arg(long, default_value = "m")]
-    units: String,
-    /// Pixels per metre, with --units px.
-    #[arg(long, value_name = "PX_PER_M")]
-    scale: Option<f64>,
-    /// Frame rate of the source (default: from the file where it says it).
-    #[arg(long)]
-    fps: Option<f64>,
-    /// Arena size W,H in metres (default: pipeline.toml).
-    #[arg(long, value_name = "W,H")]
-    arena: Option<String>,
     /// Position of the arena's lower-left corner in source units: X,Y.
     #[arg(long, value_name = "X,Y")]
     offset: Option<String>,
@@ -359,42 +352,17 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
         Command::Metrics(a) if a.trials.is_empty() => {
             commands::run_pipeline(&global, &stage_options("metrics", &a.stage))
         }
-        Command::Metrics(a) => commands::metrics_of_files(
-            &global,
-            &a.trials,
-            &commands::TrialInput {
-                format: a.format,
-                units: a.units,
-                scale: a.scale,
-                fps: a.fps,
-                arena: a.arena,
-            },
-            a.json,
-        ),
-        Command::Score(a) => commands::score_files(
-            &global,
-            &a.trials,
-            &a.control,
-            &commands::TrialInput {
-                format: a.format,
-                units: a.units,
-                scale: a.scale,
-                fps: a.fps,
-                arena: a.arena,
-            },
-            a.json,
-        ),
+        Command::Metrics(a) => {
+            commands::metrics_of_files(&global, &a.trials, &a.input.into_input(), a.json)
+        }
+        Command::Score(a) => {
+            commands::score_files(&global, &a.trials, &a.control, &a.input.into_input(), a.json)
+        }
         Command::Import(a) => commands::import(
             &global,
             &a.files,
             &commands::ImportOptions {
-                input: commands::TrialInput {
-                    format: a.format,
-                    units: a.units,
-                    scale: a.scale,
-                    fps: a.fps,
-                    arena: a.arena,
-                },
+                input: a.input.into_input(),
                 columns: a.columns,
                 offset: a.offset,
                 flip_y: a.flip_y,
