@@ -153,10 +153,11 @@ struct TrialArgs {
     /// Frame rate (default: pipeline.toml, or the file's own).
     #[arg(long)]
     fps: Option<f64>,
-    /// Format of the trial files (default: auto).
+    /// long-csv, idtracker-csv, idtracker-h5, idtracker-npy, trex-csv, trex-npz, per-fish-csv, npy
+    /// or auto (guess from the file).
     #[arg(long, default_value = "auto")]
     format: String,
-    /// Units of the trial files.
+    /// Units of the positions: m, cm or px (with --scale).
     #[arg(long, default_value = "m")]
     units: String,
     /// Pixels per metre, with --units px.
