@@ -4,10 +4,7 @@
 //! `cargo bench --bench sim -- [evals] [frames] [f32|f64|both] [jobs]` (defaults: 64 evaluations
 //! of 27 000 frames, both precisions, 1 and 2 threads).
 
-use std::f64::consts::TAU;
-
-use shoal::data::trial::Arena;
-use shoal::metrics::{BinSpec, MetricsSettings};
+use shoal::config::Settings;
 use shoal::sim::{bench, Precision, SimSettings};
 
 fn main() {
@@ -19,38 +16,19 @@ fn main() {
         Some(jobs) => vec![jobs],
         None => vec![1, 2],
     };
-    let arena = Arena { width: 1.0, height: 1.0 };
-    let metrics = MetricsSettings {
-        s_min: 0.001,
-        distance: BinSpec { bins: 30, lo: 0.0, hi: 1.5 },
-        speed: BinSpec { bins: 30, lo: 0.0, hi: 0.3 },
-        polarisation: BinSpec { bins: 20, lo: 0.0, hi: 1.0 },
-        presence_x: 20,
-        presence_y: 20,
-        angular_speed: BinSpec { bins: 40, lo: -TAU, hi: TAU },
-        wall: BinSpec { bins: 25, lo: 0.0, hi: 0.5 },
-        leave_one_out: false,
-    };
+    let paper = Settings::embedded("paper").expect("the embedded paper profile");
     for precision in [Precision::F32, Precision::F64] {
         let name = format!("{precision:?}").to_lowercase();
         if only.as_ref().is_some_and(|o| *o != name) {
             continue;
         }
-        let settings = SimSettings {
-            agents: 5,
-            hidden: 10,
-            v_max: 0.4,
-            dv_max: 0.04,
-            omega_max: 6.0,
-            domega_max: 1.5,
-            margin: 0.05,
-            frames,
-            precision,
-        };
+        let settings = SimSettings { frames, precision, ..paper.sim.clone() };
         for &jobs in &jobs {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().expect("pool");
             let report = pool
-                .install(|| bench(&settings, &metrics, arena, 15.0, evals, frames, None))
+                .install(|| {
+                    bench(&settings, &paper.metrics, paper.arena, paper.fps, evals, frames, None)
+                })
                 .expect("bench");
             let cpu = report.cpu_seconds.unwrap_or(f64::NAN);
             println!(

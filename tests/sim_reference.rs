@@ -4,8 +4,9 @@
 //! with the standard library's `tanh`, `atan2`, `sin` and `cos`, and a real sort of the
 //! neighbours. It shares nothing with the engine but the initial state and the types.
 
+use shoal::config::Settings;
 use shoal::data::trial::{Arena, Trial};
-use shoal::metrics::{histograms, similarity, BinSpec, Histogram, MetricsSettings};
+use shoal::metrics::{histograms, similarity, Histogram, MetricsSettings};
 use shoal::seed::rng_for;
 use shoal::sim::{simulate, InitialState, Precision, SimSettings};
 
@@ -15,18 +16,15 @@ use std::f64::consts::{PI, TAU};
 const ARENA: Arena = Arena { width: 1.0, height: 1.0 };
 const FPS: f64 = 15.0;
 
+/// The MODEL.md defaults (the embedded `paper` profile) with `frames` frames in `precision`.
 fn paper_settings(frames: usize, precision: Precision) -> SimSettings {
-    SimSettings {
-        agents: 5,
-        hidden: 10,
-        v_max: 0.4,
-        dv_max: 0.04,
-        omega_max: 6.0,
-        domega_max: 1.5,
-        margin: 0.05,
-        frames,
-        precision,
-    }
+    SimSettings { frames, precision, ..paper().sim }
+}
+
+fn paper() -> Settings {
+    let settings = Settings::embedded("paper").expect("the embedded paper profile");
+    assert_eq!((settings.arena, settings.fps), (ARENA, FPS), "the tests assume the paper's arena");
+    settings
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -201,17 +199,7 @@ fn f32_engine_is_within_1e4_m_of_the_reference_over_30_steps() {
 
 /// The metrics defaults of MODEL.md section 3.
 fn paper_metrics() -> MetricsSettings {
-    MetricsSettings {
-        s_min: 0.001,
-        distance: BinSpec { bins: 30, lo: 0.0, hi: 1.5 },
-        speed: BinSpec { bins: 30, lo: 0.0, hi: 0.3 },
-        polarisation: BinSpec { bins: 20, lo: 0.0, hi: 1.0 },
-        presence_x: 20,
-        presence_y: 20,
-        angular_speed: BinSpec { bins: 40, lo: -TAU, hi: TAU },
-        wall: BinSpec { bins: 25, lo: 0.0, hi: 0.5 },
-        leave_one_out: false,
-    }
+    paper().metrics
 }
 
 /// Similarity of two histograms; two empty ones are alike, an empty and a full one are not.

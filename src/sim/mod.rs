@@ -128,7 +128,8 @@ impl SimSettings {
 pub(crate) mod tests {
     use super::*;
 
-    /// The settings of the paper (MODEL.md section 5 defaults), with a short trial.
+    /// The settings of the paper (MODEL.md section 5 defaults), with a short trial. Spelled out
+    /// because the hand-computed expectations of the tests use these numbers.
     pub(crate) fn paper_settings() -> SimSettings {
         SimSettings {
             agents: 5,
@@ -146,8 +147,12 @@ pub(crate) mod tests {
     const SQUARE: Arena = Arena { width: 1.0, height: 1.0 };
 
     #[test]
-    fn paper_settings_are_valid() {
+    fn paper_settings_are_valid_and_the_embedded_paper_profile() {
         paper_settings().validate(SQUARE, 15.0).unwrap();
+        let paper = crate::config::Settings::embedded("paper").unwrap();
+        assert_eq!(SimSettings { frames: 300, ..paper.sim }, paper_settings());
+        assert_eq!((paper.arena, paper.fps), (SQUARE, 15.0));
+        assert_eq!(paper.metrics, crate::sim::evaluate::tests::paper_metrics());
     }
 
     #[test]
