@@ -79,29 +79,17 @@ pub fn parse_columns(text: &str) -> Result<LongColumns> {
 impl TrialInput {
     /// The format named by `--format` (with `--columns` for long CSV).
     pub fn format(&self, columns: Option<&str>) -> Result<Format> {
-        let long = || -> Result<Format> {
-            Ok(Format::LongCsv(match columns {
-                Some(c) => parse_columns(c)?,
-                None => LongColumns::default(),
-            }))
+        let cols = match columns {
+            Some(c) => parse_columns(c)?,
+            None => LongColumns::default(),
         };
-        let f = match self.format.as_str() {
-            "long-csv" => long()?,
-            "idtracker-csv" => Format::IdtrackerCsv,
-            "idtracker-h5" => Format::IdtrackerH5,
-            "idtracker-npy" => Format::IdtrackerNpy,
-            "trex-csv" => Format::TrexCsv,
-            "trex-npz" => Format::TrexNpz,
-            "per-fish-csv" => Format::PerFishCsv,
-            "npy" => Format::Npy,
-            "auto" => Format::Auto,
-            other => {
-                return Err(usage(format!(
-                    "--format: unknown format `{other}`; expected long-csv, idtracker-csv, \
-                     idtracker-h5, idtracker-npy, trex-csv, trex-npz, per-fish-csv, npy or auto"
-                )))
-            }
-        };
+        let f = Format::from_name(&self.format, cols).ok_or_else(|| {
+            usage(format!(
+                "--format: unknown format `{}`; expected one of {}",
+                self.format,
+                Format::NAMES.join(", ")
+            ))
+        })?;
         if columns.is_some() && !matches!(f, Format::LongCsv(_)) {
             return Err(usage("--columns applies to --format long-csv only".into()));
         }

@@ -491,36 +491,17 @@ impl Validator<'_> {
         if s.files.is_empty() {
             return Err(self.err(&key("files"), "expected at least one file or glob"));
         }
-        let formats = [
-            "long-csv",
-            "idtracker-csv",
-            "idtracker-h5",
-            "idtracker-npy",
-            "trex-csv",
-            "trex-npz",
-            "per-fish-csv",
-            "npy",
-            "auto",
-        ];
-        let format = match self.one_of(&key("format"), &s.format, &formats)? {
-            "long-csv" => Format::LongCsv(match &s.columns {
-                Some(c) => LongColumns {
-                    frame: c.frame.clone(),
-                    id: c.id.clone(),
-                    x: c.x.clone(),
-                    y: c.y.clone(),
-                },
-                None => LongColumns::default(),
-            }),
-            "idtracker-csv" => Format::IdtrackerCsv,
-            "idtracker-h5" => Format::IdtrackerH5,
-            "idtracker-npy" => Format::IdtrackerNpy,
-            "trex-csv" => Format::TrexCsv,
-            "trex-npz" => Format::TrexNpz,
-            "per-fish-csv" => Format::PerFishCsv,
-            "npy" => Format::Npy,
-            _ => Format::Auto,
+        let name = self.one_of(&key("format"), &s.format, &Format::NAMES)?;
+        let columns = match &s.columns {
+            Some(c) => LongColumns {
+                frame: c.frame.clone(),
+                id: c.id.clone(),
+                x: c.x.clone(),
+                y: c.y.clone(),
+            },
+            None => LongColumns::default(),
         };
+        let format = Format::from_name(name, columns).unwrap_or(Format::Auto);
         if s.columns.is_some() && !matches!(format, Format::LongCsv(_)) {
             return Err(self.err(&key("columns"), "`columns` applies to format \"long-csv\" only"));
         }

@@ -47,6 +47,35 @@ pub enum Format {
 }
 
 impl Format {
+    /// Every format name, as accepted by [`Format::from_name`].
+    pub const NAMES: [&'static str; 9] = [
+        "long-csv",
+        "idtracker-csv",
+        "idtracker-h5",
+        "idtracker-npy",
+        "trex-csv",
+        "trex-npz",
+        "per-fish-csv",
+        "npy",
+        "auto",
+    ];
+
+    /// The format named `name` (`columns` are used by `long-csv`), `None` for an unknown name.
+    pub fn from_name(name: &str, columns: LongColumns) -> Option<Format> {
+        Some(match name {
+            "long-csv" => Format::LongCsv(columns),
+            "idtracker-csv" => Format::IdtrackerCsv,
+            "idtracker-h5" => Format::IdtrackerH5,
+            "idtracker-npy" => Format::IdtrackerNpy,
+            "trex-csv" => Format::TrexCsv,
+            "trex-npz" => Format::TrexNpz,
+            "per-fish-csv" => Format::PerFishCsv,
+            "npy" => Format::Npy,
+            "auto" => Format::Auto,
+            _ => return None,
+        })
+    }
+
     /// Whether one trial is made of one file per individual.
     pub fn is_per_individual(&self) -> bool {
         matches!(self, Format::TrexCsv | Format::TrexNpz | Format::PerFishCsv)
@@ -133,5 +162,19 @@ impl std::fmt::Display for Units {
             Units::Pixels { px_per_m } => write!(f, "px at {px_per_m} px/m"),
             Units::ArenaSize { width, height } => write!(f, "arena units ({width} x {height})"),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_format_name_round_trips() {
+        for name in Format::NAMES {
+            let format = Format::from_name(name, LongColumns::default()).unwrap();
+            assert_eq!(format.name(), name);
+        }
+        assert_eq!(Format::from_name("excel", LongColumns::default()), None);
     }
 }
