@@ -119,6 +119,15 @@ impl Table {
         })
     }
 
+    /// Writes `dir/<stem>.csv` and `dir/<stem>.parquet`, the two forms of every table artefact,
+    /// and returns their paths.
+    pub fn write_csv_and_parquet(&self, dir: &Path, stem: &str) -> Result<[std::path::PathBuf; 2]> {
+        let (csv, parquet) = (dir.join(format!("{stem}.csv")), dir.join(format!("{stem}.parquet")));
+        self.write_csv(&csv)?;
+        self.write_parquet(&parquet)?;
+        Ok([csv, parquet])
+    }
+
     /// Reads a Parquet file written by [`Table::write_parquet`] (f64, u64 and string columns).
     pub fn read_parquet(path: &Path) -> Result<Table> {
         let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;

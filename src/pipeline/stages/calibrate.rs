@@ -229,10 +229,7 @@ fn write_outputs(
             ),
         )
         .with("invalid", ColumnData::U64(h.iter().map(|r| r.invalid).collect()));
-    let (csv, parquet) = (dir.join("history.csv"), dir.join("history.parquet"));
-    history.write_csv(&csv)?;
-    history.write_parquet(&parquet)?;
-    outputs.extend([csv, parquet]);
+    outputs.extend(history.write_csv_and_parquet(dir, "history")?);
 
     // The final archive (CVT-MAP-Elites) or population (the others).
     let (name, table) = match &result.archive {
@@ -255,10 +252,7 @@ fn write_outputs(
             ("population", genome_columns(score_columns(t, &evals), &members))
         }
     };
-    let (csv, parquet) = (dir.join(format!("{name}.csv")), dir.join(format!("{name}.parquet")));
-    table.write_csv(&csv)?;
-    table.write_parquet(&parquet)?;
-    outputs.extend([csv, parquet]);
+    outputs.extend(table.write_csv_and_parquet(dir, name)?);
 
     let provenance = serde_json::json!({
         "method": method,

@@ -155,10 +155,7 @@ impl Stage for Evaluate {
 
         let names: Vec<String> = sets.iter().map(|h| h.name.clone()).collect();
         let t = scores_table(&names, &scores).with("seed", ColumnData::U64(seeds.clone()));
-        let (csv, parquet) = (dir.join("scores.csv"), dir.join("scores.parquet"));
-        t.write_csv(&csv)?;
-        t.write_parquet(&parquet)?;
-        outputs.extend([csv, parquet]);
+        outputs.extend(t.write_csv_and_parquet(&dir, "scores")?);
         let run = EvaluatedRun {
             method: best.method,
             run: best.run,

@@ -145,9 +145,7 @@ impl Stage for Metrics {
         let histograms_path = dir.join("histograms.json");
         write_json(&histograms_path, &sets)?;
         let table = scores_table(&names, &scores);
-        let (csv, parquet) = (dir.join("scores.csv"), dir.join("scores.parquet"));
-        table.write_csv(&csv)?;
-        table.write_parquet(&parquet)?;
+        let [csv, parquet] = table.write_csv_and_parquet(&dir, "scores")?;
         let json = dir.join("scores.json");
         let rows: Vec<ControlScores> = names
             .iter()

@@ -249,13 +249,8 @@ impl Stage for Stats {
             .with("max", sum_col(|s| s.max))
             .with("mean", sum_col(|s| s.mean));
         let mut outputs = vec![json];
-        for (name, table) in [("tests", tests_table), ("summary", summary_table)] {
-            let (csv, parquet) =
-                (dir.join(format!("{name}.csv")), dir.join(format!("{name}.parquet")));
-            table.write_csv(&csv)?;
-            table.write_parquet(&parquet)?;
-            outputs.extend([csv, parquet]);
-        }
+        outputs.extend(tests_table.write_csv_and_parquet(&dir, "tests")?);
+        outputs.extend(summary_table.write_csv_and_parquet(&dir, "summary")?);
         if ctx.shows_progress() {
             eprintln!(
                 "stats: {} tests, {} summaries -> {}",
