@@ -7,9 +7,10 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::style::ARENA_X_AREA;
 use super::style::{
-    decimals_for, draw_colour_bar, grid_shape, panel_caption, render, text, titled, viridis,
-    DrawResult, Figure, FigureFiles, CAPTION_H, HEADER_H, LABEL_PX, THIN_PX, TICK_MARK_PX, TICK_PX,
+    arena_chart, draw_colour_bar, grid_shape, panel_caption, render, titled, viridis, DrawResult,
+    Figure, FigureFiles, ARENA_Y_AREA, CAPTION_H, HEADER_H, THIN_PX,
 };
 use super::{check_cases, invalid};
 use crate::data::trial::Arena;
@@ -89,15 +90,13 @@ struct PresenceFigure<'a> {
 }
 
 const PANEL_W: u32 = 720;
-const Y_AREA: u32 = 150;
-const X_AREA: u32 = 110;
 const BAR_W: u32 = 380;
 
 impl PresenceFigure<'_> {
     fn panel_height(&self) -> u32 {
-        let plot_w = (PANEL_W - Y_AREA - 40) as f64;
+        let plot_w = (PANEL_W - ARENA_Y_AREA - 40) as f64;
         let aspect = self.input.arena.height / self.input.arena.width;
-        (plot_w * aspect.clamp(0.25, 2.0)).round() as u32 + X_AREA + CAPTION_H + 30
+        (plot_w * aspect.clamp(0.25, 2.0)).round() as u32 + ARENA_X_AREA + CAPTION_H + 30
     }
 
     fn draw_panel<DB: DrawingBackend>(
@@ -107,31 +106,8 @@ impl PresenceFigure<'_> {
     ) -> DrawResult<DB> {
         let Arena { width, height } = self.input.arena;
         let (gx, gy) = (self.input.cells_x, self.input.cells_y);
-        let pad = 0.02 * width.max(height);
-        let area = panel_caption(area, &case.label, 15 + Y_AREA, 30)?;
-        let mut chart = ChartBuilder::on(&area)
-            .margin(15)
-            .margin_top(5)
-            .margin_right(30)
-            .x_label_area_size(X_AREA)
-            .y_label_area_size(Y_AREA)
-            // A little room around the map keeps the corner ticks off the cells.
-            .build_cartesian_2d(-pad..width + pad, -pad..height + pad)?;
-        let x_dec = decimals_for(width / 4.0);
-        let y_dec = decimals_for(height / 4.0);
-        chart
-            .configure_mesh()
-            .set_all_tick_mark_size(TICK_MARK_PX)
-            .disable_mesh()
-            .x_labels(5)
-            .y_labels(5)
-            .x_label_formatter(&|v| format!("{v:.x_dec$}"))
-            .y_label_formatter(&|v| format!("{v:.y_dec$}"))
-            .label_style(text(TICK_PX))
-            .axis_desc_style(text(LABEL_PX))
-            .x_desc("x (m)")
-            .y_desc("y (m)")
-            .draw()?;
+        let area = panel_caption(area, &case.label, 15 + ARENA_Y_AREA, 30)?;
+        let mut chart = arena_chart(&area, self.input.arena)?;
         let (cell_w, cell_h) = (width / gx as f64, height / gy as f64);
         chart.draw_series(
             case.frequencies.iter().enumerate().filter(|(_, v)| v.is_finite()).map(|(k, &v)| {
@@ -168,7 +144,7 @@ impl Figure for PresenceFigure<'_> {
         // A bar as tall as one panel's plot, level with the first row.
         let bar_h = h.min(self.panel_height());
         let (bar, _) = bar.split_vertically(bar_h);
-        let bar = bar.margin(CAPTION_H - 40, X_AREA - 40, 40, 0);
+        let bar = bar.margin(CAPTION_H - 40, ARENA_X_AREA - 40, 40, 0);
         draw_colour_bar(&bar, 0.0, self.scale_max, "presence frequency")
     }
 }

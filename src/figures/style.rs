@@ -315,6 +315,52 @@ pub(crate) fn panel_caption<DB: DrawingBackend>(
     Ok(body)
 }
 
+/// Width of the y-label area of an arena panel, in pixels.
+pub(crate) const ARENA_Y_AREA: u32 = 150;
+/// Height of the x-label area of an arena panel, in pixels.
+pub(crate) const ARENA_X_AREA: u32 = 110;
+
+/// A chart with metre axes over the arena.
+pub(crate) type ArenaChart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// An arena chart on `area` (a panel below its caption), with x and y axes in metres over
+/// the arena (plus a small pad that keeps the corner ticks off the drawing). Shared by every
+/// figure drawn in the arena, so their panels line up.
+pub(crate) fn arena_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    arena: crate::data::Arena,
+) -> std::result::Result<ArenaChart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let crate::data::Arena { width, height } = arena;
+    let pad = 0.02 * width.max(height);
+    let mut chart = ChartBuilder::on(area)
+        .margin(15)
+        .margin_top(5)
+        .margin_right(30)
+        .x_label_area_size(ARENA_X_AREA)
+        .y_label_area_size(ARENA_Y_AREA)
+        .build_cartesian_2d(-pad..width + pad, -pad..height + pad)?;
+    let x_dec = decimals_for(width / 4.0);
+    let y_dec = decimals_for(height / 4.0);
+    chart
+        .configure_mesh()
+        .set_all_tick_mark_size(TICK_MARK_PX)
+        .disable_mesh()
+        .x_labels(5)
+        .y_labels(5)
+        .x_label_formatter(&|v| format!("{v:.x_dec$}"))
+        .y_label_formatter(&|v| format!("{v:.y_dec$}"))
+        .label_style(text(TICK_PX))
+        .axis_desc_style(text(LABEL_PX))
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .draw()?;
+    Ok(chart)
+}
+
 /// Number of decimals that tell apart ticks `step` apart.
 pub(crate) fn decimals_for(step: f64) -> usize {
     if !(step.is_finite() && step > 0.0) {

@@ -7,10 +7,10 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::style::ARENA_X_AREA;
 use super::style::{
-    case_colour, decimals_for, draw_legend, grid_shape, panel_caption, render, text, titled,
-    DrawResult, Figure, FigureFiles, Swatch, CAPTION_H, HEADER_H, LABEL_PX, LINE_PX, THIN_PX,
-    TICK_MARK_PX, TICK_PX,
+    arena_chart, case_colour, draw_legend, grid_shape, panel_caption, render, titled, DrawResult,
+    Figure, FigureFiles, Swatch, ARENA_Y_AREA, CAPTION_H, HEADER_H, LINE_PX, THIN_PX,
 };
 use super::{check_cases, invalid};
 use crate::data::trial::Arena;
@@ -70,16 +70,14 @@ struct TrajectoriesFigure<'a> {
 }
 
 const PANEL_W: u32 = 780;
-const Y_AREA: u32 = 150;
-const X_AREA: u32 = 110;
 const LEGEND_H: u32 = 90;
 
 impl TrajectoriesFigure<'_> {
     fn panel_height(&self) -> u32 {
-        let plot_w = (PANEL_W - Y_AREA - 40) as f64;
+        let plot_w = (PANEL_W - ARENA_Y_AREA - 40) as f64;
         let aspect = self.input.arena.height / self.input.arena.width;
         // Equal scales on both axes; very elongated arenas are squeezed to stay printable.
-        (plot_w * aspect.clamp(0.25, 2.0)).round() as u32 + X_AREA + CAPTION_H + 30
+        (plot_w * aspect.clamp(0.25, 2.0)).round() as u32 + ARENA_X_AREA + CAPTION_H + 30
     }
 
     fn draw_panel<DB: DrawingBackend>(
@@ -89,30 +87,8 @@ impl TrajectoriesFigure<'_> {
         colour: RGBColor,
     ) -> DrawResult<DB> {
         let Arena { width, height } = self.input.arena;
-        let pad = 0.02 * width.max(height);
-        let area = panel_caption(area, &case.label, 15 + Y_AREA, 30)?;
-        let mut chart = ChartBuilder::on(&area)
-            .margin(15)
-            .margin_top(5)
-            .margin_right(30)
-            .x_label_area_size(X_AREA)
-            .y_label_area_size(Y_AREA)
-            .build_cartesian_2d(-pad..width + pad, -pad..height + pad)?;
-        let x_dec = decimals_for(width / 4.0);
-        let y_dec = decimals_for(height / 4.0);
-        chart
-            .configure_mesh()
-            .set_all_tick_mark_size(TICK_MARK_PX)
-            .disable_mesh()
-            .x_labels(5)
-            .y_labels(5)
-            .x_label_formatter(&|v| format!("{v:.x_dec$}"))
-            .y_label_formatter(&|v| format!("{v:.y_dec$}"))
-            .label_style(text(TICK_PX))
-            .axis_desc_style(text(LABEL_PX))
-            .x_desc("x (m)")
-            .y_desc("y (m)")
-            .draw()?;
+        let area = panel_caption(area, &case.label, 15 + ARENA_Y_AREA, 30)?;
+        let mut chart = arena_chart(&area, self.input.arena)?;
         chart.draw_series(std::iter::once(Rectangle::new(
             [(0.0, 0.0), (width, height)],
             RGBColor(90, 90, 90).stroke_width(LINE_PX),
