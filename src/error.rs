@@ -133,6 +133,14 @@ pub enum Error {
     /// Bad command-line usage detected by the library (exit code 2).
     #[error("usage error: {0}")]
     Usage(String),
+    /// Stopped by a signal after saving what can be resumed (exit code 128 + the signal).
+    #[error("interrupted by {signal}: {what}")]
+    Interrupted {
+        /// The signal.
+        signal: crate::interrupt::Signal,
+        /// What was saved and how to go on.
+        what: String,
+    },
     /// Anything else (a failed stage, an internal invariant).
     #[error("{0}")]
     Other(String),
@@ -143,6 +151,7 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Config(_) | Error::Usage(_) => 2,
+            Error::Interrupted { signal, .. } => signal.exit_code(),
             _ => 1,
         }
     }

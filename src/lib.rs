@@ -10,6 +10,7 @@
 
 pub mod atomic;
 pub mod error;
+pub mod interrupt;
 pub mod seed;
 
 pub mod calibrate;

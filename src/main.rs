@@ -430,6 +430,9 @@ fn restore_default_sigpipe() {
 fn main() -> ExitCode {
     restore_default_sigpipe();
     let cli = Cli::parse();
+    if let Err(e) = shoal::interrupt::install() {
+        eprintln!("warning: cannot watch for SIGINT/SIGTERM/SIGUSR1 ({e}); they will stop shoal without a checkpoint");
+    }
     match dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

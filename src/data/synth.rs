@@ -5,7 +5,6 @@
 
 use std::f64::consts::PI;
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use rand::Rng as _;
@@ -388,7 +387,7 @@ pub fn write_raw(
         }
         table.push('\n');
     }
-    write_atomically(&dir.join("trajectories.csv"), table.as_bytes())?;
+    crate::atomic::write_atomic(&dir.join("trajectories.csv"), table.as_bytes())?;
 
     let attributes = serde_json::json!({
         "frames_per_second": trial.fps,
@@ -405,7 +404,7 @@ pub fn write_raw(
     });
     let json = serde_json::to_string_pretty(&attributes)
         .map_err(|e| Error::Other(format!("cannot serialise attributes.json: {e}")))?;
-    write_atomically(&dir.join("attributes.json"), json.as_bytes())
+    crate::atomic::write_atomic(&dir.join("attributes.json"), json.as_bytes())
 }
 
 /// Simulates and writes every trial of the synthetic Control into `out_dir/trial-XX/` (trials in
@@ -426,15 +425,6 @@ pub fn generate_control(
             Ok(dir)
         })
         .collect()
-}
-
-/// Writes `bytes` to a temporary file beside `path`, then renames it to `path`.
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let mut file = tempfile::NamedTempFile::new_in(dir).map_err(|e| Error::io(dir, e))?;
-    file.write_all(bytes).map_err(|e| Error::io(file.path(), e))?;
-    file.persist(path).map_err(|e| Error::io(path, e.error))?;
-    Ok(())
 }
 
 #[cfg(test)]

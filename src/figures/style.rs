@@ -157,7 +157,7 @@ pub(crate) fn render(dir: &Path, stem: &str, figure: &impl Figure) -> Result<Fig
         let root = BitMapBackend::new(png_tmp.path(), size).into_drawing_area();
         paint(&root, figure).map_err(|e| drawing_failed(&files.png, e))?;
     }
-    png_tmp.persist(&files.png).map_err(|e| Error::io(&files.png, e.error))?;
+    png_tmp.persist(&files.png)?;
 
     let mut svg_text = String::new();
     {
