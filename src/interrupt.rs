@@ -106,6 +106,7 @@ fn on_signal(signal: Signal) {
         return;
     }
     crate::atomic::remove_live_temporaries();
+    crate::pipeline::lease::release_all_held();
     eprintln!("\n{signal} received: stopped");
     std::process::exit(signal.exit_code());
 }

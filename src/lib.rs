@@ -23,6 +23,7 @@ pub mod parallel;
 pub mod pipeline;
 pub mod report;
 pub mod sim;
+pub mod slurm;
 pub mod stats;
 
 pub use error::{ConfigError, DataError, Error, Result};

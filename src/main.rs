@@ -106,9 +106,75 @@ shoal import trajectories.h5 --format auto --units px --scale 2000 --out trial.c
         after_help = "Examples:\n  shoal compare a.txt b.txt\n  shoal compare runs_a.csv runs_b.csv --column best_s --alternative greater --json"
     )]
     Compare(CompareArgs),
+    /// Run the pipeline on a Slurm cluster: submit it as jobs, follow them.
+    #[command(
+        after_help = "Examples:\n  shoal --profile paper slurm submit --partition short --time 4:00:00\n  \
+shoal --profile paper slurm submit --dry-run\n  shoal slurm status"
+    )]
+    Slurm {
+        #[command(subcommand)]
+        command: SlurmCommand,
+    },
     /// Measure the simulate-and-score evaluation speed.
     #[command(after_help = "Example:\n  shoal bench --evals 200 --frames 27000 --jobs 2")]
     Bench(BenchArgs),
+}
+
+#[derive(Subcommand)]
+enum SlurmCommand {
+    /// Write sbatch scripts under derived/slurm/<id>/ and submit: the data stages if stale, a
+    /// job array with one task per stale calibration, then `shoal run` after it.
+    Submit(SlurmSubmitArgs),
+    /// Each calibration unit as fresh, pending, running, failed (with its log) or never run.
+    Status {
+        /// The submission (default: the latest).
+        #[arg(long)]
+        id: Option<String>,
+    },
+}
+
+#[derive(Args)]
+struct SlurmSubmitArgs {
+    /// Print the scripts and the sbatch command lines; submit nothing.
+    #[arg(long)]
+    dry_run: bool,
+    /// Wait for the final job; exit non-zero naming the units that failed and their logs.
+    #[arg(long)]
+    wait: bool,
+    /// Partition (default: slurm.partition).
+    #[arg(long)]
+    partition: Option<String>,
+    /// Account (default: slurm.account).
+    #[arg(long)]
+    account: Option<String>,
+    /// QOS (default: slurm.qos).
+    #[arg(long)]
+    qos: Option<String>,
+    /// Time limit of each job, e.g. 4:00:00 (default: slurm.time).
+    #[arg(long)]
+    time: Option<String>,
+    /// CPUs per task, also shoal's --jobs in each job (default: slurm.cpus_per_task).
+    #[arg(long)]
+    cpus_per_task: Option<usize>,
+    /// Memory per job, e.g. 4G (default: slurm.mem).
+    #[arg(long)]
+    mem: Option<String>,
+    /// At most this many array tasks at once, 0 for no limit (default: slurm.array_parallelism).
+    #[arg(long, value_name = "K")]
+    array_parallelism: Option<usize>,
+    /// Seconds before the time limit at which tasks checkpoint and requeue (default:
+    /// slurm.signal_grace_s).
+    #[arg(long, value_name = "SECONDS")]
+    signal_grace: Option<u32>,
+    /// An extra #SBATCH line, e.g. --sbatch=--constraint=avx2 (repeatable).
+    #[arg(long, value_name = "LINE")]
+    sbatch: Vec<String>,
+    /// A shell line run first in every job, e.g. --setup 'module load gcc' (repeatable).
+    #[arg(long, value_name = "LINE")]
+    setup: Vec<String>,
+    /// The shoal binary on the nodes (default: slurm.shoal, else this binary).
+    #[arg(long, value_name = "PATH")]
+    shoal: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -382,14 +448,8 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
             },
         ),
         Command::Calibrate(a) => {
-            let mut options = stage_options("calibrate", &a.stage);
-            options.unit_filter = match (a.method, a.run) {
-                (Some(m), Some(r)) => Some(format!("calibrate/{m}/run-{r}")),
-                (Some(m), None) => Some(format!("calibrate/{m}/")),
-                (None, Some(r)) => Some(format!("/run-{r}")),
-                (None, None) => None,
-            };
-            commands::run_pipeline(&global, &options)
+            let options = stage_options("calibrate", &a.stage);
+            commands::calibrate(&global, a.method.as_deref(), a.run, &options)
         }
         Command::Evaluate(a) => commands::run_pipeline(&global, &stage_options("evaluate", &a)),
         Command::Stats(a) => commands::run_pipeline(&global, &stage_options("stats", &a)),
@@ -414,6 +474,28 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
             commands::compare(&a.a, &a.b, a.column.as_deref(), &a.alternative, &a.method, a.json)
         }
         Command::Bench(a) => commands::bench(&global, a.evals, a.frames),
+        Command::Slurm { command: SlurmCommand::Status { id } } => {
+            shoal::slurm::status(&global, id.as_deref())
+        }
+        Command::Slurm { command: SlurmCommand::Submit(a) } => shoal::slurm::submit(
+            &global,
+            &shoal::slurm::SubmitOptions {
+                partition: a.partition,
+                account: a.account,
+                qos: a.qos,
+                time: a.time,
+                cpus_per_task: a.cpus_per_task,
+                mem: a.mem,
+                array_parallelism: a.array_parallelism,
+                signal_grace_s: a.signal_grace,
+                sbatch: a.sbatch,
+                setup: a.setup,
+                shoal: a.shoal.map(|p| p.display().to_string()),
+                dry_run: a.dry_run,
+                wait: a.wait,
+            },
+        )
+        .map(|_| ()),
     }
 }
 
@@ -435,6 +517,11 @@ fn main() -> ExitCode {
     }
     match dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e @ shoal::Error::Interrupted { .. }) => {
+            // Not a failure of the work: what was saved, and how to go on.
+            eprintln!("{e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code() as u8)

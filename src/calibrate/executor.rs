@@ -288,16 +288,24 @@ impl<'a, P: Problem, E: Emitter + Serialize> Executor<'a, P, E> {
 
     /// Runs until the budget is spent, the target is reached, the emitter has finished or
     /// `stop_after_batches` batches are done.
+    ///
+    /// A SIGINT, SIGTERM or SIGUSR1 ([`crate::interrupt`]) stops the run between two batches:
+    /// the checkpoint is written and [`Error::Interrupted`] returned, so that the same run
+    /// resumed later ends bit-identical to an uninterrupted one.
     pub fn run(&mut self) -> crate::Result<RunResult> {
         if self.state.emitter.needs_archive() && self.state.archive.is_none() {
             return Err(Error::Usage("this method needs an archive: call with_archive".into()));
         }
+        let _cooperation = crate::interrupt::Cooperation::begin();
         let started = Instant::now();
         let session_start = self.state.evaluations;
         let mut last_checkpoint = Instant::now();
         let stop = loop {
             if let Some(stop) = self.state.stop {
                 break stop;
+            }
+            if let Some(signal) = crate::interrupt::requested() {
+                return Err(self.interrupted(signal));
             }
             if let Some(stop) = self.stop_cause() {
                 if stop != StopCause::Requested {
@@ -335,6 +343,27 @@ impl<'a, P: Problem, E: Emitter + Serialize> Executor<'a, P, E> {
             self.save_checkpoint()?;
         }
         Ok(self.result(stop))
+    }
+
+    /// Writes the checkpoint (when configured) and describes what was kept.
+    fn interrupted(&self, signal: crate::interrupt::Signal) -> Error {
+        let s = &self.state;
+        let what = match &self.checkpoint {
+            Some(c) => match self.save_checkpoint() {
+                Ok(()) => format!(
+                    "checkpoint {} written after {} of {} evaluations; the same command resumes it",
+                    c.path.display(),
+                    s.evaluations,
+                    s.budget
+                ),
+                Err(e) => format!("the checkpoint could not be written ({e})"),
+            },
+            None => format!(
+                "stopped after {} of {} evaluations, without a checkpoint",
+                s.evaluations, s.budget
+            ),
+        };
+        Error::Interrupted { signal, what }
     }
 
     /// Writes the current state to the configured checkpoint file.

@@ -6,7 +6,7 @@ mod pipeline_cmds;
 mod tools;
 
 pub use inputs::{ImportOptions, TrialInput};
-pub use pipeline_cmds::{run_pipeline, status};
+pub use pipeline_cmds::{calibrate, run_pipeline, status};
 pub use tools::{
     batch_report, bench, compare, import, metrics_of_files, score_files, simulate, SimulateOptions,
 };

@@ -7,7 +7,27 @@ use crate::Result;
 /// Runs the stale stages (all, or the targets of `options` and their upstream).
 pub fn run_pipeline(global: &Global, options: &RunOptions) -> Result<()> {
     let settings = global.settings()?;
-    let ctx = global.context(&settings);
+    run_with(global, &settings, options)
+}
+
+/// `shoal calibrate [--method M] [--run R]`: the calibrations selected by their method and run
+/// (both checked against `calibrate.methods` and `calibrate.runs`), and their upstream stages.
+pub fn calibrate(
+    global: &Global,
+    method: Option<&str>,
+    run: Option<u64>,
+    options: &RunOptions,
+) -> Result<()> {
+    let settings = global.settings()?;
+    let mut options = options.clone();
+    if method.is_some() || run.is_some() {
+        options.unit_filter = Some(pipeline::UnitFilter::parse(&settings, method, run)?);
+    }
+    run_with(global, &settings, &options)
+}
+
+fn run_with(global: &Global, settings: &crate::config::Settings, options: &RunOptions) -> Result<()> {
+    let ctx = global.context(settings);
     let all = stages::all();
     let summary = pipeline::run(&ctx, &all, options)?;
     if global.verbosity == Verbosity::Quiet {

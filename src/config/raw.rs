@@ -20,6 +20,7 @@ pub struct RawConfig {
     pub stats: RawStats,
     pub figures: RawFigures,
     pub report: RawReport,
+    pub slurm: RawSlurm,
     #[serde(default)]
     pub profiles: BTreeMap<String, toml::Table>,
 }
@@ -235,4 +236,20 @@ pub struct RawFigures {
 #[serde(deny_unknown_fields)]
 pub struct RawReport {
     pub title: String,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSlurm {
+    pub partition: String,
+    pub account: String,
+    pub qos: String,
+    pub time: String,
+    pub cpus_per_task: i64,
+    pub mem: String,
+    pub array_parallelism: i64,
+    pub signal_grace_s: i64,
+    pub sbatch: Vec<String>,
+    pub setup: Vec<String>,
+    pub shoal: String,
 }

@@ -196,6 +196,8 @@ pub struct Settings {
     pub figures: FigureSettings,
     /// Report title.
     pub report_title: String,
+    /// `shoal slurm submit` (pipeline.toml `[slurm]`).
+    pub slurm: crate::slurm::SlurmSettings,
     /// The effective merged configuration (profile applied, without `profiles`), as JSON: the
     /// values that stage fingerprints are computed from.
     pub effective: serde_json::Value,
@@ -479,7 +481,56 @@ impl Validator<'_> {
             stats,
             figures,
             report_title: raw.report.title.clone(),
+            slurm: self.slurm(&raw.slurm)?,
             effective,
+        })
+    }
+
+    fn slurm(&self, r: &super::raw::RawSlurm) -> Result<crate::slurm::SlurmSettings, ConfigError> {
+        let one_line = |key: &str, v: &str| {
+            if v.contains(['\n', '\r']) {
+                Err(self.err(&format!("slurm.{key}"), "expected a single line"))
+            } else {
+                Ok(v.to_string())
+            }
+        };
+        let word = |key: &str, v: &str| {
+            if v.chars().any(char::is_whitespace) {
+                Err(self.err(&format!("slurm.{key}"), format!("expected one word, found \"{v}\"")))
+            } else {
+                Ok(v.to_string())
+            }
+        };
+        let time = word("time", &r.time)?;
+        if !crate::slurm::valid_time(&time) {
+            return Err(self.err(
+                "slurm.time",
+                format!("expected a Slurm time such as \"4:00:00\" or \"1-12:00:00\", found \"{time}\""),
+            ));
+        }
+        let mem = word("mem", &r.mem)?;
+        if !mem.is_empty() && !crate::slurm::valid_mem(&mem) {
+            return Err(self.err(
+                "slurm.mem",
+                format!("expected a size such as \"4G\" or \"500M\", found \"{mem}\""),
+            ));
+        }
+        let grace = self.count("slurm.signal_grace_s", r.signal_grace_s, 1)?;
+        if grace > 65535 {
+            return Err(self.err("slurm.signal_grace_s", format!("expected at most 65535, found {grace}")));
+        }
+        Ok(crate::slurm::SlurmSettings {
+            partition: word("partition", &r.partition)?,
+            account: word("account", &r.account)?,
+            qos: word("qos", &r.qos)?,
+            time,
+            cpus_per_task: self.count("slurm.cpus_per_task", r.cpus_per_task, 1)?,
+            mem,
+            array_parallelism: self.count("slurm.array_parallelism", r.array_parallelism, 0)?,
+            signal_grace_s: grace as u32,
+            sbatch: r.sbatch.iter().map(|l| one_line("sbatch", l)).collect::<Result<_, _>>()?,
+            setup: r.setup.iter().map(|l| one_line("setup", l)).collect::<Result<_, _>>()?,
+            shoal: one_line("shoal", &r.shoal)?,
         })
     }
 

@@ -72,9 +72,11 @@ impl Lock {
         write_json(path, self)
     }
 
-    /// Re-reads the lock on disk, applies `change` and writes it back, so that separate
-    /// processes (e.g. `shoal calibrate` jobs of an array) only touch their own units.
+    /// Re-reads the lock on disk, applies `change` and writes it back, under an exclusive lock
+    /// on the file beside it ([`super::lease::exclusive`]), so that separate processes (e.g.
+    /// `shoal calibrate` jobs of an array finishing together) never drop each other's units.
     pub fn update(path: &Path, change: impl FnOnce(&mut Lock)) -> Result<Lock> {
+        let _exclusive = super::lease::exclusive(path)?;
         let mut lock = Lock::read(path)?;
         change(&mut lock);
         lock.write(path)?;

@@ -4,9 +4,12 @@
 //! This is the only module that touches the cache; the stages in [`stages`] call the library's
 //! data, metrics, simulation, calibration, statistics, figure and report modules.
 
+pub mod lease;
 pub mod lock;
 pub mod stage;
 pub mod stages;
 pub mod table;
 
-pub use stage::{run, status, Context, RunOptions, RunSummary, Stage, Unit, UnitState, Verbosity};
+pub use stage::{
+    run, status, Context, RunOptions, RunSummary, Stage, Unit, UnitFilter, UnitState, Verbosity,
+};

@@ -7,6 +7,7 @@
 //! reads and the content of its inputs. A unit is fresh when the lock holds the same fingerprint
 //! and every output still has the recorded hash.
 
+use super::lease;
 use super::lock::{hash_file, relative, FileHash, Lock, UnitRecord};
 use crate::config::Settings;
 use crate::error::{Error, Result};
@@ -26,6 +27,7 @@ pub enum Verbosity {
 }
 
 /// What every stage receives.
+#[derive(Clone)]
 pub struct Context<'a> {
     /// The validated settings.
     pub settings: &'a Settings,
@@ -300,8 +302,62 @@ pub struct RunOptions {
     pub force: Vec<String>,
     /// Print what would run and why, run nothing.
     pub dry_run: bool,
-    /// Restrict a stage's units to those whose id contains this (e.g. `cma-es/run-3`).
-    pub unit_filter: Option<String>,
+    /// Restrict the target stages' units to these (e.g. method cma-es, run 3).
+    pub unit_filter: Option<UnitFilter>,
+}
+
+/// Selects units by their typed identity (method, run), never by a substring of their id, so
+/// that `--run 1` is run-1 and not also run-10 and run-11.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct UnitFilter {
+    /// Only this method.
+    pub method: Option<crate::config::MethodName>,
+    /// Only this run seed.
+    pub run: Option<u64>,
+}
+
+impl UnitFilter {
+    /// Whether `unit` is selected: units without a method and run (clean, stats...) are not.
+    pub fn matches(&self, unit: &Unit) -> bool {
+        let method = unit
+            .params
+            .get("run.method")
+            .and_then(|v| serde_json::from_value::<crate::config::MethodName>(v.clone()).ok());
+        let run = unit.params.get("run.seed").and_then(|v| v.as_u64());
+        let (Some(method), Some(run)) = (method, run) else { return false };
+        self.method.is_none_or(|m| m == method) && self.run.is_none_or(|r| r == run)
+    }
+
+    /// Checks the selection against the configuration: an unknown method, one not in
+    /// `calibrate.methods`, or a run outside `0 .. calibrate.runs` is a usage error listing the
+    /// valid values.
+    pub fn parse(settings: &Settings, method: Option<&str>, run: Option<u64>) -> Result<Self> {
+        let c = &settings.calibrate;
+        let methods: Vec<&str> = c.methods.iter().map(|m| m.as_str()).collect();
+        let method = match method {
+            None => None,
+            Some(name) => match crate::config::MethodName::parse(name) {
+                Some(m) if c.methods.contains(&m) => Some(m),
+                _ => {
+                    return Err(Error::Usage(format!(
+                        "--method {name}: not a method of calibrate.methods; valid: {}",
+                        methods.join(", ")
+                    )))
+                }
+            },
+        };
+        if let Some(r) = run {
+            if r >= c.runs {
+                let valid = match c.runs {
+                    0 => "none (calibrate.runs = 0)".to_string(),
+                    1 => "0".to_string(),
+                    n => format!("0 to {} (calibrate.runs = {n})", n - 1),
+                };
+                return Err(Error::Usage(format!("--run {r}: outside calibrate.runs; valid: {valid}")));
+            }
+        }
+        Ok(UnitFilter { method, run })
+    }
 }
 
 fn downstream_closure(stages: &[&dyn Stage], roots: &[String]) -> BTreeSet<String> {
@@ -324,7 +380,32 @@ fn upstream_closure(stages: &[&dyn Stage], targets: &[String]) -> BTreeSet<Strin
     set
 }
 
-/// Brings every stale unit up to date, in pipeline order.
+/// The number of threads that `jobs` (0: all cores) stands for.
+pub fn resolve_jobs(jobs: usize) -> usize {
+    if jobs > 0 {
+        jobs
+    } else {
+        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+    }
+}
+
+/// Every unit of `stage` with its state against `lock` (for `shoal slurm submit`).
+pub fn unit_states(ctx: &Context, stage: &dyn Stage, lock: &Lock) -> Result<Vec<(Unit, UnitState)>> {
+    stage
+        .plan(ctx, lock)?
+        .into_iter()
+        .map(|u| {
+            let a = assess(ctx, stage, &u, lock)?;
+            Ok((u, a.state))
+        })
+        .collect()
+}
+
+/// Brings every stale unit up to date, in pipeline order. The stale units of one stage are
+/// independent (calibration runs of every method, evaluations of every run): they run
+/// concurrently, `--jobs` threads shared among them, with the same artefacts as one at a time.
+/// A unit that another process holds (its lease) is skipped, with a message, and waited for at
+/// the end of the stage; if that process did not complete it, this one runs it.
 pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result<RunSummary> {
     for name in options.targets.iter().chain(&options.force) {
         if !stages.iter().any(|s| s.name() == name) {
@@ -360,72 +441,230 @@ pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result
         }
         let filter = options
             .unit_filter
-            .as_deref()
+            .as_ref()
             .filter(|_| options.targets.iter().any(|t| t == stage.name()));
+        let is_forced = forced.contains(stage.name());
+        let mut todo = Vec::new();
         for unit in stage.plan(ctx, &lock)? {
-            if filter.is_some_and(|f| !unit.id.contains(f)) {
+            if filter.is_some_and(|f| !f.matches(&unit)) {
                 continue;
             }
-            let a = assess(ctx, *stage, &unit, &lock)?;
-            let reasons = match (&a.state, forced.contains(stage.name())) {
-                (_, true) => vec!["forced".to_string()],
-                (UnitState::Fresh, false) => {
-                    if ctx.verbosity >= Verbosity::Verbose {
-                        eprintln!("{:<28} fresh", unit.id);
-                    }
-                    summary.fresh.push(unit.id.clone());
-                    continue;
+            match stale_reasons(ctx, *stage, &unit, &lock, is_forced)? {
+                None => summary.fresh.push(unit.id.clone()),
+                Some(reasons) if options.dry_run => {
+                    summary.would_run.push((unit.id.clone(), reasons));
+                    pending.insert(stage.name());
                 }
-                (UnitState::Stale(r), false) => r.clone(),
-                (UnitState::NeverRun, false) => vec!["never run".to_string()],
-            };
-            if options.dry_run {
-                summary.would_run.push((unit.id.clone(), reasons));
-                pending.insert(stage.name());
-                continue;
+                Some(reasons) => todo.push((unit, reasons)),
             }
-            if ctx.verbosity >= Verbosity::Normal {
-                eprintln!("{:<28} running ({})", unit.id, reasons.join("; "));
-            }
-            // The lock must never call fresh what is being rewritten.
-            lock = Lock::update(&lock_path, |l| {
-                l.units.remove(&unit.id);
-            })?;
-            let started = Instant::now();
-            let outputs = stage.run(ctx, &unit, &lock)?;
-            let seconds = started.elapsed().as_secs_f64();
-            let mut hashed = BTreeMap::new();
-            for p in &outputs {
-                hashed.insert(relative(&ctx.root, p), hash_file(p, None)?);
-                if let Some(dir) = p.parent() {
-                    summary.outputs.insert(dir.to_path_buf());
-                }
-            }
-            let record = UnitRecord {
-                stage: stage.name().to_string(),
-                version: stage.version(),
-                fingerprint: a.fingerprint,
-                params: unit.params.clone(),
-                inputs: a.inputs,
-                outputs: hashed,
-                profile: ctx.settings.profile.clone(),
-                shoal_version: env!("CARGO_PKG_VERSION").to_string(),
-                seconds,
-                finished_unix: std::time::SystemTime::now()
-                    .duration_since(std::time::UNIX_EPOCH)
-                    .map(|d| d.as_secs())
-                    .unwrap_or(0),
-            };
-            lock = Lock::update(&lock_path, |l| {
-                l.units.insert(unit.id.clone(), record);
-            })?;
-            if ctx.verbosity >= Verbosity::Normal {
-                eprintln!("{:<28} done in {seconds:.2} s ({} files)", unit.id, outputs.len());
-            }
-            summary.ran.push((unit.id.clone(), seconds));
+        }
+        if !todo.is_empty() {
+            run_units(ctx, *stage, todo, is_forced, &mut summary)?;
+            lock = Lock::read(&lock_path)?;
         }
     }
     Ok(summary)
+}
+
+/// None when `unit` is fresh (and not forced), else why it must run.
+fn stale_reasons(
+    ctx: &Context,
+    stage: &dyn Stage,
+    unit: &Unit,
+    lock: &Lock,
+    forced: bool,
+) -> Result<Option<Vec<String>>> {
+    if forced {
+        return Ok(Some(vec!["forced".to_string()]));
+    }
+    Ok(match assess(ctx, stage, unit, lock)?.state {
+        UnitState::Fresh => {
+            if ctx.verbosity >= Verbosity::Verbose {
+                eprintln!("{:<28} fresh", unit.id);
+            }
+            None
+        }
+        UnitState::Stale(r) => Some(r),
+        UnitState::NeverRun => Some(vec!["never run".to_string()]),
+    })
+}
+
+/// What the workers of [`run_units`] share.
+struct Shared {
+    queue: std::collections::VecDeque<(Unit, Vec<String>)>,
+    deferred: Vec<(Unit, Vec<String>)>,
+    error: Option<Error>,
+    summary: RunSummary,
+}
+
+/// The shared state; a worker that panicked leaves it consistent (it only pushes whole entries).
+fn lock(s: &std::sync::Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
+    s.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Runs the stale units of one stage, several at a time.
+fn run_units(
+    ctx: &Context,
+    stage: &dyn Stage,
+    todo: Vec<(Unit, Vec<String>)>,
+    forced: bool,
+    summary: &mut RunSummary,
+) -> Result<()> {
+    let jobs = resolve_jobs(ctx.jobs);
+    let shared = std::sync::Mutex::new(Shared {
+        queue: todo.into_iter().collect(),
+        deferred: Vec::new(),
+        error: None,
+        summary: std::mem::take(summary),
+    });
+    loop {
+        let n = lock(&shared).queue.len();
+        if n == 0 {
+            break;
+        }
+        let workers = n.min(jobs);
+        let mut unit_ctx = ctx.clone();
+        unit_ctx.jobs = (jobs / workers).max(1);
+        std::thread::scope(|scope| {
+            for _ in 0..workers {
+                scope.spawn(|| worker(&unit_ctx, stage, forced, &shared));
+            }
+        });
+        let mut s = lock(&shared);
+        if let Some(e) = s.error.take() {
+            *summary = std::mem::take(&mut s.summary);
+            return Err(e);
+        }
+        // Units that other processes held: wait for them, then look again (they are fresh,
+        // or their holder failed and this process runs them).
+        let deferred = std::mem::take(&mut s.deferred);
+        drop(s);
+        for (unit, reasons) in deferred {
+            lease::wait_until_free(&ctx.lock_path(), &unit.id);
+            lock(&shared).queue.push_back((unit, reasons));
+        }
+    }
+    *summary = std::mem::take(&mut lock(&shared).summary);
+    Ok(())
+}
+
+fn worker(
+    ctx: &Context,
+    stage: &dyn Stage,
+    forced: bool,
+    shared: &std::sync::Mutex<Shared>,
+) {
+    loop {
+        let next = {
+            let mut s = lock(shared);
+            if s.error.is_some() {
+                return;
+            }
+            if let Some(signal) = crate::interrupt::requested() {
+                if !s.queue.is_empty() {
+                    s.error = Some(Error::Interrupted {
+                        signal,
+                        what: "stopped before the remaining units; run again to go on".into(),
+                    });
+                }
+                return;
+            }
+            s.queue.pop_front()
+        };
+        let Some((unit, reasons)) = next else { return };
+        match run_one(ctx, stage, &unit, &reasons, forced) {
+            Ok(Outcome::Ran(seconds, outputs)) => {
+                let mut s = lock(shared);
+                for p in &outputs {
+                    if let Some(dir) = p.parent() {
+                        s.summary.outputs.insert(dir.to_path_buf());
+                    }
+                }
+                s.summary.ran.push((unit.id.clone(), seconds));
+            }
+            Ok(Outcome::FreshNow) => lock(shared).summary.fresh.push(unit.id.clone()),
+            Ok(Outcome::Held(holder)) => {
+                if ctx.verbosity >= Verbosity::Normal {
+                    eprintln!("{:<28} running in {holder}: skipped for now, waited for later", unit.id);
+                }
+                lock(shared).deferred.push((unit, reasons));
+            }
+            Err(e) => {
+                let mut s = lock(shared);
+                // An interruption reported by one unit is the one to show.
+                if s.error.is_none() || matches!(e, Error::Interrupted { .. }) {
+                    s.error = Some(e);
+                }
+                return;
+            }
+        }
+    }
+}
+
+enum Outcome {
+    Ran(f64, Vec<PathBuf>),
+    FreshNow,
+    Held(lease::Holder),
+}
+
+/// Runs one unit under its lease and records it in the lock.
+fn run_one(
+    ctx: &Context,
+    stage: &dyn Stage,
+    unit: &Unit,
+    reasons: &[String],
+    forced: bool,
+) -> Result<Outcome> {
+    let lock_path = ctx.lock_path();
+    let _lease = match lease::try_acquire(&lock_path, &unit.id)? {
+        lease::Acquired::Taken(l) => l,
+        lease::Acquired::HeldBy(h) => return Ok(Outcome::Held(h)),
+    };
+    // Another process may have completed the unit since it was assessed.
+    let current = Lock::read(&lock_path)?;
+    let a = assess(ctx, stage, unit, &current)?;
+    if a.state == UnitState::Fresh && !forced {
+        if ctx.verbosity >= Verbosity::Verbose {
+            eprintln!("{:<28} fresh (completed by another process)", unit.id);
+        }
+        return Ok(Outcome::FreshNow);
+    }
+    if ctx.verbosity >= Verbosity::Normal {
+        eprintln!("{:<28} running ({})", unit.id, reasons.join("; "));
+    }
+    // The lock must never call fresh what is being rewritten.
+    let lock = Lock::update(&lock_path, |l| {
+        l.units.remove(&unit.id);
+    })?;
+    let started = Instant::now();
+    let outputs = stage.run(ctx, unit, &lock)?;
+    let seconds = started.elapsed().as_secs_f64();
+    let mut hashed = BTreeMap::new();
+    for p in &outputs {
+        hashed.insert(relative(&ctx.root, p), hash_file(p, None)?);
+    }
+    let record = UnitRecord {
+        stage: stage.name().to_string(),
+        version: stage.version(),
+        fingerprint: a.fingerprint,
+        params: unit.params.clone(),
+        inputs: a.inputs,
+        outputs: hashed,
+        profile: ctx.settings.profile.clone(),
+        shoal_version: env!("CARGO_PKG_VERSION").to_string(),
+        seconds,
+        finished_unix: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0),
+    };
+    Lock::update(&lock_path, |l| {
+        l.units.insert(unit.id.clone(), record);
+    })?;
+    if ctx.verbosity >= Verbosity::Normal {
+        eprintln!("{:<28} done in {seconds:.2} s ({} files)", unit.id, outputs.len());
+    }
+    Ok(Outcome::Ran(seconds, outputs))
 }
 
 /// Makes `path` relative to the root for display.

@@ -124,6 +124,9 @@ impl Problem for SimProblem {
 /// The centroids of the CVT, computed once per (cells, samples, seed) and kept as an artefact
 /// under `derived/calibrate/centroids/`.
 pub fn centroids(ctx: &Context) -> Result<Centroids> {
+    // Concurrent runs of one process compute them once.
+    static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _once = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let c = &ctx.settings.calibrate.centroids;
     let path = ctx
         .stage_dir("calibrate")
@@ -374,6 +377,12 @@ impl Stage for Calibrate {
                 }
             });
             executor.run()
+        })
+        .map_err(|e| match e {
+            Error::Interrupted { signal, what } => {
+                Error::Interrupted { signal, what: format!("{}: {what}", unit.id) }
+            }
+            e => e,
         })?;
         if let Some(bar) = bar {
             bar.finish_and_clear();
@@ -416,7 +425,9 @@ pub fn progress_bar(ctx: &Context, label: &str, len: u64) -> Option<indicatif::P
     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
     bar.set_prefix(label.to_string());
-    Some(bar)
+    // Units running concurrently (`--jobs`) each get a line.
+    static BARS: std::sync::OnceLock<indicatif::MultiProgress> = std::sync::OnceLock::new();
+    Some(BARS.get_or_init(indicatif::MultiProgress::new).add(bar))
 }
 
 /// Reads a run's best genome.
