@@ -9,18 +9,23 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 
 /// Two methods × two runs of a few hundred simulated frames: each repetition takes seconds.
-const SMALL: &str = r#"
+const SMALL_BASE: &str = r#"
 [profiles.quick]
 synth.trials = 2
 synth.frames = 600
 sim.frames = 120
 calibrate.methods = ["cma-es", "random"]
-calibrate.runs = 2
 calibrate.budget = 120
 calibrate.batch = 60
+calibrate.map_elites.initial_batch = 60
 calibrate.cma_es.population = 60
 evaluate.repeats = 2
 "#;
+
+/// [`SMALL_BASE`] with two runs per method.
+fn small() -> String {
+    format!("{SMALL_BASE}calibrate.runs = 2\n")
+}
 
 fn spawn(dir: &Path, args: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_shoal"))
@@ -76,7 +81,8 @@ fn artefacts(dir: &Path) -> BTreeMap<String, Vec<u8>> {
                     walk(root, &p, out);
                 }
             } else if !rel.starts_with("derived/shoal.lock") {
-                out.insert(rel, std::fs::read(&p).unwrap());
+                let bytes = std::fs::read(&p).unwrap();
+                out.insert(rel.clone(), common::without_timings(&rel, &bytes));
             }
         }
     }
@@ -91,7 +97,7 @@ fn artefacts(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 fn four_concurrent_calibrations_on_a_fresh_project_all_succeed_and_build_upstream_once() {
     let units = [("cma-es", "0"), ("cma-es", "1"), ("random", "0"), ("random", "1")];
     for repetition in 0..20 {
-        let p = Project::with_config(SMALL);
+        let p = Project::with_config(&small());
         let children: Vec<Child> = units
             .iter()
             .map(|(m, r)| {
@@ -120,7 +126,7 @@ fn four_concurrent_calibrations_on_a_fresh_project_all_succeed_and_build_upstrea
 
 #[test]
 fn a_run_number_selects_that_run_only_not_every_run_that_starts_with_it() {
-    let config = format!("{SMALL}calibrate.runs = 12\ncalibrate.budget = 60\n");
+    let config = format!("{SMALL_BASE}calibrate.runs = 12\n");
     let p = Project::with_config(&config);
     p.shoal(&["-q", "--jobs", "1", "calibrate", "--method", "cma-es", "--run", "1"]).ok();
     let calibrated: Vec<String> =
@@ -130,7 +136,7 @@ fn a_run_number_selects_that_run_only_not_every_run_that_starts_with_it() {
 
 #[test]
 fn an_unknown_method_or_a_run_outside_calibrate_runs_is_a_usage_error_listing_the_valid_ones() {
-    let p = Project::with_config(SMALL);
+    let p = Project::with_config(&small());
     p.shoal(&["calibrate", "--method", "pso", "--run", "0"])
         .code(2)
         .says(&["--method pso", "cma-es, random"]);
@@ -142,9 +148,9 @@ fn an_unknown_method_or_a_run_outside_calibrate_runs_is_a_usage_error_listing_th
 
 #[test]
 fn two_shoal_runs_at_once_run_every_unit_once_and_match_one_run() {
-    let alone = Project::with_config(SMALL);
+    let alone = Project::with_config(&small());
     alone.shoal(&["-q", "--jobs", "1", "run"]).ok();
-    let p = Project::with_config(SMALL);
+    let p = Project::with_config(&small());
     let a = spawn(p.dir.path(), &["--jobs", "1", "run"]);
     let b = spawn(p.dir.path(), &["--jobs", "1", "run"]);
     let outputs: Vec<String> = [a, b]
@@ -184,6 +190,7 @@ calibrate.methods = ["cma-es"]
 calibrate.runs = 1
 calibrate.budget = 3000
 calibrate.batch = 60
+calibrate.map_elites.initial_batch = 60
 calibrate.cma_es.population = 60
 calibrate.checkpoint_every_s = 0.01
 "#;

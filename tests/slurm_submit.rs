@@ -116,7 +116,8 @@ fn artefacts(dir: &Path) -> (BTreeMap<String, Vec<u8>>, serde_json::Value) {
                     walk(root, &p, out);
                 }
             } else if !rel.starts_with("derived/shoal.lock") {
-                out.insert(rel, std::fs::read(&p).unwrap());
+                let bytes = std::fs::read(&p).unwrap();
+                out.insert(rel.clone(), common::without_timings(&rel, &bytes));
             }
         }
     }
@@ -152,6 +153,7 @@ calibrate.methods = ["cma-es", "random"]
 calibrate.runs = 3
 calibrate.budget = 120
 calibrate.batch = 60
+calibrate.map_elites.initial_batch = 60
 calibrate.cma_es.population = 60
 evaluate.repeats = 2
 "#;
@@ -206,6 +208,7 @@ calibrate.methods = ["cma-es"]
 calibrate.runs = 1
 calibrate.budget = 3000
 calibrate.batch = 60
+calibrate.map_elites.initial_batch = 60
 calibrate.cma_es.population = 60
 calibrate.checkpoint_every_s = 0.01
 evaluate.repeats = 2

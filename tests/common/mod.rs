@@ -114,3 +114,27 @@ impl Project {
         }
     }
 }
+
+/// The content of an artefact with the report's timings removed: its date and its table of
+/// stage wall times come from the clock and the lock's timings, the one part of two runs of
+/// the same configuration that differs. Other files are returned unchanged.
+pub fn without_timings(rel: &str, bytes: &[u8]) -> Vec<u8> {
+    if !(rel.ends_with("report.md") || rel.ends_with("report.html")) {
+        return bytes.to_vec();
+    }
+    let text = String::from_utf8_lossy(bytes);
+    let stages = ["synth", "clean", "metrics", "calibrate", "evaluate", "stats", "figures", "report"];
+    let kept: Vec<&str> = text
+        .lines()
+        .filter(|line| {
+            let bare: String = line.chars().filter(|c| !c.is_ascii_digit() && *c != '.').collect();
+            let dated = line.starts_with("| Date |") || line.starts_with("<tr><td>Date</td>");
+            let timed = stages.iter().any(|s| {
+                bare == format!("| {s} |  |")
+                    || bare == format!("<tr><td>{s}</td><td class=\"num\"></td></tr>")
+            });
+            !dated && !timed
+        })
+        .collect();
+    kept.join("\n").into_bytes()
+}
