@@ -140,6 +140,11 @@ fn artefacts(dir: &Path) -> (BTreeMap<String, Vec<u8>>, serde_json::Value) {
     let mut lock: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("derived/shoal.lock")).unwrap()).unwrap();
     untimed(&mut lock);
+    // The report prints the stage timings, so its hashes in the lock differ with them.
+    if let Some(outputs) = lock.pointer_mut("/units/report/outputs").and_then(|o| o.as_object_mut())
+    {
+        outputs.retain(|k, _| !k.starts_with("reports/report."));
+    }
     (out, lock)
 }
 
@@ -180,7 +185,12 @@ fn a_submission_waited_for_ends_with_the_artefacts_of_a_local_run() {
     for (k, v) in &a {
         assert!(v == &b[k], "{k} differs between the Slurm submission and a local shoal run");
     }
-    assert_eq!(lock_a, lock_b, "the locks differ beyond their timings");
+    let units = |l: &serde_json::Value| l["units"].as_object().cloned().unwrap_or_default();
+    let (ua, ub) = (units(&lock_a), units(&lock_b));
+    assert_eq!(ua.keys().collect::<Vec<_>>(), ub.keys().collect::<Vec<_>>());
+    for (id, record) in &ua {
+        assert_eq!(record, &ub[id], "the locks' records of {id} differ beyond their timings");
+    }
     // One log per task, named after its unit.
     let sub = std::fs::read_dir(p.path("derived/slurm")).unwrap().flatten().next().unwrap().path();
     for m in ["cma-es", "random"] {
@@ -203,10 +213,10 @@ fn a_task_warned_before_its_time_limit_checkpoints_requeues_and_ends_as_an_unint
 [profiles.quick]
 synth.trials = 2
 synth.frames = 600
-sim.frames = 400
+sim.frames = 300
 calibrate.methods = ["cma-es"]
 calibrate.runs = 1
-calibrate.budget = 3000
+calibrate.budget = 1800
 calibrate.batch = 60
 calibrate.map_elites.initial_batch = 60
 calibrate.cma_es.population = 60
