@@ -121,6 +121,7 @@ shoal --profile paper slurm submit --dry-run\n  shoal slurm status"
 }
 
 #[derive(Subcommand)]
+#[allow(clippy::large_enum_variant)] // parsed once
 enum SlurmCommand {
     /// Write sbatch scripts under derived/slurm/<id>/ and submit: the data stages if stale, a
     /// job array with one task per stale calibration, then `shoal run` after it.

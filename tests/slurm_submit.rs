@@ -268,6 +268,29 @@ evaluate.repeats = 2
 }
 
 #[test]
+fn wait_fails_naming_the_unit_whose_task_failed_and_its_log() {
+    let Some(cluster) = cluster() else { return };
+    let p = Project::with_config(TINY);
+    // Array task 1 fails before shoal starts; the final job can then never run.
+    let fail = r#"if [ "${SLURM_ARRAY_TASK_ID:-}" = 1 ]; then exit 3; fi"#;
+    let out = shoal(
+        &cluster,
+        p.dir.path(),
+        &["slurm", "submit", "--wait", "--cpus-per-task", "1", "--time", "10:00", "--setup", fail],
+    );
+    let all = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{all}");
+    assert!(
+        all.contains("calibrate/cma-es/run-1: ") && all.contains("calibrate-cma-es-run-1.log"),
+        "{all}"
+    );
+    assert!(all.contains("final shoal run"), "{all}");
+    assert!(!all.contains("calibrate/cma-es/run-0: "), "a task that succeeded is named:\n{all}");
+    let status = text(&shoal(&cluster, p.dir.path(), &["slurm", "status"]));
+    assert!(status.contains("calibrate/cma-es/run-0") && status.contains("fresh"), "{status}");
+}
+
+#[test]
 fn the_papers_protocol_dry_run_prints_an_array_of_40_tasks_and_the_dependent_final_job() {
     // No Slurm needed: nothing is submitted.
     let p = Project::with_config("");

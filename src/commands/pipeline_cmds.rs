@@ -26,7 +26,11 @@ pub fn calibrate(
     run_with(global, &settings, &options)
 }
 
-fn run_with(global: &Global, settings: &crate::config::Settings, options: &RunOptions) -> Result<()> {
+fn run_with(
+    global: &Global,
+    settings: &crate::config::Settings,
+    options: &RunOptions,
+) -> Result<()> {
     let ctx = global.context(settings);
     let all = stages::all();
     let summary = pipeline::run(&ctx, &all, options)?;

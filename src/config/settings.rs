@@ -505,7 +505,9 @@ impl Validator<'_> {
         if !crate::slurm::valid_time(&time) {
             return Err(self.err(
                 "slurm.time",
-                format!("expected a Slurm time such as \"4:00:00\" or \"1-12:00:00\", found \"{time}\""),
+                format!(
+                    "expected a Slurm time such as \"4:00:00\" or \"1-12:00:00\", found \"{time}\""
+                ),
             ));
         }
         let mem = word("mem", &r.mem)?;
@@ -517,7 +519,9 @@ impl Validator<'_> {
         }
         let grace = self.count("slurm.signal_grace_s", r.signal_grace_s, 1)?;
         if grace > 65535 {
-            return Err(self.err("slurm.signal_grace_s", format!("expected at most 65535, found {grace}")));
+            return Err(
+                self.err("slurm.signal_grace_s", format!("expected at most 65535, found {grace}"))
+            );
         }
         Ok(crate::slurm::SlurmSettings {
             partition: word("partition", &r.partition)?,

@@ -264,10 +264,16 @@ mod tests {
             Acquired::HeldBy(h) => assert_eq!(h.pid, std::process::id()),
             Acquired::Taken(_) => panic!("a held lease was given twice"),
         }
-        assert!(matches!(try_acquire(&lock, "calibrate/cma-es/run-10").unwrap(), Acquired::Taken(_)));
+        assert!(matches!(
+            try_acquire(&lock, "calibrate/cma-es/run-10").unwrap(),
+            Acquired::Taken(_)
+        ));
         drop(first);
         assert!(holder(&lock, "calibrate/cma-es/run-1").is_none());
-        assert!(matches!(try_acquire(&lock, "calibrate/cma-es/run-1").unwrap(), Acquired::Taken(_)));
+        assert!(matches!(
+            try_acquire(&lock, "calibrate/cma-es/run-1").unwrap(),
+            Acquired::Taken(_)
+        ));
     }
 
     #[test]
@@ -290,7 +296,8 @@ mod tests {
     fn a_lease_of_another_host_expires_only_when_untouched() {
         let dir = tempfile::tempdir().unwrap();
         let lock = dir.path().join("derived").join("shoal.lock");
-        let other = Holder { unit: "metrics".into(), pid: 1, host: "elsewhere".into(), started_unix: 0 };
+        let other =
+            Holder { unit: "metrics".into(), pid: 1, host: "elsewhere".into(), started_unix: 0 };
         let path = lease_path(&dir.path().join("derived"), "metrics");
         std::fs::create_dir_all(path.parent().unwrap()).unwrap();
         std::fs::write(&path, serde_json::to_vec(&other).unwrap()).unwrap();

@@ -353,7 +353,9 @@ impl UnitFilter {
                     1 => "0".to_string(),
                     n => format!("0 to {} (calibrate.runs = {n})", n - 1),
                 };
-                return Err(Error::Usage(format!("--run {r}: outside calibrate.runs; valid: {valid}")));
+                return Err(Error::Usage(format!(
+                    "--run {r}: outside calibrate.runs; valid: {valid}"
+                )));
             }
         }
         Ok(UnitFilter { method, run })
@@ -390,7 +392,11 @@ pub fn resolve_jobs(jobs: usize) -> usize {
 }
 
 /// Every unit of `stage` with its state against `lock` (for `shoal slurm submit`).
-pub fn unit_states(ctx: &Context, stage: &dyn Stage, lock: &Lock) -> Result<Vec<(Unit, UnitState)>> {
+pub fn unit_states(
+    ctx: &Context,
+    stage: &dyn Stage,
+    lock: &Lock,
+) -> Result<Vec<(Unit, UnitState)>> {
     stage
         .plan(ctx, lock)?
         .into_iter()
@@ -548,12 +554,7 @@ fn run_units(
     Ok(())
 }
 
-fn worker(
-    ctx: &Context,
-    stage: &dyn Stage,
-    forced: bool,
-    shared: &std::sync::Mutex<Shared>,
-) {
+fn worker(ctx: &Context, stage: &dyn Stage, forced: bool, shared: &std::sync::Mutex<Shared>) {
     loop {
         let next = {
             let mut s = lock(shared);
@@ -585,7 +586,10 @@ fn worker(
             Ok(Outcome::FreshNow) => lock(shared).summary.fresh.push(unit.id.clone()),
             Ok(Outcome::Held(holder)) => {
                 if ctx.verbosity >= Verbosity::Normal {
-                    eprintln!("{:<28} running in {holder}: skipped for now, waited for later", unit.id);
+                    eprintln!(
+                        "{:<28} running in {holder}: skipped for now, waited for later",
+                        unit.id
+                    );
                 }
                 lock(shared).deferred.push((unit, reasons));
             }

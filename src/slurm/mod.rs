@@ -140,7 +140,10 @@ impl SubmitOptions {
             )));
         }
         if !s.mem.is_empty() && !valid_mem(&s.mem) {
-            return Err(Error::Usage(format!("--mem {}: expected a size such as 4G or 500M", s.mem)));
+            return Err(Error::Usage(format!(
+                "--mem {}: expected a size such as 4G or 500M",
+                s.mem
+            )));
         }
         if s.cpus_per_task == 0 {
             return Err(Error::Usage("--cpus-per-task: expected at least 1".into()));
@@ -234,8 +237,8 @@ fn stale(ctx: &crate::pipeline::Context) -> Result<Stale> {
             break;
         }
     }
-    let calibrate = stages::by_name("calibrate")
-        .ok_or_else(|| Error::Other("no calibrate stage".into()))?;
+    let calibrate =
+        stages::by_name("calibrate").ok_or_else(|| Error::Other("no calibrate stage".into()))?;
     let units = if upstream {
         calibrate.plan(ctx, &lock)?.into_iter().map(|u| (u, UnitState::NeverRun)).collect()
     } else {
@@ -367,14 +370,9 @@ pub fn submit(global: &Global, options: &SubmitOptions) -> Result<Option<Submiss
 
     let script_path = |kind: Kind| dir.join(format!("{}.sh", kind.name()));
     if options.dry_run {
-        let mut previous: Option<&str> = None;
         for (kind, text) in &jobs {
-            let path = script_path(*kind);
-            println!("# ---- {} ----", path.display());
-            print!("{text}");
-            println!();
-            let _ = previous;
-            previous = Some(kind.name());
+            println!("# ---- {} ----", script_path(*kind).display());
+            println!("{text}");
         }
         println!("# ---- sbatch command lines (nothing submitted: --dry-run) ----");
         let mut dependency: Option<String> = None;
@@ -502,7 +500,11 @@ fn exit_code(dir: &Path, name: &str) -> Option<i32> {
 }
 
 fn jobs_of(s: &Submission) -> Vec<&str> {
-    [&s.upstream_job, &s.array_job, &s.final_job].into_iter().flatten().map(String::as_str).collect()
+    [&s.upstream_job, &s.array_job, &s.final_job]
+        .into_iter()
+        .flatten()
+        .map(String::as_str)
+        .collect()
 }
 
 /// Blocks until every job of the submission has ended; fails naming the failed units and logs.
@@ -514,7 +516,7 @@ fn wait(ctx: &crate::pipeline::Context, s: &Submission, dir: &Path) -> Result<()
         for (job, (state, reason)) in &states {
             if state == "PENDING" && reason == "DependencyNeverSatisfied" {
                 eprintln!("job {job} can never start (a job it depends on failed): cancelling it");
-                let _ = tool("scancel", &[job.clone()]);
+                let _ = tool("scancel", std::slice::from_ref(job));
             } else if is_active(state) {
                 active = true;
             }
@@ -528,7 +530,8 @@ fn wait(ctx: &crate::pipeline::Context, s: &Submission, dir: &Path) -> Result<()
     let mut failed = Vec::new();
     let log = |name: &str| dir.join("logs").join(format!("{name}.log")).display().to_string();
     if s.upstream_job.is_some() && exit_code(dir, "upstream") != Some(0) {
-        failed.push(format!("upstream (synth, clean, metrics): {}", describe(dir, "upstream", &log)));
+        failed
+            .push(format!("upstream (synth, clean, metrics): {}", describe(dir, "upstream", &log)));
     }
     for t in &s.tasks {
         let code = exit_code(dir, &t.stem());
@@ -554,7 +557,10 @@ fn wait(ctx: &crate::pipeline::Context, s: &Submission, dir: &Path) -> Result<()
 fn describe(dir: &Path, name: &str, log: &dyn Fn(&str) -> String) -> String {
     match exit_code(dir, name) {
         Some(code) => format!("exit {code}, log {}", log(name)),
-        None => format!("did not run to the end (cancelled, killed or never started), log {}", log(name)),
+        None => format!(
+            "did not run to the end (cancelled, killed or never started), log {}",
+            log(name)
+        ),
     }
 }
 
@@ -570,7 +576,11 @@ pub fn status(global: &Global, id: Option<&str>) -> Result<()> {
     let dir = submission.as_ref().map(|s| Submission::dir(&derived, &s.id));
     match &submission {
         Some(s) => println!("submission {} (profile {})", s.id, settings.profile),
-        None => println!("no submission under {} (profile {})", derived.join("slurm").display(), settings.profile),
+        None => println!(
+            "no submission under {} (profile {})",
+            derived.join("slurm").display(),
+            settings.profile
+        ),
     }
     let job_line = |label: &str, job: &Option<String>, name: &str| {
         let (Some(job), Some(dir)) = (job, &dir) else { return };
@@ -592,8 +602,8 @@ pub fn status(global: &Global, id: Option<&str>) -> Result<()> {
     if let Some(s) = &submission {
         job_line("upstream job", &s.upstream_job, "upstream");
     }
-    let calibrate = stages::by_name("calibrate")
-        .ok_or_else(|| Error::Other("no calibrate stage".into()))?;
+    let calibrate =
+        stages::by_name("calibrate").ok_or_else(|| Error::Other("no calibrate stage".into()))?;
     let units = unit_states(&ctx, calibrate, &lock)?;
     for (unit, state) in units {
         let task = submission.as_ref().and_then(|s| s.tasks.iter().find(|t| t.unit == unit.id));
@@ -605,8 +615,10 @@ pub fn status(global: &Global, id: Option<&str>) -> Result<()> {
             (_, Some((job, (st, reason))), _) if is_active(&st) => {
                 format!("{} (job {job}{})", st.to_lowercase(), paren(&reason))
             }
-            (_, _, Some(t)) if dir.as_ref().and_then(|d| exit_code(d, &t.stem())).is_some_and(|c| c != 0) => {
-                let d = dir.as_ref().map(PathBuf::as_path).unwrap_or(Path::new("."));
+            (_, _, Some(t))
+                if dir.as_ref().and_then(|d| exit_code(d, &t.stem())).is_some_and(|c| c != 0) =>
+            {
+                let d = dir.as_deref().unwrap_or(Path::new("."));
                 format!(
                     "failed (exit {}), log {}",
                     exit_code(d, &t.stem()).unwrap_or(-1),

@@ -7,8 +7,8 @@ use std::path::Path;
 
 /// Quotes `s` for a POSIX shell (unchanged when it needs no quoting).
 pub fn sh_quote(s: &str) -> String {
-    let plain = !s.is_empty()
-        && s.chars().all(|c| c.is_ascii_alphanumeric() || "_./=:,+-@%".contains(c));
+    let plain =
+        !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "_./=:,+-@%".contains(c));
     if plain {
         s.to_string()
     } else {
@@ -104,8 +104,11 @@ pub fn render(kind: Kind, inputs: &ScriptInputs, tasks: &[Task]) -> String {
     }
     if kind == Kind::Array {
         let last = tasks.len().saturating_sub(1);
-        let limit =
-            if s.array_parallelism > 0 { format!("%{}", s.array_parallelism) } else { String::new() };
+        let limit = if s.array_parallelism > 0 {
+            format!("%{}", s.array_parallelism)
+        } else {
+            String::new()
+        };
         sbatch(format!("--array=0-{last}{limit}"));
         sbatch("--requeue".into());
         sbatch(format!("--signal=B:USR1@{}", s.signal_grace_s));
@@ -117,7 +120,9 @@ pub fn render(kind: Kind, inputs: &ScriptInputs, tasks: &[Task]) -> String {
     out.push_str("set -u\n\n");
     match kind {
         Kind::Array => {
-            out.push_str("# One calibration unit per array task.\ncase \"${SLURM_ARRAY_TASK_ID:-}\" in\n");
+            out.push_str(
+                "# One calibration unit per array task.\ncase \"${SLURM_ARRAY_TASK_ID:-}\" in\n",
+            );
             for t in tasks {
                 let _ = writeln!(
                     out,
@@ -191,7 +196,9 @@ fi
             usr1 = usr1_code()
         );
     }
-    out.push_str("echo \"$rc\" > \"$dir/results/$name.exit\"\necho \"== exit $rc\"\nexit \"$rc\"\n");
+    out.push_str(
+        "echo \"$rc\" > \"$dir/results/$name.exit\"\necho \"== exit $rc\"\nexit \"$rc\"\n",
+    );
     out
 }
 
