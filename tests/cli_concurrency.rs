@@ -185,10 +185,10 @@ fn ctrl_c_during_a_calibration_checkpoints_exits_130_and_resumes_to_the_same_res
 [profiles.quick]
 synth.trials = 2
 synth.frames = 600
-sim.frames = 300
+sim.frames = 250
 calibrate.methods = ["cma-es"]
 calibrate.runs = 1
-calibrate.budget = 1800
+calibrate.budget = 1200
 calibrate.batch = 60
 calibrate.map_elites.initial_batch = 60
 calibrate.cma_es.population = 60

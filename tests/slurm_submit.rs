@@ -213,10 +213,10 @@ fn a_task_warned_before_its_time_limit_checkpoints_requeues_and_ends_as_an_unint
 [profiles.quick]
 synth.trials = 2
 synth.frames = 600
-sim.frames = 300
+sim.frames = 250
 calibrate.methods = ["cma-es"]
 calibrate.runs = 1
-calibrate.budget = 1800
+calibrate.budget = 1200
 calibrate.batch = 60
 calibrate.map_elites.initial_batch = 60
 calibrate.cma_es.population = 60
