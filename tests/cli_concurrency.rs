@@ -1,6 +1,7 @@
 //! Several shoal processes on one project (issue 9): concurrent `shoal calibrate` jobs on a fresh
 //! project build the upstream stages once and all end fresh in the lock; two `shoal run` run each
-//! unit once; units are selected by (method, run), never by substring; Ctrl-C checkpoints.
+//! unit once; units are selected by (method, run), never by substring; Ctrl-C checkpoints;
+//! `shoal status` names the process running a unit.
 
 mod common;
 use common::Project;
@@ -204,6 +205,9 @@ calibrate.checkpoint_every_s = 0.01
         assert!(started.elapsed().as_secs() < 120, "no checkpoint after 120 s");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
+    p.shoal(&["status"])
+        .ok()
+        .says(&["calibrate/cma-es/run-0", &format!("running in pid {}", child.id())]);
     // SAFETY: signalling the child this test started.
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
     let (code, text) = finish(child);

@@ -82,6 +82,12 @@ pub fn status(global: &Global) -> Result<()> {
         pipeline::stage::display_path(&ctx, &ctx.lock_path())
     );
     for (id, state) in pipeline::status(&ctx, &all)? {
+        if state != UnitState::Fresh {
+            if let Some(holder) = pipeline::lease::holder(&ctx.lock_path(), &id) {
+                println!("{id:<28} running in {holder}");
+                continue;
+            }
+        }
         match state {
             UnitState::Fresh => println!("{id:<28} fresh"),
             UnitState::NeverRun => println!("{id:<28} never run"),
