@@ -123,6 +123,83 @@ pub fn temporary_beside(dir: &Path, suffix: &str) -> Result<Temporary> {
     Ok(Temporary { file: Some(file), path })
 }
 
+/// A temporary file younger than this is never swept, whatever its pid says: on a filesystem
+/// shared by several hosts, its pid may belong to a live process on another host.
+pub const SWEEP_MIN_AGE: std::time::Duration = std::time::Duration::from_secs(60);
+
+/// Whether a file name is one of shoal's temporaries left by a process that is gone:
+/// `.shoal-tmp-<pid>-...` whose pid is not alive on this host, or, with `legacy`, the
+/// `.tmpXXXXXX` / `.tmp-...` names of versions before the pid was recorded.
+fn is_stale_temporary(name: &str, legacy: bool) -> bool {
+    if let Some(rest) = name.strip_prefix(".shoal-tmp-") {
+        let Some((pid, _)) = rest.split_once('-') else { return false };
+        let Ok(pid) = pid.parse::<u32>() else { return false };
+        return pid != std::process::id() && !process_alive(pid);
+    }
+    // tempfile's default names: `.tmp` and 6 alphanumeric characters.
+    let old_default = name.len() == 10
+        && name.starts_with(".tmp")
+        && name[4..].bytes().all(|b| b.is_ascii_alphanumeric());
+    legacy && (old_default || name.starts_with(".tmp-"))
+}
+
+/// Whether a process with this pid runs on this host (a pid we may not signal is alive).
+fn process_alive(pid: u32) -> bool {
+    let Ok(pid) = libc::pid_t::try_from(pid) else { return false };
+    #[cfg(unix)]
+    {
+        // SAFETY: signal 0 checks for existence only and sends nothing.
+        let r = unsafe { libc::kill(pid, 0) };
+        r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = pid;
+        true
+    }
+}
+
+/// Removes the stale temporaries (see [`is_stale_temporary`]) that shoal left in `dir` (and its
+/// subfolders when `recursive`) when a process was killed before it could clean up (`kill -9`,
+/// power loss), returning the paths removed. `legacy` also removes the names of older versions;
+/// only for folders that shoal owns (`derived/`), since other programs use them too. Files
+/// modified in the last [`SWEEP_MIN_AGE`] are kept. Errors are ignored: a sweep is tidying, and
+/// must never stop a run.
+pub fn sweep_stale_temporaries(dir: &Path, recursive: bool, legacy: bool) -> Vec<PathBuf> {
+    let mut removed = Vec::new();
+    let mut stack = vec![(dir.to_path_buf(), 0usize)];
+    while let Some((dir, depth)) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        for entry in entries.flatten() {
+            let Ok(kind) = entry.file_type() else { continue };
+            let path = entry.path();
+            if kind.is_dir() && recursive && depth < 8 {
+                stack.push((path, depth + 1));
+                continue;
+            }
+            if !kind.is_file() {
+                continue;
+            }
+            let name = entry.file_name();
+            let Some(name) = name.to_str() else { continue };
+            if !is_stale_temporary(name, legacy) {
+                continue;
+            }
+            let old_enough = entry
+                .metadata()
+                .and_then(|m| m.modified())
+                .ok()
+                .and_then(|t| t.elapsed().ok())
+                .is_some_and(|age| age >= SWEEP_MIN_AGE);
+            if old_enough && std::fs::remove_file(&path).is_ok() {
+                removed.push(path);
+            }
+        }
+    }
+    removed.sort();
+    removed
+}
+
 /// Serialises `value` as pretty JSON to `path`, atomically.
 pub fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
     let bytes = serde_json::to_vec_pretty(value)
@@ -165,6 +242,47 @@ mod tests {
         assert!(r.is_err());
         assert_eq!(std::fs::read(&p).unwrap(), b"keep");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn artefacts_follow_the_umask() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.txt");
+        // SAFETY: umask only changes this process's file creation mask.
+        let old = unsafe { libc::umask(0o022) };
+        write_atomic(&p, b"x").unwrap();
+        let with_022 = std::fs::metadata(&p).unwrap().permissions().mode() & 0o777;
+        unsafe { libc::umask(0o027) };
+        write_atomic(&p, b"y").unwrap();
+        let with_027 = std::fs::metadata(&p).unwrap().permissions().mode() & 0o777;
+        unsafe { libc::umask(old) };
+        assert_eq!((with_022, with_027), (0o644, 0o640));
+    }
+
+    #[test]
+    fn sweep_removes_old_temporaries_of_dead_processes_only() {
+        let dir = tempfile::tempdir().unwrap();
+        let sub = dir.path().join("clean");
+        std::fs::create_dir_all(&sub).unwrap();
+        // A pid above the kernel's limit (4194304) is never alive.
+        let dead = sub.join(".shoal-tmp-4999999-abc.csv");
+        let mine = sub.join(format!("{}x", temporary_prefix()));
+        let legacy = sub.join(".tmpAb12Cd");
+        let other = sub.join(".tmp-not-ours.txt.swp");
+        let fresh_dead = dir.path().join(".shoal-tmp-4999998-new");
+        let keep = sub.join("trial.csv");
+        let hour_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
+        for p in [&dead, &mine, &legacy, &other, &fresh_dead, &keep] {
+            std::fs::write(p, b"partial").unwrap();
+            if p != &fresh_dead {
+                std::fs::File::options().write(true).open(p).unwrap().set_modified(hour_ago).unwrap();
+            }
+        }
+        assert_eq!(sweep_stale_temporaries(dir.path(), true, false), vec![dead.clone()]);
+        assert_eq!(sweep_stale_temporaries(dir.path(), true, true), vec![other, legacy]);
+        assert!(mine.exists() && keep.exists() && fresh_dead.exists() && !dead.exists());
     }
 
     #[test]

@@ -178,14 +178,14 @@ fn positions_far_outside_the_arena_blame_units() {
     let spec = SourceSpec {
         name: "lab".into(),
         format: long(),
-        files: vec![path],
+        files: vec![path.clone()],
         units: Units::Metres,
         fps: Some(15.0),
         offset: (0.0, 0.0),
         flip_y: false,
         synthetic: false,
     };
-    let e = data_error(load_source(&spec, arena(), 15.0), Path::new("lab-cm"));
+    let e = data_error(load_source(&spec, arena(), 15.0), &path);
     assert_eq!(e.location, Location::Frame(0), "{e}");
     assert!(e.message.contains("far outside") && e.message.contains("units"), "{e}");
     let spec = SourceSpec { units: Units::Centimetres, ..spec };

@@ -163,7 +163,7 @@ pub fn read_trial(
         None => ((0.0, 0.0), false),
     };
     let conversion = Conversion { units, offset, flip_y };
-    let trial = import::to_trial(name, &raw, &conversion, arena, fps)?;
+    let trial = import::to_trial_from_files(files, name, &raw, &conversion, arena, fps)?;
     Ok((trial, fps))
 }
 

@@ -9,6 +9,11 @@ pub fn run_pipeline(global: &Global, options: &RunOptions) -> Result<()> {
     let settings = global.settings()?;
     let ctx = global.context(&settings);
     let all = stages::all();
+    if global.verbosity != Verbosity::Quiet {
+        for o in &settings.profile_overrides {
+            eprintln!("note: {o}");
+        }
+    }
     let summary = pipeline::run(&ctx, &all, options)?;
     if global.verbosity == Verbosity::Quiet {
         return Ok(());
@@ -19,6 +24,18 @@ pub fn run_pipeline(global: &Global, options: &RunOptions) -> Result<()> {
         }
         for (id, reasons) in &summary.would_run {
             println!("would run {id:<28} {}", reasons.join("; "));
+        }
+        let ids: Vec<String> = summary.would_run.iter().map(|(id, _)| id.clone()).collect();
+        if ids.iter().any(|id| pipeline::estimate::agent_steps(&settings, id).is_some()) {
+            let rate = crate::parallel::install(global.jobs, || {
+                pipeline::estimate::measure_rate(&settings)
+            })?;
+            for (stage, seconds) in pipeline::estimate::stage_seconds(&settings, &ids, rate) {
+                println!(
+                    "estimated {stage:<18} {} (at {rate:.3e} agent steps/s, measured now)",
+                    pipeline::estimate::human_duration(seconds)
+                );
+            }
         }
         return Ok(());
     }
@@ -57,6 +74,9 @@ pub fn status(global: &Global) -> Result<()> {
         settings.profile,
         pipeline::stage::display_path(&ctx, &ctx.lock_path())
     );
+    for o in &settings.profile_overrides {
+        println!("note: {o}");
+    }
     for (id, state) in pipeline::status(&ctx, &all)? {
         match state {
             UnitState::Fresh => println!("{id:<28} fresh"),

@@ -27,6 +27,10 @@ pub fn import(
     let name = trial_name(out);
     let (trial, fps) =
         read_trial(&name, files, &options.input, Some(options), arena, settings.fps)?;
+    let out_dir = out.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    for stale in crate::atomic::sweep_stale_temporaries(out_dir, false, false) {
+        eprintln!("removed {}, left by an interrupted import", stale.display());
+    }
     write_atomic_with(out, |w| crate::data::canonical::write_csv(&trial, w))?;
     let gaps = trial.x.iter().filter(|v| !v.is_finite()).count();
     println!(
@@ -112,7 +116,7 @@ pub fn metrics_of_files(
     let trials = load_trials(&settings, files, input, arena, fps)?;
     let mut out = Vec::new();
     for trial in &trials {
-        let set = metrics::histograms(trial, &settings.metrics)?;
+        let set = metrics::histograms(trial, &settings.metrics_for(trial.arena))?;
         if json {
             let mut value = metrics::histograms_json(&set);
             if let serde_json::Value::Object(map) = &mut value {
@@ -145,13 +149,14 @@ pub fn control_reference(
         let arena = input.arena(settings.arena)?;
         let fps = input.fps.unwrap_or(settings.fps);
         let trials = load_trials(settings, control, input, arena, fps)?;
+        let metrics_settings = settings.metrics_for(arena);
         let sets = trials
             .iter()
-            .map(|t| Ok(metrics::histograms(t, &settings.metrics)?.with_name(t.name.clone())))
+            .map(|t| Ok(metrics::histograms(t, &metrics_settings)?.with_name(t.name.clone())))
             .collect::<Result<Vec<_>>>()?;
         return Ok(ReferenceArtefact {
             reference: metrics::Reference::from_sets(&sets)?,
-            metrics: settings.metrics.clone(),
+            metrics: metrics_settings,
             arena,
             fps,
             trials: trials.iter().map(|t| t.name.clone()).collect(),
@@ -326,6 +331,16 @@ pub fn simulate(global: &Global, options: &SimulateOptions) -> Result<()> {
     }
     if let Some(n) = options.agents {
         sim_settings.agents = n;
+    }
+    let positions = sim_settings.frames as u64 * sim_settings.agents as u64;
+    if positions > crate::config::settings::MAX_TRIAL_POSITIONS {
+        return Err(Error::Usage(format!(
+            "--frames {} x --agents {} is {positions} positions, above shoal's limit of {} per \
+             trial",
+            sim_settings.frames,
+            sim_settings.agents,
+            crate::config::settings::MAX_TRIAL_POSITIONS
+        )));
     }
     let genome = read_genome(&options.genome)?;
     if genome.len() != sim_settings.genome_len() {

@@ -23,7 +23,62 @@ pub struct MergedConfig {
     pub profile: String,
     /// The user's file, `None` when the embedded default is used.
     pub file: Option<PathBuf>,
+    /// The user's file under the embedded default, without profile or `--set`: every value of
+    /// the file is validated from it, also those the profile replaces. `None` without a file.
+    pub file_only: Option<Box<MergedConfig>>,
+    /// The values of the user's file that the profile in effect replaces.
+    pub profile_overrides: Vec<ProfileOverride>,
     locator: Locator,
+}
+
+/// A value of the user's file that the active profile replaces (printed by `run` and `status`,
+/// since the user who edited it would otherwise never know).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProfileOverride {
+    /// Dotted key (`calibrate.budget`).
+    pub key: String,
+    /// The value in the file.
+    pub file_value: toml::Value,
+    /// The value of the profile.
+    pub profile_value: toml::Value,
+    /// The profile.
+    pub profile: String,
+    /// The other profiles that leave this key alone.
+    pub other_profiles: Vec<String>,
+}
+
+impl std::fmt::Display for ProfileOverride {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} = {} is overridden by profile {} ({}); ",
+            self.key, self.file_value, self.profile, self.profile_value
+        )?;
+        for p in &self.other_profiles {
+            write!(f, "use --profile {p} or ")?;
+        }
+        write!(f, "edit [profiles.{}]", self.profile)
+    }
+}
+
+/// Every leaf of a table as a dotted key (arrays are leaves).
+fn leaves(table: &toml::Table, prefix: &str, out: &mut Vec<(String, toml::Value)>) {
+    for (k, v) in table {
+        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        match v {
+            toml::Value::Table(t) => leaves(t, &key, out),
+            other => out.push((key, other.clone())),
+        }
+    }
+}
+
+fn get_dotted<'t>(table: &'t toml::Table, key: &str) -> Option<&'t toml::Value> {
+    let mut parts = key.split('.');
+    let mut current = table.get(parts.next()?)?;
+    for part in parts {
+        current = current.as_table()?.get(part)?;
+    }
+    Some(current)
 }
 
 impl MergedConfig {
@@ -31,6 +86,13 @@ impl MergedConfig {
     /// `control.sources[0].units`), located in the file where the value came from.
     pub fn error(&self, key: &str, message: impl Into<String>) -> ConfigError {
         self.locator.error(key, message.into())
+    }
+
+    /// Whether the user's file itself (outside profiles) sets `key` (for
+    /// [`MergedConfig::file_only`]; `control.sources[2].name` counts as `control.sources`).
+    pub fn file_sets(&self, key: &str) -> bool {
+        let key = key.split('[').next().unwrap_or(key);
+        self.locator.file_keys.as_ref().is_some_and(|t| get_dotted(t, key).is_some())
     }
 }
 
@@ -41,6 +103,8 @@ struct Locator {
     text: Option<String>,
     profile: String,
     overridden: BTreeSet<String>,
+    /// The user's file alone (without profiles), where it is known.
+    file_keys: Option<toml::Table>,
 }
 
 impl Locator {
@@ -230,17 +294,30 @@ fn merge(
     let embedded = PathBuf::from("<embedded pipeline.toml>");
     let mut merged = parse_table(DEFAULT_CONFIG, &embedded)?;
     let locator_file = file.clone().unwrap_or_else(|| embedded.clone());
+    let mut user_table = None;
     if let (Some(f), Some(t)) = (&file, &text) {
         let user = parse_table(t, f)?;
         // Arrays of tables (the sources) are replaced as a whole by deep_merge.
         deep_merge(&mut merged, &user);
+        user_table = Some(user);
     }
+    // The file's own values, validated without any profile (see `MergedConfig::file_only`).
+    let file_only = match &user_table {
+        Some(user) => Some(Box::new(merge_without_profile(
+            &merged,
+            user,
+            &locator_file,
+            text.clone(),
+        )?)),
+        None => None,
+    };
     let profile = profile.unwrap_or(DEFAULT_PROFILE).to_string();
     let mut locator = Locator {
         file: locator_file,
         text: text.clone().or_else(|| Some(DEFAULT_CONFIG.to_string())),
         profile: profile.clone(),
         overridden: BTreeSet::new(),
+        file_keys: None,
     };
     let profiles = match merged.get("profiles") {
         Some(toml::Value::Table(t)) => t.clone(),
@@ -287,9 +364,83 @@ fn merge(
             let message = describe_serde_error(&e.inner().to_string());
             locator.error(if key == "." { "" } else { &key }, message)
         })?;
+    let profile_overrides = match (&user_table, profiles.get(&profile)) {
+        (Some(user), Some(toml::Value::Table(active))) => {
+            let mut file_values = Vec::new();
+            let mut user = user.clone();
+            user.remove("profiles");
+            leaves(&user, "", &mut file_values);
+            file_values
+                .into_iter()
+                .filter_map(|(key, file_value)| {
+                    let profile_value = get_dotted(active, &key)?.clone();
+                    (profile_value != file_value).then(|| ProfileOverride {
+                        other_profiles: profiles
+                            .iter()
+                            .filter(|(name, p)| {
+                                **name != profile
+                                    && p.as_table().is_some_and(|t| get_dotted(t, &key).is_none())
+                            })
+                            .map(|(name, _)| name.clone())
+                            .collect(),
+                        key,
+                        file_value,
+                        profile_value,
+                        profile: profile.clone(),
+                    })
+                })
+                .collect()
+        }
+        _ => Vec::new(),
+    };
     let mut effective = merged;
     effective.remove("profiles");
-    Ok(MergedConfig { raw, effective, profile, file, locator })
+    Ok(MergedConfig {
+        raw,
+        effective,
+        profile,
+        file,
+        file_only,
+        profile_overrides,
+        locator,
+    })
+}
+
+/// The merged embedded default and user file as they are, without a profile: the
+/// configuration that [`MergedConfig::file_only`] validates.
+fn merge_without_profile(
+    merged: &toml::Table,
+    user: &toml::Table,
+    file: &Path,
+    text: Option<String>,
+) -> Result<MergedConfig, ConfigError> {
+    let mut user = user.clone();
+    user.remove("profiles");
+    let locator = Locator {
+        file: file.to_path_buf(),
+        text,
+        // No profile table is named like this, so lines are looked up at the top level.
+        profile: "\u{0}".into(),
+        overridden: BTreeSet::new(),
+        file_keys: Some(user),
+    };
+    let mut table = merged.clone();
+    table.remove("profiles");
+    let raw: RawConfig = serde_path_to_error::deserialize(toml::Value::Table(table.clone()))
+        .map_err(|e| {
+            let key = e.path().to_string();
+            let message = describe_serde_error(&e.inner().to_string());
+            locator.error(if key == "." { "" } else { &key }, message)
+        })?;
+    Ok(MergedConfig {
+        raw,
+        effective: table,
+        profile: String::new(),
+        file: Some(file.to_path_buf()),
+        file_only: None,
+        profile_overrides: Vec::new(),
+        locator,
+    })
 }
 
 /// Turns a serde message into one that says what was expected.

@@ -137,7 +137,9 @@ pub struct RawBins {
 #[serde(deny_unknown_fields)]
 pub struct RawBinSpec {
     pub bins: i64,
-    pub range: [f64; 2],
+    /// Required for every histogram but `W`, whose range follows the arena when unset.
+    #[serde(default)]
+    pub range: Option<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]

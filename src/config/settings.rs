@@ -13,6 +13,68 @@ use crate::sim::{Precision, SimSettings};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// The largest value each whole-number key accepts: beyond it a run would exhaust memory or
+/// never end (a billion runs, bins, agents), so the value is refused with its key and line
+/// instead. Each is far above the paper's protocol; the README lists them.
+pub const LIMITS: &[(&str, i64)] = &[
+    ("synth.trials", 1_000),
+    ("synth.agents", 100),
+    ("synth.frames", 2_000_000),
+    ("clean.max_gap", 10_000_000),
+    ("clean.min_trial_frames", 10_000_000),
+    ("clean.smoothing_window", 10_001),
+    ("metrics.bins.D.bins", 100_000),
+    ("metrics.bins.L.bins", 100_000),
+    ("metrics.bins.P.bins", 100_000),
+    ("metrics.bins.E.bins", 1_000),
+    ("metrics.bins.A.bins", 100_000),
+    ("metrics.bins.W.bins", 100_000),
+    ("sim.agents", 100),
+    ("sim.hidden", 1_000),
+    ("sim.frames", 2_000_000),
+    ("calibrate.runs", 1_000),
+    ("calibrate.budget", 100_000_000),
+    ("calibrate.batch", 100_000),
+    ("calibrate.map_elites.initial_batch", 1_000_000),
+    ("calibrate.map_elites.centroids", 100_000),
+    ("calibrate.map_elites.kmeans_samples", 10_000_000),
+    ("calibrate.cma_es.population", 100_000),
+    ("calibrate.nsga3.population", 10_000),
+    ("calibrate.nsga3.divisions", 100),
+    ("evaluate.repeats", 10_000),
+    ("figures.trajectory_agent", 99),
+];
+
+/// The most memory that the largest structures a configuration implies may take (the CMA-ES
+/// covariance, the NSGA-III reference points, one trial's positions); checked up front.
+pub const MAX_MEMORY_BYTES: u64 = 8 << 30;
+
+/// Frames x agents of one synthetic or simulated trial at most (160 MB of f64 positions).
+pub const MAX_TRIAL_POSITIONS: u64 = 10_000_000;
+
+fn limit_of(key: &str) -> Option<i64> {
+    LIMITS.iter().find(|(k, _)| *k == key).map(|&(_, v)| v)
+}
+
+/// A byte count for messages (`4.2 GB`).
+fn bytes_text(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b >= 1e9 {
+        format!("{:.1} GB", b / 1e9)
+    } else {
+        format!("{:.0} MB", b / 1e6)
+    }
+}
+
+/// Whether a source name is a plain identifier: it names artefact files
+/// (`derived/clean/<name>-<trial>.csv`), so it must not hold a path separator or `..`.
+pub fn is_plain_identifier(name: &str) -> bool {
+    let mut chars = name.chars();
+    chars.next().is_some_and(|c| c.is_ascii_alphanumeric())
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        && name.len() <= 64
+}
+
 /// A calibration method (MODEL.md section 7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub enum MethodName {
@@ -199,6 +261,11 @@ pub struct Settings {
     /// The effective merged configuration (profile applied, without `profiles`), as JSON: the
     /// values that stage fingerprints are computed from.
     pub effective: serde_json::Value,
+    /// The values of the user's file that the profile replaces (`run` and `status` say so).
+    pub profile_overrides: Vec<super::load::ProfileOverride>,
+    /// Whether `metrics.bins.W.range` was set; otherwise it follows the arena,
+    /// [0, min(W, H) / 2] (see [`Settings::metrics_for`]).
+    pub wall_range_explicit: bool,
 }
 
 impl Settings {
@@ -228,10 +295,35 @@ impl Settings {
         Settings::validate(&super::load::load_embedded(profile)?)
     }
 
-    /// Validates a merged configuration.
+    /// Validates a merged configuration. Every value of the user's file is validated, also
+    /// those the profile replaces ([`MergedConfig::file_only`]).
     pub fn validate(merged: &MergedConfig) -> Result<Settings, ConfigError> {
+        if let Some(file_only) = &merged.file_only {
+            if let Err(e) = (Validator { merged: file_only }).settings() {
+                // A check across keys that fails only for keys the file does not set (the
+                // paper's values beside the file's) is not the file's fault.
+                if e.key.is_empty() || file_only.file_sets(&e.key) {
+                    return Err(e);
+                }
+            }
+        }
         Validator { merged }.settings()
     }
+
+    /// The metrics settings for trials in `arena`: those of the configuration, with the `W`
+    /// range following `arena` unless `metrics.bins.W.range` was set (MODEL.md section 3).
+    pub fn metrics_for(&self, arena: Arena) -> MetricsSettings {
+        let mut m = self.metrics.clone();
+        if !self.wall_range_explicit {
+            m.wall = BinSpec { bins: m.wall.bins, lo: 0.0, hi: default_wall_hi(arena) };
+        }
+        m
+    }
+}
+
+/// The upper end of the default `W` range: min(W, H) / 2, the largest distance to a wall.
+pub fn default_wall_hi(arena: Arena) -> f64 {
+    arena.width.min(arena.height) / 2.0
 }
 
 struct Validator<'a> {
@@ -268,11 +360,50 @@ impl Validator<'_> {
     }
 
     fn count(&self, key: &str, v: i64, min: i64) -> Result<usize, ConfigError> {
-        if v >= min {
-            Ok(v as usize)
-        } else {
-            Err(self.err(key, format!("expected a whole number >= {min}, found {v}")))
+        if v < min {
+            return Err(self.err(key, format!("expected a whole number >= {min}, found {v}")));
         }
+        match limit_of(key) {
+            Some(max) if v > max => Err(self.err(
+                key,
+                format!(
+                    "expected a whole number in [{min}, {max}], found {v}; {max} is shoal's \
+                     upper limit for this key (see README, Limits)"
+                ),
+            )),
+            _ => Ok(v as usize),
+        }
+    }
+
+    /// Refuses an estimate of memory above [`MAX_MEMORY_BYTES`] at `key`.
+    fn memory(&self, key: &str, bytes: u64, what: &str) -> Result<(), ConfigError> {
+        if bytes <= MAX_MEMORY_BYTES {
+            return Ok(());
+        }
+        Err(self.err(
+            key,
+            format!(
+                "{what} would need about {} of memory (estimate), above shoal's limit of {}",
+                bytes_text(bytes),
+                bytes_text(MAX_MEMORY_BYTES)
+            ),
+        ))
+    }
+
+    /// Refuses trials of more than [`MAX_TRIAL_POSITIONS`] positions at `key`.
+    fn trial_size(&self, key: &str, frames: usize, agents: usize) -> Result<(), ConfigError> {
+        let positions = frames as u64 * agents as u64;
+        if positions <= MAX_TRIAL_POSITIONS {
+            return Ok(());
+        }
+        Err(self.err(
+            key,
+            format!(
+                "{frames} frames x {agents} agents is {positions} positions per trial (about {} \
+                 as f64), above shoal's limit of {MAX_TRIAL_POSITIONS}",
+                bytes_text(positions * 16)
+            ),
+        ))
     }
 
     fn one_of<'s>(&self, key: &str, v: &'s str, allowed: &[&str]) -> Result<&'s str, ConfigError> {
@@ -285,7 +416,9 @@ impl Validator<'_> {
 
     fn bin_spec(&self, key: &str, raw: &RawBinSpec) -> Result<BinSpec, ConfigError> {
         let bins = self.count(&format!("{key}.bins"), raw.bins, 1)?;
-        let [lo, hi] = raw.range;
+        let Some([lo, hi]) = raw.range else {
+            return Err(self.err(&format!("{key}.range"), "expected a range [lo, hi]"));
+        };
         if !(lo.is_finite() && hi.is_finite() && lo < hi) {
             return Err(self.err(
                 &format!("{key}.range"),
@@ -320,6 +453,19 @@ impl Validator<'_> {
             .enumerate()
             .map(|(i, s)| self.source(i, s))
             .collect::<Result<Vec<_>, _>>()?;
+        for (i, source) in control.iter().enumerate() {
+            if let Some(j) = control[..i].iter().position(|o| o.spec.name == source.spec.name) {
+                return Err(self.err(
+                    &format!("control.sources[{i}].name"),
+                    format!(
+                        "name \"{}\" is also the name of source {j}: trials are named after \
+                         their source, so two sources with one name would overwrite each \
+                         other's trials",
+                        source.spec.name
+                    ),
+                ));
+            }
+        }
 
         let s = &raw.synth;
         let m = &s.model;
@@ -375,6 +521,20 @@ impl Validator<'_> {
         if s.out_dir.trim().is_empty() {
             return Err(self.err("synth.out_dir", "expected a directory path"));
         }
+        let out_dir = Path::new(&s.out_dir);
+        if out_dir.is_absolute()
+            || out_dir.components().any(|c| matches!(c, std::path::Component::ParentDir))
+        {
+            return Err(self.err(
+                "synth.out_dir",
+                format!(
+                    "expected a folder inside the project (relative, without `..`), found \
+                     \"{}\"",
+                    s.out_dir
+                ),
+            ));
+        }
+        self.trial_size("synth.frames", synth.frames, synth.agents)?;
 
         let c = &raw.clean;
         let smoothing_window = self.count("clean.smoothing_window", c.smoothing_window, 0)?;
@@ -400,7 +560,14 @@ impl Validator<'_> {
             presence_x: self.count("metrics.bins.E.bins", b.E.bins[0], 1)?,
             presence_y: self.count("metrics.bins.E.bins", b.E.bins[1], 1)?,
             angular_speed: self.bin_spec("metrics.bins.A", &b.A)?,
-            wall: self.bin_spec("metrics.bins.W", &b.W)?,
+            wall: match b.W.range {
+                Some(_) => self.bin_spec("metrics.bins.W", &b.W)?,
+                None => BinSpec {
+                    bins: self.count("metrics.bins.W.bins", b.W.bins, 1)?,
+                    lo: 0.0,
+                    hi: default_wall_hi(arena),
+                },
+            },
             leave_one_out: raw.control.leave_one_out,
         };
 
@@ -419,6 +586,7 @@ impl Validator<'_> {
                 _ => Precision::F32,
             },
         };
+        self.trial_size("sim.frames", sim.frames, sim.agents)?;
         if 2.0 * sim.margin >= arena.width.min(arena.height) {
             return Err(self.err("sim.margin", "expected a margin smaller than half the arena"));
         }
@@ -480,6 +648,8 @@ impl Validator<'_> {
             figures,
             report_title: raw.report.title.clone(),
             effective,
+            profile_overrides: self.merged.profile_overrides.clone(),
+            wall_range_explicit: b.W.range.is_some(),
         })
     }
 
@@ -487,6 +657,17 @@ impl Validator<'_> {
         let key = |name: &str| format!("control.sources[{i}].{name}");
         if s.name.trim().is_empty() {
             return Err(self.err(&key("name"), "expected a non-empty name"));
+        }
+        if !is_plain_identifier(&s.name) {
+            return Err(self.err(
+                &key("name"),
+                format!(
+                    "expected a plain identifier (letters, digits, `_` and `-`, starting with a \
+                     letter or digit, at most 64 characters), found \"{}\": it names \
+                     artefact files",
+                    s.name
+                ),
+            ));
         }
         if s.files.is_empty() {
             return Err(self.err(&key("files"), "expected at least one file or glob"));
@@ -615,6 +796,15 @@ impl Validator<'_> {
                 format!("expected at least as many samples as centroids ({cells})"),
             ));
         }
+        // CMA-ES keeps the covariance, its eigenvectors and a work matrix: 3 n^2 f64.
+        if methods.contains(&MethodName::CmaEs) {
+            let n = genome_len as u64;
+            self.memory(
+                "sim.hidden",
+                3 * n * n * 8,
+                &format!("CMA-ES on a genome of {genome_len} weights (3 matrices of n^2)"),
+            )?;
+        }
         let cm = &c.cma_es;
         let mut cma_es = calibrate::CmaEsSettings::new(
             calibrate::Start::Uniform,
@@ -627,6 +817,26 @@ impl Validator<'_> {
             cma_es.max_restarts = Some(0);
         }
         let ns = &c.nsga3;
+        let divisions = self.count("calibrate.nsga3.divisions", ns.divisions, 1)?;
+        if methods.contains(&MethodName::Nsga3) {
+            // Das-Dennis points on the 4-objective simplex: C(divisions + 3, 3), each kept with
+            // its niche counts and distances to the population.
+            let d = divisions as u64;
+            let points = (d + 3) * (d + 2) * (d + 1) / 6;
+            let pop = self.count("calibrate.nsga3.population", ns.population, 4)? as u64;
+            self.memory(
+                "calibrate.nsga3.divisions",
+                points * (4 * 8 + 2 * pop * 8),
+                &format!("NSGA-III with {points} reference points"),
+            )?;
+        }
+        let pop_bytes = |p: usize| p as u64 * genome_len as u64 * 8 * 2;
+        self.memory("calibrate.batch", pop_bytes(batch), "a batch of genomes")?;
+        self.memory(
+            "calibrate.map_elites.kmeans_samples",
+            samples as u64 * 4 * 8 + cells as u64 * genome_len as u64 * 8,
+            "the CVT and archive",
+        )?;
         Ok(CalibrateSettings {
             methods,
             runs: self.count("calibrate.runs", c.runs, 1)? as u64,
@@ -644,7 +854,7 @@ impl Validator<'_> {
             cma_es,
             nsga3: calibrate::Nsga3Settings {
                 population: self.count("calibrate.nsga3.population", ns.population, 4)?,
-                divisions: self.count("calibrate.nsga3.divisions", ns.divisions, 1)?,
+                divisions,
                 crossover_probability: self
                     .fraction("calibrate.nsga3.crossover_prob", ns.crossover_prob)?,
                 eta_crossover: self.positive("calibrate.nsga3.crossover_eta", ns.crossover_eta)?,
@@ -707,6 +917,119 @@ mod tests {
         let s = Settings::load(Some(&repo_config()), None, &["clean.max_gap=7".into()]).unwrap();
         assert_eq!(s.clean.max_gap, 7);
         assert_eq!(s.effective_value("clean.max_gap"), Some(&serde_json::json!(7)));
+    }
+
+    fn write_config(text: &str) -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("pipeline.toml");
+        std::fs::write(&path, text).unwrap();
+        (dir, path)
+    }
+
+    #[test]
+    fn file_values_are_validated_even_where_the_profile_overrides_them() {
+        for (text, key) in [
+            ("[calibrate]\nbudget = \"lots\"\n", "calibrate.budget"),
+            ("[calibrate]\nruns = 0\n", "calibrate.runs"),
+            ("[calibrate]\nbudget = -5\n", "calibrate.budget"),
+            ("[sim]\nframes = 1\n", "sim.frames"),
+        ] {
+            let (_dir, path) = write_config(text);
+            let e = Settings::load(Some(&path), None, &[]).unwrap_err();
+            assert_eq!((e.key.as_str(), e.line), (key, Some(2)), "{text}: {e}");
+        }
+    }
+
+    #[test]
+    fn file_values_the_profile_overrides_are_listed() {
+        let (_dir, path) = write_config("[calibrate]\nbudget = 10000\nbatch = 120\n");
+        let s = Settings::load(Some(&path), None, &[]).unwrap();
+        let lines: Vec<String> = s.profile_overrides.iter().map(|o| o.to_string()).collect();
+        assert_eq!(
+            lines,
+            vec![
+                "calibrate.budget = 10000 is overridden by profile quick (3600); use --profile \
+                 paper or edit [profiles.quick]"
+            ]
+        );
+        assert!(Settings::load(Some(&path), Some("paper"), &[]).unwrap().profile_overrides.is_empty());
+    }
+
+    #[test]
+    fn every_limit_is_enforced_with_key_and_line() {
+        for (key, max) in LIMITS {
+            let (table, leaf) = key.rsplit_once('.').unwrap();
+            let value = if *key == "metrics.bins.E.bins" {
+                format!("[{}, 2]", max + 1)
+            } else {
+                (max + 1).to_string()
+            };
+            let text = if let Some(bin) = table.strip_prefix("metrics.bins.") {
+                let range = if bin == "E" { String::new() } else { ", range = [0.0, 1.0]".into() };
+                format!("[metrics.bins]\n{bin} = {{ {leaf} = {value}{range} }}\n")
+            } else {
+                format!("[{table}]\n{leaf} = {value}\n")
+            };
+            let (_dir, path) = write_config(&text);
+            let e = Settings::load(Some(&path), Some("paper"), &[]).unwrap_err();
+            assert_eq!(e.line, Some(2), "{key}: {e}");
+            assert!(e.key.starts_with(table), "{key}: {e}");
+            assert!(e.to_string().contains("limit"), "{key}: {e}");
+        }
+    }
+
+    #[test]
+    fn memory_bombs_are_refused_up_front_with_an_estimate() {
+        for (set, key) in [
+            ("sim.hidden=1000", "sim.hidden"),
+            ("calibrate.nsga3.divisions=100", "calibrate.nsga3.divisions"),
+            ("sim.agents=100", "sim.hidden"),
+        ] {
+            let mut s = vec![set.to_string()];
+            if set.starts_with("sim.agents") {
+                s.push("sim.hidden=1000".into());
+            }
+            if set.starts_with("calibrate.nsga3") {
+                s.push("calibrate.nsga3.population=10000".into());
+            }
+            let e = Settings::load(Some(&repo_config()), None, &s).unwrap_err();
+            assert_eq!(e.key, key, "{set}: {e}");
+            assert!(e.message.contains("GB") && e.message.contains("estimate"), "{set}: {e}");
+        }
+    }
+
+    #[test]
+    fn source_names_are_plain_and_unique() {
+        let source = |name: &str| {
+            format!(
+                "[[control.sources]]\nname = \"{name}\"\nformat = \"npy\"\nfiles = [\"a.npy\"]\n\
+                 units = \"m\"\n"
+            )
+        };
+        for bad in ["../../../escaped", "a/b", "", ".hidden", "x y"] {
+            let (_dir, path) = write_config(&source(bad));
+            let e = Settings::load(Some(&path), None, &[]).unwrap_err();
+            assert_eq!((e.key.as_str(), e.line), ("control.sources[0].name", Some(2)), "{e}");
+        }
+        let (_dir, path) = write_config(&format!("{}{}", source("lab"), source("lab")));
+        let e = Settings::load(Some(&path), None, &[]).unwrap_err();
+        assert_eq!((e.key.as_str(), e.line), ("control.sources[1].name", Some(7)), "{e}");
+        assert!(e.message.contains("also the name of source 0"), "{e}");
+        let (_dir, path) = write_config("[synth]\nout_dir = \"../outside\"\n");
+        let e = Settings::load(Some(&path), None, &[]).unwrap_err();
+        assert_eq!(e.key, "synth.out_dir", "{e}");
+    }
+
+    #[test]
+    fn wall_range_follows_the_arena_unless_set() {
+        let (_dir, path) = write_config("[arena]\nwidth = 0.3\nheight = 0.4\n");
+        let s = Settings::load(Some(&path), None, &[]).unwrap();
+        assert_eq!(s.metrics.wall, BinSpec { bins: 25, lo: 0.0, hi: 0.15 });
+        let small = Arena { width: 0.2, height: 0.3 };
+        assert_eq!(s.metrics_for(small).wall.hi, 0.1);
+        let set = ["metrics.bins.W.range=[0.0, 0.5]".to_string()];
+        let s = Settings::load(Some(&path), None, &set).unwrap();
+        assert_eq!(s.metrics_for(small).wall, BinSpec { bins: 25, lo: 0.0, hi: 0.5 });
     }
 
     #[test]

@@ -96,12 +96,58 @@ pub fn to_trial(
         })
         .collect();
     let trial = Trial { name: name.to_owned(), fps, arena, n_agents: raw.n_agents, x, y };
-    check_inside(&trial, conversion, scale)?;
+    check_inside(&trial, raw.first_frame, conversion, scale)?;
     Ok(trial)
 }
 
-/// Refuses a trial with positions far outside its arena, naming the first one and the extent.
-fn check_inside(trial: &Trial, conversion: &Conversion, scale: f64) -> Result<()> {
+/// [`to_trial`] for a recording read from `files`: its errors name the file (the directory of
+/// a per-individual set) rather than the trial, so that a user knows which input to fix.
+pub fn to_trial_from_files(
+    files: &[PathBuf],
+    name: &str,
+    raw: &RawRecording,
+    conversion: &Conversion,
+    arena: Arena,
+    fps: f64,
+) -> Result<Trial> {
+    to_trial(name, raw, conversion, arena, fps).map_err(|e| match e {
+        Error::Data(mut d) if d.file == Path::new(name) => {
+            if let Some(blame) = blamed_file(files) {
+                d.file = blame.to_path_buf();
+            }
+            Error::Data(d)
+        }
+        other => other,
+    })
+}
+
+/// The path an error about a trial read from `files` names.
+fn blamed_file(files: &[PathBuf]) -> Option<&Path> {
+    match files {
+        [] => None,
+        [one] => Some(one),
+        [first, ..] => Some(first.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(first)),
+    }
+}
+
+/// A number for a message: three decimals, or scientific notation when that would be long
+/// (a 1e308 cell must not print 309 digits).
+pub fn compact(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-3..1e6).contains(&v.abs()) {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+/// Refuses a trial with positions far outside its arena, naming the first one (by its frame
+/// number in the file, `first_frame` + index) and the extent.
+fn check_inside(
+    trial: &Trial,
+    first_frame: i64,
+    conversion: &Conversion,
+    scale: f64,
+) -> Result<()> {
     let Arena { width: w, height: h } = trial.arena;
     let (mx, my) = (OUTSIDE_TOLERANCE * w, OUTSIDE_TOLERANCE * h);
     let far = |x: f64, y: f64| x < -mx || x > w + mx || y < -my || y > h + my;
@@ -121,15 +167,22 @@ fn check_inside(trial: &Trial, conversion: &Conversion, scale: f64) -> Result<()
     }
     let Some((frame, agent)) = first else { return Ok(()) };
     let (x, y) = trial.position(frame, agent);
+    let c = compact;
     Err(DataError::frame(
         &trial.name,
-        frame as u64,
+        (first_frame + frame as i64).max(0) as u64,
         format!(
-            "agent {agent} is at ({x:.3}, {y:.3}) m, far outside the {w} x {h} m arena \
+            "agent {agent} is at ({}, {}) m, far outside the {w} x {h} m arena \
              ({count} positions lie more than {:.0} % of the arena's size beyond a wall; \
-             positions span x {lo_x:.3}..{hi_x:.3} m, y {lo_y:.3}..{hi_y:.3} m). The units \
+             positions span x {}..{} m, y {}..{} m). The units \
              ({}, {scale} m per unit), the offset {:?} or the arena size must be wrong",
+            c(x),
+            c(y),
             OUTSIDE_TOLERANCE * 100.0,
+            c(lo_x),
+            c(hi_x),
+            c(lo_y),
+            c(hi_y),
             conversion.units,
             conversion.offset
         ),
@@ -156,7 +209,7 @@ pub fn load_source(spec: &SourceSpec, arena: Arena, default_fps: f64) -> Result<
     for (group, name) in groups.iter().zip(names) {
         let raw = readers::read(&group.files, &spec.format)?;
         let fps = spec.fps.or(raw.fps).unwrap_or(default_fps);
-        let trial = to_trial(&name, &raw, &conversion, arena, fps)?;
+        let trial = to_trial_from_files(&group.files, &name, &raw, &conversion, arena, fps)?;
         trials.push((trial, fps));
     }
     Ok(trials)
@@ -281,9 +334,26 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("s-a: frame 1") && e.contains("far outside") && e.contains("units"),
+            e.contains("s-a: frame 8") && e.contains("far outside") && e.contains("units"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn errors_name_the_input_file_the_frame_as_in_the_file_and_compact_values() {
+        let r = raw(vec![0.5, 1e308], vec![0.5, 0.5], 1);
+        let conv = Conversion { units: Units::Centimetres, offset: (0.0, 0.0), flip_y: false };
+        let files = [PathBuf::from("in/long.csv")];
+        let e = to_trial_from_files(&files, "out", &r, &conv, Arena { width: 1.0, height: 1.0 }, 15.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("in/long.csv: frame 8"), "{e}");
+        assert!(e.contains("1.000e306") && e.len() < 600, "{e}");
+        let none = RawRecording { n_agents: 0, x: vec![], y: vec![], ..r };
+        let e = to_trial_from_files(&files, "out", &none, &conv, Arena { width: 1.0, height: 1.0 }, 15.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("data error: in/long.csv:"), "{e}");
     }
 
     #[test]

@@ -338,6 +338,9 @@ pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result
         Some(upstream_closure(stages, &options.targets))
     };
     let forced = downstream_closure(stages, &options.force);
+    if !options.dry_run {
+        sweep_project_temporaries(ctx);
+    }
     let lock_path = ctx.lock_path();
     let mut lock = Lock::read(&lock_path)?;
     let mut summary = RunSummary::default();
@@ -426,6 +429,18 @@ pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result
         }
     }
     Ok(summary)
+}
+
+/// Removes the temporaries that killed runs left in `derived/` and `reports/` (folders shoal
+/// owns, so the names of older versions go too), saying so.
+fn sweep_project_temporaries(ctx: &Context) {
+    for dir in [ctx.derived(), ctx.root.join("reports")] {
+        for path in crate::atomic::sweep_stale_temporaries(&dir, true, true) {
+            if ctx.verbosity >= Verbosity::Normal {
+                eprintln!("removed {}, left by an interrupted run", relative(&ctx.root, &path));
+            }
+        }
+    }
 }
 
 /// Makes `path` relative to the root for display.

@@ -9,7 +9,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use super::table::CsvTable;
-use super::{frame_count, RawRecording};
+use super::{check_density, frame_count, RawRecording};
 use crate::data::source::{Format, LongColumns};
 use crate::error::{DataError, Result};
 
@@ -32,6 +32,8 @@ pub(super) fn read(path: &Path, columns: &LongColumns) -> Result<RawRecording> {
         y: f64,
     }
     let mut ids: HashMap<String, usize> = HashMap::new();
+    // Spellings of each id as written (`1`, `1.0`), to warn about a mix.
+    let mut spellings: Vec<Vec<String>> = Vec::new();
     let mut detections = Vec::with_capacity(table.rows.len());
     for row in &table.rows {
         let id_text = &row.cells[id_col];
@@ -44,7 +46,13 @@ pub(super) fn read(path: &Path, columns: &LongColumns) -> Result<RawRecording> {
             .into());
         }
         let next = ids.len();
-        let id = *ids.entry(id_text.clone()).or_insert(next);
+        let id = *ids.entry(canonical_id(id_text)).or_insert(next);
+        if id == spellings.len() {
+            spellings.push(Vec::new());
+        }
+        if !spellings[id].iter().any(|s| s == id_text) {
+            spellings[id].push(id_text.clone());
+        }
         detections.push(Detection {
             frame: table.frame(row, frame_col)?,
             id,
@@ -53,8 +61,20 @@ pub(super) fn read(path: &Path, columns: &LongColumns) -> Result<RawRecording> {
         });
     }
 
+    for mixed in spellings.iter().filter(|s| s.len() > 1) {
+        eprintln!(
+            "warning: {}: column `{}` spells one individual as {}; read as one",
+            path.display(),
+            columns.id,
+            mixed.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(" and ")
+        );
+    }
     let agent_of_id = agent_order(&ids);
     let n_agents = ids.len();
+    let frames: Vec<i64> = detections.iter().map(|d| d.frame).collect();
+    check_density(&frames, n_agents, detections.len(), |k| {
+        DataError::line(path, table.rows[k].line, String::new())
+    })?;
     let first = detections.iter().map(|d| d.frame).min().unwrap_or(0);
     let last = detections.iter().map(|d| d.frame).max().unwrap_or(0);
     let n_frames = frame_count(path, first, last, n_agents)?;
@@ -87,6 +107,18 @@ pub(super) fn read(path: &Path, columns: &LongColumns) -> Result<RawRecording> {
         fps: None,
         format: Format::LongCsv(columns.clone()),
     })
+}
+
+/// The id a cell names: ids that parse to the same whole number (`1`, `1.0`, `01`) are one
+/// individual; anything else is taken as text.
+fn canonical_id(text: &str) -> String {
+    if let Ok(v) = text.parse::<i64>() {
+        return v.to_string();
+    }
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v.fract() == 0.0 && v.abs() < 9.0e15 => (v as i64).to_string(),
+        _ => text.to_owned(),
+    }
 }
 
 /// Agent index of each id (indexed by order of first appearance): ids sorted numerically when
@@ -154,6 +186,29 @@ mod tests {
         let f = write("fish,f,3d_x,3d_y\n1,5,0.5,0.25\n");
         let r = read(f.path(), &cols).unwrap();
         assert_eq!((r.x[0], r.y[0], r.first_frame), (0.5, 0.25, 5));
+    }
+
+    #[test]
+    fn ids_that_parse_to_one_number_are_one_individual() {
+        let f = write("frame,id,x,y\n0,1,1,1\n1,1.0,2,2\n0,2,3,3\n1,2,4,4\n");
+        let r = read(f.path(), &LongColumns::default()).unwrap();
+        assert_eq!((r.n_agents, r.n_frames()), (2, 2));
+        assert_eq!(r.x, vec![1.0, 3.0, 2.0, 4.0]);
+    }
+
+    #[test]
+    fn one_far_frame_is_refused_before_allocating_naming_its_line() {
+        let mut text = String::from("frame,id,x,y\n");
+        for t in 0..900 {
+            for id in 0..5 {
+                let frame = if (t, id) == (400, 3) { 39_000_000 } else { t };
+                text.push_str(&format!("{frame},{id},1,1\n"));
+            }
+        }
+        let f = write(&text);
+        let e = read(f.path(), &LongColumns::default()).unwrap_err().to_string();
+        assert!(e.contains(&format!("line {}", 2 + 400 * 5 + 3)), "{e}");
+        assert!(e.contains("frame 39000000") && e.contains("missing"), "{e}");
     }
 
     #[test]

@@ -26,8 +26,20 @@ use crate::error::{DataError, Error, Result};
 pub use detect::detect_format;
 
 /// Largest number of positions (frames x agents) a reader accepts: a frame column with one
-/// absurd value (say 10^12) must give an error, not an attempt to allocate terabytes.
-const MAX_CELLS: usize = 200_000_000;
+/// absurd value (say 10^12) must give an error, not an attempt to allocate terabytes. 200
+/// million positions is 5 fish for 40 million frames (over 30 days at 15 fps), 3.2 GB as x and
+/// y in f64.
+pub const MAX_CELLS: usize = 200_000_000;
+
+/// A trial's frame range may hold at most this many times more positions than its rows give
+/// (plus [`SPARSE_SLACK`]): a tracker loses fish for a while, but when more than half of a
+/// trial would be gaps, a frame number is wrong (one renumbered 900 to 39 000 000), and the
+/// trial is refused before the gaps are allocated.
+pub const MAX_SPAN_PER_POSITION: usize = 2;
+
+/// Positions of gap that any trial may have whatever its length, so that short files with a
+/// few missing frames stay readable.
+pub const SPARSE_SLACK: usize = 10_000;
 
 /// One recording as a tracker wrote it: positions in source units, gaps as NaN.
 #[derive(Debug, Clone, PartialEq)]
@@ -95,6 +107,9 @@ pub fn read(files: &[PathBuf], format: &Format) -> Result<RawRecording> {
         )
         .into());
     }
+    if resolved.is_per_individual() {
+        refuse_duplicate_files(files)?;
+    }
     let mut recording = match &resolved {
         Format::LongCsv(columns) => long_csv::read(first, columns)?,
         Format::IdtrackerCsv => idtracker_csv::read(first)?,
@@ -118,7 +133,57 @@ pub fn read(files: &[PathBuf], format: &Format) -> Result<RawRecording> {
         }
     };
     recording.format = resolved;
+    check_not_empty(files, &recording)?;
     Ok(recording)
+}
+
+/// The same file twice in one per-individual set would be two identical fish.
+fn refuse_duplicate_files(files: &[PathBuf]) -> Result<()> {
+    let mut seen: std::collections::HashMap<PathBuf, &PathBuf> = std::collections::HashMap::new();
+    for file in files {
+        // Two spellings of one path (`a/f.csv`, `./a/f.csv`, a link) are one file.
+        let key = std::fs::canonicalize(file).unwrap_or_else(|_| file.clone());
+        if let Some(first) = seen.insert(key, file) {
+            return Err(DataError::file(
+                file,
+                format!(
+                    "is given twice for one trial (also as {}); each individual's file must \
+                     appear once",
+                    first.display()
+                ),
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a recording without individuals, frames or a single position: whatever the format,
+/// a file that holds nothing must not become an empty trial.
+fn check_not_empty(files: &[PathBuf], recording: &RawRecording) -> Result<()> {
+    let blame: &Path = match files {
+        [one] => one,
+        _ => files[0].parent().unwrap_or(&files[0]),
+    };
+    if recording.n_agents == 0 {
+        return Err(DataError::file(blame, "holds no individuals (zero tracks)").into());
+    }
+    if recording.n_frames() == 0 {
+        return Err(DataError::file(blame, "holds no frames").into());
+    }
+    if !recording.x.iter().zip(&recording.y).any(|(x, y)| x.is_finite() && y.is_finite()) {
+        return Err(DataError::file(
+            blame,
+            format!(
+                "holds no position: all {} frames x {} individuals are missing (NaN, inf or \
+                 empty)",
+                recording.n_frames(),
+                recording.n_agents
+            ),
+        )
+        .into());
+    }
+    Ok(())
 }
 
 /// One individual's track from a per-individual file: strictly increasing frame numbers.
@@ -128,6 +193,10 @@ struct IndividualTrack {
     path: PathBuf,
     /// Frame numbers, strictly increasing.
     frames: Vec<i64>,
+    /// Where each frame's row is: a 1-based line (`text`) or a 0-based array row.
+    places: Vec<u64>,
+    /// Whether `places` are lines of a text file.
+    text: bool,
     /// x per frame, NaN where missing.
     x: Vec<f64>,
     /// y per frame, NaN where missing.
@@ -173,6 +242,24 @@ fn merge_individuals(tracks: Vec<IndividualTrack>) -> Result<RawRecording> {
     }
     let fps = agreed_fps(&tracks)?;
     let n_agents = tracks.len();
+    warn_identical_tracks(&tracks);
+    let positions: usize = tracks.iter().map(|t| t.frames.len()).sum();
+    let all_frames: Vec<i64> = tracks.iter().flat_map(|t| t.frames.iter().copied()).collect();
+    check_density(&all_frames, n_agents, positions, |k| {
+        let mut k = k;
+        for track in &tracks {
+            if k < track.frames.len() {
+                let place = track.places[k];
+                return if track.text {
+                    DataError::line(&track.path, place, String::new())
+                } else {
+                    DataError::at(&track.path, format!("row {place}"), String::new())
+                };
+            }
+            k -= track.frames.len();
+        }
+        DataError::file(&tracks[0].path, String::new())
+    })?;
     let n_frames = frame_count(&tracks[0].path, first, last, n_agents)?;
     let mut x = vec![f64::NAN; n_frames * n_agents];
     let mut y = vec![f64::NAN; n_frames * n_agents];
@@ -207,6 +294,66 @@ fn agreed_fps(tracks: &[IndividualTrack]) -> Result<Option<f64>> {
         }
     }
     Ok(agreed.map(|(fps, _)| fps))
+}
+
+/// Warns when two files of one trial hold the same track, bit for bit: the same fish exported
+/// twice, or a file copied under another name.
+fn warn_identical_tracks(tracks: &[IndividualTrack]) {
+    let same = |a: &[f64], b: &[f64]| {
+        a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits())
+    };
+    for (i, a) in tracks.iter().enumerate() {
+        for b in &tracks[i + 1..] {
+            if a.frames == b.frames && same(&a.x, &b.x) && same(&a.y, &b.y) {
+                eprintln!(
+                    "warning: {} and {} hold identical tracks (the same fish twice?)",
+                    a.path.display(),
+                    b.path.display()
+                );
+            }
+        }
+    }
+}
+
+/// Refuses a frame range that `positions` rows cannot plausibly fill (see
+/// [`MAX_SPAN_PER_POSITION`]), before anything is allocated for it. `frames` are the rows' frame
+/// numbers in any order; `locate(k)` gives the error at row `k` (its message is filled here),
+/// to name the line of the outlying frame: the end of the range farther from the median.
+fn check_density(
+    frames: &[i64],
+    n_agents: usize,
+    positions: usize,
+    locate: impl Fn(usize) -> DataError,
+) -> Result<()> {
+    let (Some(lo_at), Some(hi_at)) = (
+        frames.iter().enumerate().min_by_key(|(_, &f)| f).map(|(k, _)| k),
+        frames.iter().enumerate().max_by_key(|(_, &f)| f).map(|(k, _)| k),
+    ) else {
+        return Ok(());
+    };
+    let (first, last) = (frames[lo_at], frames[hi_at]);
+    let span = (last as i128 - first as i128 + 1).max(0) as u128;
+    let cells = span.saturating_mul(n_agents.max(1) as u128);
+    let allowed = (positions as u128) * MAX_SPAN_PER_POSITION as u128 + SPARSE_SLACK as u128;
+    if cells <= allowed {
+        return Ok(());
+    }
+    let mut sorted = frames.to_vec();
+    let mid = sorted.len() / 2;
+    let median = *sorted.select_nth_unstable(mid).1;
+    let (at, outlier) = if (last as i128 - median as i128) >= (median as i128 - first as i128) {
+        (hi_at, last)
+    } else {
+        (lo_at, first)
+    };
+    let mut error = locate(at);
+    error.message = format!(
+        "frame {outlier} is far from the others (median frame {median}): frames {first}..={last} \
+         for {} individual(s) would be {cells} positions, but the file gives {positions}, so more \
+         than half would be missing; is this frame number right?",
+        n_agents.max(1)
+    );
+    Err(error.into())
 }
 
 /// Number of frames in `first..=last`, refusing ranges too large to hold `n_agents` agents.
@@ -281,6 +428,8 @@ fn track_from_rows(
     Ok(IndividualTrack {
         path: path.to_path_buf(),
         frames: rows.iter().map(|r| r.frame).collect(),
+        places: rows.iter().map(|r| r.place).collect(),
+        text,
         x: rows.iter().map(|r| r.x).collect(),
         y: rows.iter().map(|r| r.y).collect(),
         fps,

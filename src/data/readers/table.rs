@@ -34,6 +34,7 @@ impl CsvTable {
             return Err(DataError::file(path, format!("file is empty; expected {expected}")).into());
         }
         check_text(path, &bytes, expected)?;
+        let bytes = unix_line_ends(bytes);
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(false)
             .flexible(true)
@@ -108,6 +109,25 @@ impl CsvTable {
     pub fn frame(&self, row: &CsvRow, column: usize) -> Result<i64> {
         parse_frame(&self.path, row.line, &self.header[column], &row.cells[column])
     }
+}
+
+/// The text with every line ending as `\n`: the csv crate counts lines by `\n` alone, so CRLF
+/// files (3D-ZeF's) and CR-only files (old Mac exports) would get wrong line numbers.
+fn unix_line_ends(bytes: Vec<u8>) -> Vec<u8> {
+    if !bytes.contains(&b'\r') {
+        return bytes;
+    }
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut k = 0;
+    while k < bytes.len() {
+        match bytes[k] {
+            b'\r' if bytes.get(k + 1) == Some(&b'\n') => {}
+            b'\r' => out.push(b'\n'),
+            b => out.push(b),
+        }
+        k += 1;
+    }
+    out
 }
 
 /// A coordinate cell: a number, with an empty cell, `nan` or `inf` (any case) meaning missing.
@@ -211,6 +231,21 @@ mod tests {
         assert!(parse_frame(p, 2, "frame", "12.5").is_err());
         assert!(parse_frame(p, 2, "frame", "nan").is_err());
         assert!(parse_frame(p, 2, "frame", "").is_err());
+    }
+
+    #[test]
+    fn line_numbers_count_crlf_and_cr_only_line_ends() {
+        let dir = tempfile::tempdir().unwrap();
+        for end in ["\n", "\r\n", "\r"] {
+            let text = ["frame,x", "0,1", "1,2", "2,abc", ""].join(end);
+            let path = dir.path().join("t.csv");
+            std::fs::write(&path, text).unwrap();
+            let table = CsvTable::read(&path, "a CSV").unwrap();
+            let lines: Vec<u64> = table.rows.iter().map(|r| r.line).collect();
+            assert_eq!(lines, vec![2, 3, 4], "line end {end:?}");
+            let e = table.coordinate(&table.rows[2], 1).unwrap_err().to_string();
+            assert!(e.contains("line 4"), "{end:?}: {e}");
+        }
     }
 
     #[test]

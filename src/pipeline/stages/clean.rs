@@ -86,7 +86,14 @@ impl Stage for Clean {
         if kept == 0 {
             return Err(Error::Data(crate::DataError::file(
                 &dir,
-                "no Control trial survived cleaning (see the messages above)",
+                format!(
+                    "no Control trial survived cleaning: every part was rejected as at most \
+                     clean.min_trial_frames = {} frames long, or cut off by gaps longer than \
+                     clean.max_gap = {} frames. What cleaning found:\n{}",
+                    s.clean.min_trial_frames,
+                    s.clean.max_gap,
+                    report.summary().trim_end()
+                ),
             )));
         }
         let report_path = dir.join("report.json");
