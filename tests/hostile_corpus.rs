@@ -309,8 +309,10 @@ fn npz_cases(path: &Path, file: &str) -> Vec<(String, Vec<u8>, Expect)> {
     let x_at = {
         let mut npz = NpzReader::new(std::fs::File::open(path).unwrap()).unwrap();
         assert!(npz.names().unwrap().iter().any(|n| n == "X"));
-        let needle = b"X.npy";
-        original.windows(needle.len()).position(|w| w == needle).unwrap() + 200
+        let mut archive = zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
+        let member = archive.by_name("X.npy").unwrap();
+        // Past the .npy header (128 bytes), inside the numbers.
+        member.data_start() as usize + 200
     };
     flipped[x_at] ^= 0x55;
     vec![

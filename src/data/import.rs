@@ -112,7 +112,17 @@ pub fn to_trial_from_files(
 ) -> Result<Trial> {
     to_trial(name, raw, conversion, arena, fps).map_err(|e| match e {
         Error::Data(mut d) if d.file == Path::new(name) => {
-            if let Some(blame) = blamed_file(files) {
+            // Per-individual files: agent k is file k, so a position names its file.
+            let agent_file = match d.location {
+                crate::error::Location::Frame(_) if files.len() == raw.n_agents => d
+                    .message
+                    .strip_prefix("agent ")
+                    .and_then(|m| m.split(' ').next())
+                    .and_then(|k| k.parse::<usize>().ok())
+                    .and_then(|k| files.get(k)),
+                _ => None,
+            };
+            if let Some(blame) = agent_file.map(PathBuf::as_path).or_else(|| blamed_file(files)) {
                 d.file = blame.to_path_buf();
             }
             Error::Data(d)

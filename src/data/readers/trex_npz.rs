@@ -37,6 +37,8 @@ pub(super) fn read(path: &Path) -> Result<IndividualTrack> {
             .into());
         }
     }
+    let used = ["frame", "X", "Y", "missing", "time"];
+    verify_members(path, &used)?;
     let frames = column(&mut npz, path, "frame")?;
     let x = column(&mut npz, path, "X")?;
     let y = column(&mut npz, path, "Y")?;
@@ -75,6 +77,41 @@ pub(super) fn read(path: &Path) -> Result<IndividualTrack> {
     let frame_numbers: Vec<i64> = rows.iter().map(|r| r.frame).collect();
     let fps = times.and_then(|t| fps_from_times(&frame_numbers, &t));
     track_from_rows(path, rows, false, fps)
+}
+
+/// Checks the members the reader uses: their declared sizes stay below what
+/// [`super::MAX_CELLS`] positions need (a small archive must not inflate to gigabytes), and
+/// their CRC-32 matches, read to the end. ndarray-npy reads only the bytes an array needs, so
+/// without this a flipped byte inside the data would go unnoticed.
+fn verify_members(path: &Path, names: &[&str]) -> Result<()> {
+    let file = File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut archive = zip::ZipArchive::new(file).map_err(|e| {
+        Error::from(DataError::file(path, format!("unreadable .npz archive ({e})")))
+    })?;
+    let max_bytes = (super::MAX_CELLS as u64) * 8;
+    for name in names {
+        let Ok(mut member) = archive.by_name(&format!("{name}.npy")) else { continue };
+        if member.size() > max_bytes {
+            return Err(DataError::at(
+                path,
+                format!("array `{name}`"),
+                format!(
+                    "inflates to {} bytes, more than the {max_bytes} of the largest trial",
+                    member.size()
+                ),
+            )
+            .into());
+        }
+        if let Err(e) = std::io::copy(&mut member, &mut std::io::sink()) {
+            return Err(DataError::at(
+                path,
+                format!("array `{name}`"),
+                format!("is corrupt ({e}); the file was damaged after TRex wrote it"),
+            )
+            .into());
+        }
+    }
+    Ok(())
 }
 
 /// One 1-D array as f64, whatever its numeric dtype.
