@@ -123,6 +123,11 @@ fn text_cases(text: &str, x_column: usize, file: &str) -> Vec<(String, Vec<u8>, 
     bad_utf8[at] = 0xff;
     add("invalid-utf8", bad_utf8, err());
     add("letters-in-x", set_cell(text, mid, x_column, "12a.5").into_bytes(), err());
+    // Line numbers count every kind of line end (`mid` is 0-based: line mid + 1).
+    let at_line = || Expect::Error(format!("{file}: line {}", mid + 1));
+    let letters = set_cell(&lf, mid, x_column, "12a.5");
+    add("crlf-letters-in-x", letters.replace('\n', "\r\n").into_bytes(), at_line());
+    add("cr-only-letters-in-x", letters.replace('\n', "\r").into_bytes(), at_line());
     add("x-of-1e308", set_cell(text, mid, x_column, "1e308").into_bytes(), err());
     // Encodings and line ends that change nothing.
     add("byte-order-mark", [b"\xef\xbb\xbf".as_slice(), text.as_bytes()].concat(), Expect::Same);
