@@ -33,6 +33,11 @@ fn run_with(
 ) -> Result<()> {
     let ctx = global.context(settings);
     let all = stages::all();
+    if global.verbosity != Verbosity::Quiet {
+        for o in &settings.profile_overrides {
+            eprintln!("note: {o}");
+        }
+    }
     let summary = pipeline::run(&ctx, &all, options)?;
     if global.verbosity == Verbosity::Quiet {
         return Ok(());
@@ -43,6 +48,18 @@ fn run_with(
         }
         for (id, reasons) in &summary.would_run {
             println!("would run {id:<28} {}", reasons.join("; "));
+        }
+        let ids: Vec<String> = summary.would_run.iter().map(|(id, _)| id.clone()).collect();
+        if ids.iter().any(|id| pipeline::estimate::agent_steps(&settings, id).is_some()) {
+            let rate = crate::parallel::install(global.jobs, || {
+                pipeline::estimate::measure_rate(&settings)
+            })?;
+            for (stage, seconds) in pipeline::estimate::stage_seconds(&settings, &ids, rate) {
+                println!(
+                    "estimated {stage:<18} {} (at {rate:.3e} agent steps/s, measured now)",
+                    pipeline::estimate::human_duration(seconds)
+                );
+            }
         }
         return Ok(());
     }
@@ -81,6 +98,9 @@ pub fn status(global: &Global) -> Result<()> {
         settings.profile,
         pipeline::stage::display_path(&ctx, &ctx.lock_path())
     );
+    for o in &settings.profile_overrides {
+        println!("note: {o}");
+    }
     for (id, state) in pipeline::status(&ctx, &all)? {
         if state != UnitState::Fresh {
             if let Some(holder) = pipeline::lease::holder(&ctx.lock_path(), &id) {

@@ -425,6 +425,9 @@ pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result
         Some(upstream_closure(stages, &options.targets))
     };
     let forced = downstream_closure(stages, &options.force);
+    if !options.dry_run {
+        sweep_project_temporaries(ctx);
+    }
     let lock_path = ctx.lock_path();
     let mut lock = Lock::read(&lock_path)?;
     let mut summary = RunSummary::default();
@@ -669,6 +672,18 @@ fn run_one(
         eprintln!("{:<28} done in {seconds:.2} s ({} files)", unit.id, outputs.len());
     }
     Ok(Outcome::Ran(seconds, outputs))
+}
+
+/// Removes the temporaries that killed runs left in `derived/` and `reports/` (folders shoal
+/// owns, so the names of older versions go too), saying so.
+fn sweep_project_temporaries(ctx: &Context) {
+    for dir in [ctx.derived(), ctx.root.join("reports")] {
+        for path in crate::atomic::sweep_stale_temporaries(&dir, true, true) {
+            if ctx.verbosity >= Verbosity::Normal {
+                eprintln!("removed {}, left by an interrupted run", relative(&ctx.root, &path));
+            }
+        }
+    }
 }
 
 /// Makes `path` relative to the root for display.
