@@ -180,6 +180,17 @@ impl<R: Real, const L: usize> Engine<R, L> {
         }
     }
 
+    /// Writes the positions of every lane into `xs` and `ys` (one lane array per agent).
+    #[inline(always)]
+    pub(crate) fn lane_positions(&self, xs: &mut [[f64; L]], ys: &mut [[f64; L]]) {
+        for i in 0..self.agents {
+            for l in 0..L {
+                xs[i][l] = self.x[i][l].to_f64();
+                ys[i][l] = self.y[i][l].to_f64();
+            }
+        }
+    }
+
     /// The input vector of `agent` in `lane` from the last [`Engine::build_inputs`].
     #[cfg(test)]
     pub(crate) fn input_vector(&self, agent: usize, lane: usize) -> Vec<f64> {
@@ -464,10 +475,26 @@ unsafe fn run_frames_avx2<R: Real, const L: usize>(
     run_frames(engine, frames, record)
 }
 
-/// Instruction sets the engine can run with, widest first. (An AVX-512 path measured no faster
-/// on the AMD EPYC of the benchmarks, which splits 512-bit operations in two, so there is none.)
+/// [`run_frames`] compiled for AVX-512 (16 f32 or 8 f64 per instruction: one 16-lane f32 block
+/// is one register).
+///
+/// # Safety
+/// The CPU must support AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn run_frames_avx512<R: Real, const L: usize>(
+    engine: &mut Engine<R, L>,
+    frames: usize,
+    record: &mut impl FnMut(&Engine<R, L>),
+) {
+    run_frames(engine, frames, record)
+}
+
+/// Instruction sets the engine can run with, widest first.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum InstructionSet {
+    /// AVX-512F (x86-64).
+    Avx512,
     /// AVX2 (x86-64).
     Avx2,
     /// Whatever the build targets (SSE2 on x86-64).
@@ -479,11 +506,31 @@ impl InstructionSet {
     pub(crate) fn detect() -> InstructionSet {
         #[cfg(target_arch = "x86_64")]
         {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return InstructionSet::Avx512;
+            }
             if std::arch::is_x86_feature_detected!("avx2") {
                 return InstructionSet::Avx2;
             }
         }
         InstructionSet::Baseline
+    }
+
+    /// Every instruction set this CPU can run, widest first.
+    #[cfg(test)]
+    pub(crate) fn available() -> Vec<InstructionSet> {
+        let mut sets = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                sets.push(InstructionSet::Avx512);
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                sets.push(InstructionSet::Avx2);
+            }
+        }
+        sets.push(InstructionSet::Baseline);
+        sets
     }
 }
 
@@ -511,6 +558,9 @@ fn simulate_frames_with<R: Real, const L: usize>(
         // CPU supports AVX2.
         #[cfg(target_arch = "x86_64")]
         InstructionSet::Avx2 => unsafe { run_frames_avx2(engine, frames, &mut record) },
+        // SAFETY: as above, for AVX-512F.
+        #[cfg(target_arch = "x86_64")]
+        InstructionSet::Avx512 => unsafe { run_frames_avx512(engine, frames, &mut record) },
         _ => run_frames(engine, frames, &mut record),
     }
 }
@@ -744,8 +794,9 @@ mod tests {
             trace
         };
         let baseline = run(InstructionSet::Baseline);
-        let isa = InstructionSet::detect();
-        assert!(run(isa) == baseline, "{isa:?} differs from the baseline");
+        for isa in InstructionSet::available() {
+            assert!(run(isa) == baseline, "{isa:?} differs from the baseline");
+        }
     }
 
     #[test]
