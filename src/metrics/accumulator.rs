@@ -10,8 +10,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::histogram::{
-    clear_slots, correct_bin, count_in, round_clamped, slot_counts, slots, BinCounter, Histogram,
-    Slot,
+    correct_bin, guess_index, slots, BinCounter, Histogram, Slot, ROUNDING_MAGIC,
 };
 use super::{BinSpec, MetricsSettings};
 use crate::data::trial::{Arena, Trial};
@@ -123,25 +122,24 @@ impl TurnCounter {
         TurnCounter { slots, table, zero }
     }
 
-    /// Counts the turn from direction `(px, py)` to `(ux, uy)`.
+    /// The bin of the pseudo-angle `q` from the table cell guessed by [`turn_cell_bits`].
     #[inline(always)]
-    fn add(&mut self, (px, py): (f64, f64), (ux, uy): (f64, f64)) {
-        let q = pseudo_angle(px * ux + py * uy, px * uy - py * ux);
-        // The cell whose lower end is nearest below q (rounding to nearest after -0.5); an ulp
-        // off only costs a correction step.
-        let cell = round_clamped(
-            (q + 2.0) * (TURN_TABLE_CELLS as f64 / 4.0) - 0.5,
-            (TURN_TABLE_CELLS - 1) as f64,
-        );
+    fn bin_of(&self, cell: usize, q: f64) -> usize {
         let guess = self.table.get(cell).map_or(0, |&k| k as usize);
-        count_in(&mut self.slots, guess, q);
+        correct_bin(&self.slots, guess, q)
     }
+}
 
-    /// Counts a turn of exactly 0.
-    #[inline(always)]
-    fn add_zero(&mut self) {
-        count_in(&mut self.slots, self.zero, 0.0);
-    }
+/// The table cell of [`TurnCounter`] whose lower end is nearest below the pseudo-angle `q`
+/// (rounding to nearest after -0.5; an ulp off only costs a correction step), as the bits of
+/// [`guess_index`].
+#[inline(always)]
+fn turn_cell_bits(q: f64) -> f64 {
+    let v = (q + 2.0) * (TURN_TABLE_CELLS as f64 / 4.0) - 0.5;
+    let v = if v > 0.0 { v } else { 0.0 };
+    let max = (TURN_TABLE_CELLS - 1) as f64;
+    let v = if v < max { v } else { max };
+    v + ROUNDING_MAGIC
 }
 
 /// Accumulates the six histograms of a trial one frame at a time.
@@ -149,90 +147,34 @@ impl TurnCounter {
 /// Frame t's positions give its distances, wall distances and presence cells at once; its
 /// velocity-based quantities (speed, direction, polarisation at t-1 and angular speed at t-2)
 /// come when frame t+1 arrives, as the forward differences of section 2 require.
+///
+/// This is [`LaneAccumulator`] with one lane, the form for stored trials.
 #[derive(Debug, Clone)]
 pub struct HistogramAccumulator {
-    settings: MetricsSettings,
-    arena: Arena,
-    fps: f64,
-    counters: Counters,
-    agents: Vec<AgentMotion>,
-    /// Number of agents with a direction.
-    with_dir: usize,
-    frames: usize,
-}
-
-/// The bins and counts of the six histograms.
-#[derive(Debug, Clone)]
-struct Counters {
-    distance: BinCounter,
-    speed: BinCounter,
-    polarisation: BinCounter,
-    /// Bins of the presence grid's columns and rows (their own counts unused).
-    presence_x: BinCounter,
-    presence_y: BinCounter,
-    /// Counts of the presence grid, row-major.
-    presence: Vec<u64>,
-    turn: TurnCounter,
-    wall: BinCounter,
-}
-
-/// What carries over from one frame to the next for one agent.
-#[derive(Debug, Clone, Copy, Default)]
-struct AgentMotion {
-    prev_x: f64,
-    prev_y: f64,
-    /// Last defined direction as a unit vector (meaningless without `has_dir`).
-    dir_x: f64,
-    dir_y: f64,
-    has_dir: bool,
-}
-
-fn presence_bins(cells: usize, side: f64) -> BinSpec {
-    BinSpec { bins: cells, lo: 0.0, hi: side }
+    lanes: LaneAccumulator<1>,
+    /// The frame being pushed, as one-lane values.
+    x: Vec<[f64; 1]>,
+    y: Vec<[f64; 1]>,
 }
 
 impl HistogramAccumulator {
     /// An accumulator for `n_agents` agents in `arena` recorded at `fps`, with validated settings.
     pub fn new(settings: &MetricsSettings, arena: Arena, fps: f64, n_agents: usize) -> Self {
-        let presence_x = BinCounter::new(&presence_bins(settings.presence_x, arena.width));
-        let presence_y = BinCounter::new(&presence_bins(settings.presence_y, arena.height));
-        let counters = Counters {
-            distance: BinCounter::new(&settings.distance),
-            speed: BinCounter::new(&settings.speed),
-            polarisation: BinCounter::new(&settings.polarisation),
-            presence: vec![0; presence_x.len() * presence_y.len()],
-            presence_x,
-            presence_y,
-            turn: TurnCounter::new(&settings.angular_speed, fps),
-            wall: BinCounter::new(&settings.wall),
-        };
         HistogramAccumulator {
-            settings: settings.clone(),
-            arena,
-            fps,
-            counters,
-            agents: vec![AgentMotion::default(); n_agents],
-            with_dir: 0,
-            frames: 0,
+            lanes: LaneAccumulator::new(settings, arena, fps, n_agents),
+            x: vec![[0.0]; n_agents],
+            y: vec![[0.0]; n_agents],
         }
     }
 
     /// Forgets every frame, keeping the bins, to accumulate a new trial.
     pub fn reset(&mut self) {
-        let c = &mut self.counters;
-        for counter in [&mut c.distance, &mut c.speed, &mut c.polarisation, &mut c.wall] {
-            counter.clear();
-        }
-        clear_slots(&mut c.turn.slots);
-        c.presence.fill(0);
-        self.agents.fill(AgentMotion::default());
-        self.with_dir = 0;
-        self.frames = 0;
+        self.lanes.reset();
     }
 
     /// Frames pushed so far.
     pub fn frames(&self) -> usize {
-        self.frames
+        self.lanes.frames()
     }
 
     /// Adds the next frame: the positions of all agents (finite, one per agent).
@@ -240,46 +182,376 @@ impl HistogramAccumulator {
     /// # Panics
     /// When `x` or `y` does not hold one value per agent (a bug in the caller).
     pub fn push_frame(&mut self, x: &[f64], y: &[f64]) {
-        let n = self.agents.len();
+        let n = self.x.len();
         assert!(x.len() == n && y.len() == n, "push_frame needs {n} x and y values");
-        debug_assert!(x.iter().chain(y).all(|v| v.is_finite()), "non-finite position");
-        if self.frames > 0 {
-            self.with_dir = count_motion(
-                &mut self.counters,
-                &mut self.agents,
-                self.with_dir,
-                (self.fps, self.settings.s_min),
-                x,
-                y,
-            );
-        } else {
-            for (agent, (&xi, &yi)) in self.agents.iter_mut().zip(x.iter().zip(y)) {
-                (agent.prev_x, agent.prev_y) = (xi, yi);
-            }
+        for (lane, &v) in self.x.iter_mut().zip(x) {
+            *lane = [v];
         }
-        count_positions(&mut self.counters, self.arena, x, y);
-        self.frames += 1;
+        for (lane, &v) in self.y.iter_mut().zip(y) {
+            *lane = [v];
+        }
+        self.lanes.push_frame(&self.x, &self.y);
     }
 
     /// The histograms of the frames pushed so far (unnamed).
     pub fn finish(&self) -> HistogramSet {
-        let (s, c) = (&self.settings, &self.counters);
-        // The bin counts come from the counters, which take a (never validated) 0 bins as 1.
-        let hist = |spec: BinSpec, counts: Vec<u64>| {
-            Histogram::from_parts(BinSpec { bins: counts.len(), ..spec }, None, counts)
+        self.lanes.finish(0)
+    }
+}
+
+/// The bounds of the six histograms' bins, shared by every lane.
+#[derive(Debug, Clone)]
+struct Bins {
+    distance: BinCounter,
+    speed: BinCounter,
+    polarisation: BinCounter,
+    /// Bins of the presence grid's columns and rows.
+    presence_x: BinCounter,
+    presence_y: BinCounter,
+    turn: TurnCounter,
+    wall: BinCounter,
+}
+
+/// The counts of one histogram in every lane: lane `l`'s bin `k` at `l * bins + k`.
+#[derive(Debug, Clone)]
+struct LaneCounts {
+    bins: usize,
+    counts: Vec<u64>,
+}
+
+impl LaneCounts {
+    fn new(bins: usize, lanes: usize) -> LaneCounts {
+        LaneCounts { bins, counts: vec![0; bins * lanes] }
+    }
+
+    /// Counts one sample in bin `k` of `lane`; a `k` out of range (a presence cell outside the
+    /// grid, which clamped bins never give) counts nothing.
+    #[inline(always)]
+    fn add(&mut self, lane: usize, k: usize) {
+        if k < self.bins {
+            if let Some(count) = self.counts.get_mut(lane * self.bins + k) {
+                *count += 1;
+            }
+        }
+    }
+
+    fn of_lane(&self, lane: usize) -> Vec<u64> {
+        self.counts[lane * self.bins..(lane + 1) * self.bins].to_vec()
+    }
+}
+
+/// The counts of the six histograms, per lane.
+#[derive(Debug, Clone)]
+struct Counts {
+    distance: LaneCounts,
+    speed: LaneCounts,
+    polarisation: LaneCounts,
+    /// The presence grid, row-major.
+    presence: LaneCounts,
+    turn: LaneCounts,
+    wall: LaneCounts,
+}
+
+/// Counts every lane's `values` in their bins of `bins`, from the guesses `bits`
+/// ([`BinCounter::guess_bits`]), checked against the exact edges.
+#[inline(always)]
+fn count_lanes<const L: usize>(
+    bins: &BinCounter,
+    counts: &mut LaneCounts,
+    values: &[f64; L],
+    bits: &[f64; L],
+) {
+    for l in 0..L {
+        counts.add(l, correct_bin(bins.slots(), guess_index(bits[l]), values[l]));
+    }
+}
+
+/// The guesses of [`BinCounter::guess_bits`] for every lane: a loop that vectorises.
+#[inline(always)]
+fn guesses<const L: usize>(bins: &BinCounter, values: &[f64; L]) -> [f64; L] {
+    let mut bits = [0.0; L];
+    for l in 0..L {
+        bits[l] = bins.guess_bits(values[l]);
+    }
+    bits
+}
+
+/// Accumulates the six histograms of `L` trials of the same agents, arena and frame rate at
+/// once, one frame of every trial (lane) at a time: the form of the simulator's hot loop, whose
+/// engine advances `L` simulations in lockstep.
+///
+/// Each quantity is computed for all lanes by loops over lanes that vectorise; only the counting
+/// itself (checking the guessed bin against the exact edges, and adding one) is per lane. The
+/// lanes never mix: lane `l` counts exactly what a one-lane accumulator fed lane `l`'s frames
+/// counts.
+#[derive(Debug, Clone)]
+pub(crate) struct LaneAccumulator<const L: usize> {
+    settings: MetricsSettings,
+    arena: Arena,
+    fps: f64,
+    bins: Bins,
+    counts: Counts,
+    agents: usize,
+    prev_x: Vec<[f64; L]>,
+    prev_y: Vec<[f64; L]>,
+    /// Last defined direction of each agent as a unit vector (meaningless without `has_dir`).
+    dir_x: Vec<[f64; L]>,
+    dir_y: Vec<[f64; L]>,
+    has_dir: Vec<[bool; L]>,
+    /// Number of agents with a direction, per lane.
+    with_dir: [usize; L],
+    frames: usize,
+}
+
+fn presence_bins(cells: usize, side: f64) -> BinSpec {
+    BinSpec { bins: cells, lo: 0.0, hi: side }
+}
+
+impl<const L: usize> LaneAccumulator<L> {
+    /// An accumulator for `L` trials of `n_agents` agents in `arena` recorded at `fps`, with
+    /// validated settings.
+    pub(crate) fn new(settings: &MetricsSettings, arena: Arena, fps: f64, n_agents: usize) -> Self {
+        let bins = Bins {
+            distance: BinCounter::new(&settings.distance),
+            speed: BinCounter::new(&settings.speed),
+            polarisation: BinCounter::new(&settings.polarisation),
+            presence_x: BinCounter::new(&presence_bins(settings.presence_x, arena.width)),
+            presence_y: BinCounter::new(&presence_bins(settings.presence_y, arena.height)),
+            turn: TurnCounter::new(&settings.angular_speed, fps),
+            wall: BinCounter::new(&settings.wall),
         };
-        let ex = presence_bins(c.presence_x.len(), self.arena.width);
-        let ey = presence_bins(c.presence_y.len(), self.arena.height);
+        let counts = Counts {
+            distance: LaneCounts::new(bins.distance.len(), L),
+            speed: LaneCounts::new(bins.speed.len(), L),
+            polarisation: LaneCounts::new(bins.polarisation.len(), L),
+            presence: LaneCounts::new(bins.presence_x.len() * bins.presence_y.len(), L),
+            turn: LaneCounts::new(bins.turn.slots.len(), L),
+            wall: LaneCounts::new(bins.wall.len(), L),
+        };
+        let lanes = || vec![[0.0; L]; n_agents];
+        LaneAccumulator {
+            settings: settings.clone(),
+            arena,
+            fps,
+            bins,
+            counts,
+            agents: n_agents,
+            prev_x: lanes(),
+            prev_y: lanes(),
+            dir_x: lanes(),
+            dir_y: lanes(),
+            has_dir: vec![[false; L]; n_agents],
+            with_dir: [0; L],
+            frames: 0,
+        }
+    }
+
+    /// Forgets every frame, keeping the bins, to accumulate new trials.
+    pub(crate) fn reset(&mut self) {
+        let c = &mut self.counts;
+        for counts in
+            [&mut c.distance, &mut c.speed, &mut c.polarisation, &mut c.presence, &mut c.turn]
+        {
+            counts.counts.fill(0);
+        }
+        c.wall.counts.fill(0);
+        for v in [&mut self.prev_x, &mut self.prev_y, &mut self.dir_x, &mut self.dir_y] {
+            v.fill([0.0; L]);
+        }
+        self.has_dir.fill([false; L]);
+        self.with_dir = [0; L];
+        self.frames = 0;
+    }
+
+    /// Frames pushed so far.
+    pub(crate) fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// Adds the next frame of every lane: `x[i][l]`, `y[i][l]` is agent i's position in lane l
+    /// (finite).
+    ///
+    /// # Panics
+    /// When `x` or `y` does not hold one entry per agent (a bug in the caller).
+    #[inline(always)]
+    pub(crate) fn push_frame(&mut self, x: &[[f64; L]], y: &[[f64; L]]) {
+        let n = self.agents;
+        assert!(x.len() == n && y.len() == n, "push_frame needs {n} x and y values");
+        debug_assert!(x.iter().chain(y).flatten().all(|v| v.is_finite()), "non-finite position");
+        if self.frames > 0 {
+            self.count_motion(x, y);
+        } else {
+            self.prev_x.copy_from_slice(x);
+            self.prev_y.copy_from_slice(y);
+        }
+        self.count_positions(x, y);
+        self.frames += 1;
+    }
+
+    /// [`LaneAccumulator::push_frame`] for each frame of `frames` (x of every agent, then y of
+    /// every agent, frame after frame), with the widest instruction set of this CPU (the
+    /// arithmetic is correctly rounded and has no fused multiply-add, so the counts are the
+    /// same).
+    pub(crate) fn push_frames(&mut self, frames: &[[f64; L]]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (just checked).
+                return unsafe { self.push_frames_avx2(frames) };
+            }
+        }
+        self.push_frames_with(frames);
+    }
+
+    /// [`LaneAccumulator::push_frames_with`] compiled for AVX2.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn push_frames_avx2(&mut self, frames: &[[f64; L]]) {
+        self.push_frames_with(frames);
+    }
+
+    #[inline(always)]
+    fn push_frames_with(&mut self, frames: &[[f64; L]]) {
+        let n = self.agents;
+        if n == 0 {
+            return;
+        }
+        for frame in frames.chunks_exact(2 * n) {
+            let (x, y) = frame.split_at(n);
+            self.push_frame(x, y);
+        }
+    }
+
+    /// Counts the pair distances, wall distances and presence cells of one frame.
+    #[inline(always)]
+    fn count_positions(&mut self, x: &[[f64; L]], y: &[[f64; L]]) {
+        let (b, c) = (&self.bins, &mut self.counts);
+        let (width, height) = (self.arena.width, self.arena.height);
+        for (i, (xi, yi)) in x.iter().zip(y).enumerate() {
+            for (xj, yj) in x[i + 1..].iter().zip(&y[i + 1..]) {
+                let mut distance = [0.0; L];
+                for l in 0..L {
+                    let (dx, dy) = (xi[l] - xj[l], yi[l] - yj[l]);
+                    distance[l] = (dx * dx + dy * dy).sqrt();
+                }
+                count_lanes(
+                    &b.distance,
+                    &mut c.distance,
+                    &distance,
+                    &guesses(&b.distance, &distance),
+                );
+            }
+            let mut wall = [0.0; L];
+            for l in 0..L {
+                wall[l] = wall_distance(width, height, xi[l], yi[l]);
+            }
+            count_lanes(&b.wall, &mut c.wall, &wall, &guesses(&b.wall, &wall));
+            let (gx, gy) = (guesses(&b.presence_x, xi), guesses(&b.presence_y, yi));
+            let columns = b.presence_x.len();
+            for l in 0..L {
+                let column = correct_bin(b.presence_x.slots(), guess_index(gx[l]), xi[l]);
+                let row = correct_bin(b.presence_y.slots(), guess_index(gy[l]), yi[l]);
+                c.presence.add(l, row * columns + column);
+            }
+        }
+    }
+
+    /// Counts the speed, direction and angular speed of each agent between the previous frame
+    /// and this one, then the polarisation.
+    #[inline(always)]
+    fn count_motion(&mut self, x: &[[f64; L]], y: &[[f64; L]]) {
+        let (fps, s_min) = (self.fps, self.settings.s_min);
+        let (b, c) = (&self.bins, &mut self.counts);
+        let (mut sum_x, mut sum_y) = ([0.0; L], [0.0; L]);
+        for i in 0..self.agents {
+            let (prev_x, prev_y) = (&mut self.prev_x[i], &mut self.prev_y[i]);
+            let (dir_x, dir_y) = (&mut self.dir_x[i], &mut self.dir_y[i]);
+            let has_dir = &mut self.has_dir[i];
+            let mut speed = [0.0; L];
+            // What each lane counts as a turn: 0 none, 1 the turn `q`, 2 a turn of exactly 0.
+            let mut turn = [0u8; L];
+            let mut q = [0.0; L];
+            let mut cell = [0.0; L];
+            for l in 0..L {
+                let vx = (x[i][l] - prev_x[l]) * fps;
+                let vy = (y[i][l] - prev_y[l]) * fps;
+                let s = (vx * vx + vy * vy).sqrt();
+                speed[l] = s;
+                // A zero velocity never defines a direction, even with s_min = 0.
+                let moving = s > 0.0 && s >= s_min;
+                let inv = 1.0 / s;
+                let (ux, uy) = (vx * inv, vy * inv);
+                let (px, py) = (dir_x[l], dir_y[l]);
+                q[l] = pseudo_angle(px * ux + py * uy, px * uy - py * ux);
+                cell[l] = turn_cell_bits(q[l]);
+                turn[l] = if !has_dir[l] {
+                    0
+                } else if moving {
+                    1
+                } else {
+                    2
+                };
+                if moving {
+                    (dir_x[l], dir_y[l]) = (ux, uy);
+                }
+                has_dir[l] |= moving;
+                sum_x[l] += dir_x[l];
+                sum_y[l] += dir_y[l];
+            }
+            prev_x.copy_from_slice(&x[i]);
+            prev_y.copy_from_slice(&y[i]);
+            count_lanes(&b.speed, &mut c.speed, &speed, &guesses(&b.speed, &speed));
+            for l in 0..L {
+                match turn[l] {
+                    0 => {}
+                    1 => c.turn.add(l, b.turn.bin_of(guess_index(cell[l]), q[l])),
+                    _ => c.turn.add(l, b.turn.zero),
+                }
+            }
+        }
+        let n = self.agents;
+        for l in 0..L {
+            self.with_dir[l] = self.has_dir.iter().filter(|h| h[l]).count();
+        }
+        if n == 0 {
+            return;
+        }
+        let mut p = [0.0; L];
+        for l in 0..L {
+            let v = (sum_x[l] * sum_x[l] + sum_y[l] * sum_y[l]).sqrt() / n as f64;
+            p[l] = if v < 1.0 { v } else { 1.0 };
+        }
+        let bits = guesses(&b.polarisation, &p);
+        for l in 0..L {
+            if self.with_dir[l] == n {
+                c.polarisation
+                    .add(l, correct_bin(b.polarisation.slots(), guess_index(bits[l]), p[l]));
+            }
+        }
+    }
+
+    /// The histograms of the frames of `lane` pushed so far (unnamed).
+    pub(crate) fn finish(&self, lane: usize) -> HistogramSet {
+        let (s, b, c) = (&self.settings, &self.bins, &self.counts);
+        // The bin counts come from the counters, which take a (never validated) 0 bins as 1.
+        let hist = |spec: BinSpec, counts: &LaneCounts| {
+            Histogram::from_parts(BinSpec { bins: counts.bins, ..spec }, None, counts.of_lane(lane))
+        };
+        let ex = presence_bins(b.presence_x.len(), self.arena.width);
+        let ey = presence_bins(b.presence_y.len(), self.arena.height);
         HistogramSet {
             name: String::new(),
-            d: hist(s.distance, c.distance.counts()),
-            l: hist(s.speed, c.speed.counts()),
-            p: hist(s.polarisation, c.polarisation.counts()),
-            e: Histogram::from_parts(ex, Some(ey), c.presence.clone()),
-            a: hist(s.angular_speed, slot_counts(&c.turn.slots)),
-            w: hist(s.wall, c.wall.counts()),
+            d: hist(s.distance, &c.distance),
+            l: hist(s.speed, &c.speed),
+            p: hist(s.polarisation, &c.polarisation),
+            e: Histogram::from_parts(ex, Some(ey), c.presence.of_lane(lane)),
+            a: hist(s.angular_speed, &c.turn),
+            w: hist(s.wall, &c.wall),
             frames: self.frames,
-            agents: self.agents.len(),
+            agents: self.agents,
         }
     }
 }
@@ -287,75 +559,9 @@ impl HistogramAccumulator {
 /// `min(x, W - x, y, H - y)` as [`Arena::wall_distance`], by comparisons: one instruction per
 /// minimum, where `f64::min` adds NaN handling that finite positions do not need.
 #[inline(always)]
-fn wall_distance(arena: Arena, x: f64, y: f64) -> f64 {
+fn wall_distance(width: f64, height: f64, x: f64, y: f64) -> f64 {
     let min = |a: f64, b: f64| if a < b { a } else { b };
-    min(min(x, arena.width - x), min(y, arena.height - y))
-}
-
-/// Counts the pair distances, wall distances and presence cells of one frame.
-///
-/// Not inlined: as a function of its own, its `&mut` argument tells the compiler that nothing
-/// else changes the counters, so it keeps their constants in registers instead of reloading
-/// them after every count; the call is once per frame.
-#[inline(never)]
-fn count_positions(c: &mut Counters, arena: Arena, x: &[f64], y: &[f64]) {
-    let columns = c.presence_x.len();
-    for (i, (&xi, &yi)) in x.iter().zip(y).enumerate() {
-        for (&xj, &yj) in x[i + 1..].iter().zip(&y[i + 1..]) {
-            let (dx, dy) = (xi - xj, yi - yj);
-            c.distance.add((dx * dx + dy * dy).sqrt());
-        }
-        c.wall.add(wall_distance(arena, xi, yi));
-        let cell = c.presence_y.bin_of(yi) * columns + c.presence_x.bin_of(xi);
-        if let Some(count) = c.presence.get_mut(cell) {
-            *count += 1;
-        }
-    }
-}
-
-/// Counts the speed, direction and angular speed of each agent between the previous frame and
-/// this one, then the polarisation; returns the new number of agents with a direction. Not
-/// inlined, as [`count_positions`].
-#[inline(never)]
-fn count_motion(
-    c: &mut Counters,
-    agents: &mut [AgentMotion],
-    mut with_dir: usize,
-    (fps, s_min): (f64, f64),
-    x: &[f64],
-    y: &[f64],
-) -> usize {
-    let (mut sum_x, mut sum_y) = (0.0, 0.0);
-    for (agent, (&xi, &yi)) in agents.iter_mut().zip(x.iter().zip(y)) {
-        let vx = (xi - agent.prev_x) * fps;
-        let vy = (yi - agent.prev_y) * fps;
-        (agent.prev_x, agent.prev_y) = (xi, yi);
-        let s = (vx * vx + vy * vy).sqrt();
-        c.speed.add(s);
-        // A zero velocity never defines a direction, even with s_min = 0.
-        if s > 0.0 && s >= s_min {
-            let inv = 1.0 / s;
-            let (ux, uy) = (vx * inv, vy * inv);
-            if agent.has_dir {
-                c.turn.add((agent.dir_x, agent.dir_y), (ux, uy));
-            } else {
-                agent.has_dir = true;
-                with_dir += 1;
-            }
-            (agent.dir_x, agent.dir_y) = (ux, uy);
-        } else if agent.has_dir {
-            // The kept direction: a turn of exactly 0.
-            c.turn.add_zero();
-        }
-        sum_x += agent.dir_x;
-        sum_y += agent.dir_y;
-    }
-    let n = agents.len();
-    if with_dir == n && n > 0 {
-        let p = (sum_x * sum_x + sum_y * sum_y).sqrt() / n as f64;
-        c.polarisation.add(if p < 1.0 { p } else { 1.0 });
-    }
-    with_dir
+    min(min(x, width - x), min(y, height - y))
 }
 
 /// The six histograms of a stored trial, named after it.
@@ -654,8 +860,55 @@ pub(crate) mod tests {
         );
     }
 
+    /// Four random trials of the same agents and frames (and frame rate), for the lanes.
+    fn random_lanes() -> impl Strategy<Value = Vec<Trial>> {
+        (1..6usize, 0..25usize).prop_flat_map(|(n, t)| {
+            prop::collection::vec(random_trial_sized(n..n + 1, t..t + 1), 4).prop_map(|mut v| {
+                let fps = v[0].fps;
+                v.iter_mut().for_each(|trial| trial.fps = fps);
+                v
+            })
+        })
+    }
+
+    /// Feeds `trials` (same agents and frames) to the lanes of one accumulator, through
+    /// `push_frames` (the instruction-set dispatch) or `push_frame`.
+    fn lane_sets(trials: &[Trial], s: &MetricsSettings, batched: bool) -> Vec<HistogramSet> {
+        let first = &trials[0];
+        let n = first.n_agents;
+        let mut acc = LaneAccumulator::<4>::new(s, first.arena, first.fps, n);
+        let mut frames = Vec::new();
+        for t in 0..first.n_frames() {
+            let mut x = vec![[0.0; 4]; n];
+            let mut y = vec![[0.0; 4]; n];
+            for (lane, trial) in trials.iter().enumerate() {
+                let (xs, ys) = trial.frame(t);
+                for i in 0..n {
+                    (x[i][lane], y[i][lane]) = (xs[i], ys[i]);
+                }
+            }
+            if batched {
+                frames.extend(x.into_iter().chain(y));
+            } else {
+                acc.push_frame(&x, &y);
+            }
+        }
+        acc.push_frames(&frames);
+        (0..4).map(|lane| acc.finish(lane)).collect()
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn each_lane_counts_what_a_one_lane_accumulator_counts(trials in random_lanes()) {
+            let s = test_settings();
+            for batched in [false, true] {
+                for (set, trial) in lane_sets(&trials, &s, batched).into_iter().zip(&trials) {
+                    prop_assert_eq!(set.with_name(&trial.name), histograms(trial, &s).unwrap());
+                }
+            }
+        }
 
         #[test]
         fn accumulator_matches_the_plain_definitions(trial in random_trial()) {

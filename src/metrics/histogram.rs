@@ -38,16 +38,14 @@ impl BinSpec {
     }
 }
 
-/// One bin of a [`BinCounter`]: its inner bounds and its count, side by side so that finding
-/// the bin and counting in it touch one cache line and check one index.
+/// One bin of a [`BinCounter`]: its inner bounds, side by side so that checking a bin touches
+/// one cache line. (The counts are kept per lane by the accumulator.)
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Slot {
     /// Lower edge, NaN for the first bin (which holds everything below).
     lower: f64,
     /// Upper edge, NaN for the last bin (which holds everything above).
     upper: f64,
-    /// Samples counted.
-    count: u64,
 }
 
 /// Slots for `edges`, the outermost two edges replaced by NaN so that the bin search stops at
@@ -55,17 +53,7 @@ pub(crate) struct Slot {
 pub(crate) fn slots(edges: &[f64]) -> Box<[Slot]> {
     let bins = edges.len().saturating_sub(1).max(1);
     let edge = |k: usize| if k == 0 || k >= bins { f64::NAN } else { edges[k] };
-    (0..bins).map(|k| Slot { lower: edge(k), upper: edge(k + 1), count: 0 }).collect()
-}
-
-/// The counts of `slots`.
-pub(crate) fn slot_counts(slots: &[Slot]) -> Vec<u64> {
-    slots.iter().map(|s| s.count).collect()
-}
-
-/// Sets every count of `slots` to 0.
-pub(crate) fn clear_slots(slots: &mut [Slot]) {
-    slots.iter_mut().for_each(|s| s.count = 0);
+    (0..bins).map(|k| Slot { lower: edge(k), upper: edge(k + 1) }).collect()
 }
 
 /// Moves a first guess `k` of the bin of `value` to the slot whose bounds hold it:
@@ -97,32 +85,18 @@ fn walk_to_bin(slots: &[Slot], mut k: usize, value: f64) -> usize {
     k
 }
 
-/// Adds one sample to bin `k` of `slots`, found from the guess `k` as by [`correct_bin`].
-#[inline(always)]
-pub(crate) fn count_in(slots: &mut [Slot], k: usize, value: f64) {
-    let slot = &mut slots[k];
-    if value >= slot.upper || value < slot.lower {
-        let k = walk_to_bin(slots, k, value);
-        slots[k].count += 1;
-    } else {
-        slot.count += 1;
-    }
-}
-
 /// `1.5 * 2^52`: adding it to a float in `[0, 2^51)` leaves the nearest integer in the low
 /// bits of the sum, a float-to-int conversion without the saturation checks of `as`.
-const ROUNDING_MAGIC: f64 = 6_755_399_441_055_744.0;
+pub(crate) const ROUNDING_MAGIC: f64 = 6_755_399_441_055_744.0;
 
-/// The nearest integer to `v` clamped into `[0, max]` (`max < 2^31`); NaN gives 0.
+/// The index `k` of a guess made by [`BinCounter::guess_bits`] (or any clamped value in
+/// `[0, 2^31)` plus [`ROUNDING_MAGIC`]).
 #[inline(always)]
-pub(crate) fn round_clamped(v: f64, max: f64) -> usize {
-    // Comparisons, not f64::max/min, so that each clamp is one instruction.
-    let v = if v > 0.0 { v } else { 0.0 };
-    let v = if v < max { v } else { max };
-    (v + ROUNDING_MAGIC).to_bits() as u32 as usize
+pub(crate) fn guess_index(bits: f64) -> usize {
+    bits.to_bits() as u32 as usize
 }
 
-/// A [`BinSpec`] prepared for the hot loop, with its counts: the bin of a value is guessed by a
+/// A [`BinSpec`] prepared for the hot loop: the bin of a value is guessed by a
 /// multiply-add, a clamp and a rounding, then checked against the exact edges, so that it agrees
 /// with [`BinSpec::bin_of`] bit for bit.
 #[derive(Debug, Clone)]
@@ -138,7 +112,7 @@ pub(crate) struct BinCounter {
 }
 
 impl BinCounter {
-    /// Empty counts over the bins of `spec` (a `bins` of 0, which validated settings never
+    /// The bins of `spec` (a `bins` of 0, which validated settings never
     /// hold, is taken as 1 so that the hot loop cannot index out of bounds).
     pub(crate) fn new(spec: &BinSpec) -> Self {
         debug_assert!(spec.bins >= 1 && spec.hi > spec.lo, "invalid bins {spec:?}");
@@ -158,32 +132,26 @@ impl BinCounter {
         self.slots.len()
     }
 
+    /// The first guess of the bin of `value` as the float `2^52 * 1.5 + k` (its low 32 bits are
+    /// `k`, see [`guess_index`]): a multiply-add, two compares and an add, which a loop over
+    /// values vectorises.
     #[inline(always)]
-    fn guess(&self, value: f64) -> usize {
-        round_clamped(value * self.scale + self.offset, self.last)
+    pub(crate) fn guess_bits(&self, value: f64) -> f64 {
+        let v = value * self.scale + self.offset;
+        let v = if v > 0.0 { v } else { 0.0 };
+        let v = if v < self.last { v } else { self.last };
+        v + ROUNDING_MAGIC
     }
 
-    /// The bin of `value`, as [`BinSpec::bin_of`] (counting nothing).
+    /// The bounds of the bins (their counts unused when the caller counts elsewhere).
+    pub(crate) fn slots(&self) -> &[Slot] {
+        &self.slots
+    }
+
+    /// The bin of `value`, as [`BinSpec::bin_of`].
     #[inline(always)]
     pub(crate) fn bin_of(&self, value: f64) -> usize {
-        correct_bin(&self.slots, self.guess(value), value)
-    }
-
-    /// Counts `value` in its bin.
-    #[inline(always)]
-    pub(crate) fn add(&mut self, value: f64) {
-        let k = self.guess(value);
-        count_in(&mut self.slots, k, value);
-    }
-
-    /// The counts.
-    pub(crate) fn counts(&self) -> Vec<u64> {
-        slot_counts(&self.slots)
-    }
-
-    /// Sets every count to 0.
-    pub(crate) fn clear(&mut self) {
-        clear_slots(&mut self.slots);
+        correct_bin(&self.slots, guess_index(self.guess_bits(value)), value)
     }
 }
 
@@ -366,13 +334,6 @@ mod tests {
             let s = spec(bins, lo, lo + width);
             let v = lo + t * width;
             proptest::prop_assert_eq!(BinCounter::new(&s).bin_of(v), s.bin_of(v));
-            let mut counter = BinCounter::new(&s);
-            counter.add(v);
-            let mut expected = vec![0; bins];
-            expected[s.bin_of(v)] = 1;
-            proptest::prop_assert_eq!(counter.counts(), expected);
-            counter.clear();
-            proptest::prop_assert_eq!(counter.counts(), vec![0; bins]);
             // Edges themselves too, where rounding is most likely to bite.
             let k = ((t.clamp(0.0, 1.0)) * bins as f64) as usize;
             let e = s.edges()[k.min(bins)];

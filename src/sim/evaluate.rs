@@ -11,6 +11,7 @@ use rayon::prelude::*;
 
 use crate::data::trial::{Arena, Trial};
 use crate::error::{Error, Result};
+use crate::metrics::accumulator::LaneAccumulator;
 use crate::metrics::{
     score, HistogramAccumulator, HistogramSet, MetricsSettings, Reference, Scores,
 };
@@ -213,73 +214,61 @@ impl Evaluator {
             })
             .collect();
         simulable.truncate(count);
-        let mut frames = FrameBuffer::new(count, n, self.metrics_accumulator());
+        let accumulator = LaneAccumulator::<L>::new(&self.metrics, self.arena, self.fps, n);
+        let mut frames = FrameBuffer::new(n, accumulator);
         simulate_frames(&mut engine, self.settings.frames, |e| frames.push(e));
         frames.flush();
-        frames
-            .accumulators
-            .iter()
-            .zip(simulable)
-            .map(|(accumulator, ok)| ok.then(|| accumulator.finish()))
+        simulable
+            .into_iter()
+            .enumerate()
+            .map(|(lane, ok)| ok.then(|| frames.accumulator.finish(lane)))
             .collect()
-    }
-
-    fn metrics_accumulator(&self) -> HistogramAccumulator {
-        HistogramAccumulator::new(&self.metrics, self.arena, self.fps, self.settings.agents)
     }
 }
 
-/// Frames buffered between the engine and the histogram accumulators of its lanes.
+/// Frames buffered between the engine and the histogram accumulator of its lanes.
 ///
-/// Feeding every lane's accumulator after every step makes the engine's and the sixteen
-/// accumulators' memory take turns in the L1 cache; feeding each accumulator [`CHUNK`] frames
-/// in a row keeps one working set hot at a time (L1 misses per agent-step: 14 before, 3 after,
-/// in cachegrind; about 4 % faster).
-struct FrameBuffer {
-    accumulators: Vec<HistogramAccumulator>,
+/// Feeding the accumulator after every step makes the engine's and the accumulator's memory
+/// take turns in the L1 cache; feeding it [`CHUNK`] frames in a row keeps one working set hot at
+/// a time (L1 misses per agent-step: 14 before, 3 after, in cachegrind; about 4 % faster).
+struct FrameBuffer<const L: usize> {
+    accumulator: LaneAccumulator<L>,
     agents: usize,
-    /// Positions, `[lane][frame][x of every agent, then y of every agent]`.
-    positions: Vec<f64>,
+    /// Positions, `[frame][x of every agent, then y of every agent][lane]`.
+    positions: Vec<[f64; L]>,
     buffered: usize,
 }
 
-/// Frames buffered per lane before they go to the accumulators.
+/// Frames buffered before they go to the accumulator.
 const CHUNK: usize = 32;
 
-impl FrameBuffer {
-    fn new(lanes: usize, agents: usize, accumulator: HistogramAccumulator) -> FrameBuffer {
+impl<const L: usize> FrameBuffer<L> {
+    fn new(agents: usize, accumulator: LaneAccumulator<L>) -> FrameBuffer<L> {
         FrameBuffer {
-            accumulators: vec![accumulator; lanes],
+            accumulator,
             agents,
-            positions: vec![0.0; lanes * CHUNK * 2 * agents],
+            positions: vec![[0.0; L]; CHUNK * 2 * agents],
             buffered: 0,
         }
     }
 
-    /// Stores the current positions of every scored lane of `engine`.
-    fn push<R: Real, const L: usize>(&mut self, engine: &Engine<R, L>) {
+    /// Stores the current positions of every lane of `engine`.
+    #[inline(always)]
+    fn push<R: Real>(&mut self, engine: &Engine<R, L>) {
         let n = self.agents;
-        for lane in 0..self.accumulators.len() {
-            let at = (lane * CHUNK + self.buffered) * 2 * n;
-            let (xs, ys) = self.positions[at..at + 2 * n].split_at_mut(n);
-            engine.positions(lane, xs, ys);
-        }
+        let at = self.buffered * 2 * n;
+        let (xs, ys) = self.positions[at..at + 2 * n].split_at_mut(n);
+        engine.lane_positions(xs, ys);
         self.buffered += 1;
         if self.buffered == CHUNK {
             self.flush();
         }
     }
 
-    /// Feeds the buffered frames to the accumulators, lane by lane.
+    /// Feeds the buffered frames to the accumulator.
     fn flush(&mut self) {
         let n = self.agents;
-        for (lane, accumulator) in self.accumulators.iter_mut().enumerate() {
-            let frames = &self.positions[lane * CHUNK * 2 * n..][..self.buffered * 2 * n];
-            for frame in frames.chunks_exact(2 * n) {
-                let (xs, ys) = frame.split_at(n);
-                accumulator.push_frame(xs, ys);
-            }
-        }
+        self.accumulator.push_frames(&self.positions[..self.buffered * 2 * n]);
         self.buffered = 0;
     }
 }
