@@ -12,7 +12,7 @@
 use super::archive::CvtArchive;
 use super::emitter::{Emitter, Member};
 use super::exact;
-use super::linalg::symmetric_eigen;
+use super::linalg::{scale_and_rotate, symmetric_eigen, update_covariance};
 use super::problem::{Bounds, Evaluation};
 use crate::seed::Rng;
 use crate::Error;
@@ -429,19 +429,7 @@ impl CmaEs {
                 (w, y)
             })
             .collect();
-        for i in 0..n {
-            let row = &mut self.covariance[i * n + i..(i + 1) * n];
-            let pc_i = s.c1 * self.path_c[i];
-            for (c, p) in row.iter_mut().zip(&self.path_c[i..]) {
-                *c = decay * *c + pc_i * p;
-            }
-            for (w, y) in &ranked {
-                let coefficient = s.cmu * w * y[i];
-                for (c, v) in row.iter_mut().zip(&y[i..]) {
-                    *c += coefficient * v;
-                }
-            }
-        }
+        update_covariance(&mut self.covariance, n, decay, s.c1, &self.path_c, s.cmu, &ranked);
 
         self.sigma *= ((s.cs / s.damps) * (ps_norm / s.chi_n - 1.0)).min(1.0).exp();
 
@@ -572,22 +560,9 @@ impl Emitter for CmaEs {
         self.pending_z =
             (0..lambda).map(|_| (0..n).map(|_| rng.sample(StandardNormal)).collect()).collect();
         self.pending_x = Vec::with_capacity(lambda);
-        // y = B D z, four samples at a time so that each axis is read once per block.
-        for block in self.pending_z.chunks(4) {
-            let mut ys = vec![vec![0.0; n]; block.len()];
-            for j in 0..n {
-                let axis = &self.axes[j * n..(j + 1) * n];
-                for (y, z) in ys.iter_mut().zip(block) {
-                    let c = self.scales[j] * z[j];
-                    for (v, a) in y.iter_mut().zip(axis) {
-                        *v += c * a;
-                    }
-                }
-            }
-            for y in ys {
-                self.pending_x
-                    .push(self.mean.iter().zip(&y).map(|(m, v)| m + self.sigma * v).collect());
-            }
+        for y in scale_and_rotate(&self.axes, &self.scales, &self.pending_z, n) {
+            self.pending_x
+                .push(self.mean.iter().zip(&y).map(|(m, v)| m + self.sigma * v).collect());
         }
         let mut out = self.pending_x.clone();
         if let (true, Some(domain)) = (self.settings.reflect_into_domain, &self.settings.domain) {

@@ -14,8 +14,35 @@ pub struct SymmetricEigen {
 
 /// Eigendecomposition of the symmetric `n x n` row-major matrix `a` (only needs to be symmetric;
 /// both triangles are read). `a = sum_j values[j] * v_j v_j^T`.
+///
+/// Runs with AVX2 where the CPU has it (about twice as fast at n = 232); the code has no fused
+/// multiply-add and sums in a fixed order, so the result is the same bits either way.
 pub fn symmetric_eigen(a: &[f64], n: usize) -> SymmetricEigen {
     assert_eq!(a.len(), n * n, "symmetric_eigen: matrix must be n x n");
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (just checked).
+            return unsafe { symmetric_eigen_avx2(a, n) };
+        }
+    }
+    eigen(a, n)
+}
+
+/// [`eigen`] compiled for AVX2.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn symmetric_eigen_avx2(a: &[f64], n: usize) -> SymmetricEigen {
+    eigen(a, n)
+}
+
+/// The decomposition of [`symmetric_eigen`]; inlined (with its parts) into each instruction set's
+/// caller so that all of it is compiled for that instruction set.
+#[inline(always)]
+fn eigen(a: &[f64], n: usize) -> SymmetricEigen {
     if n == 0 {
         return SymmetricEigen { values: vec![], vectors: vec![] };
     }
@@ -39,6 +66,7 @@ pub fn symmetric_eigen(a: &[f64], n: usize) -> SymmetricEigen {
 /// `sum a_k b_k` with eight running partial sums (in a fixed order, so the result does not
 /// depend on anything but the inputs): unlike one running sum, it is not bound by the latency of
 /// floating-point addition and vectorises.
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut partial = [0.0; 8];
     let (a_blocks, b_blocks) = (a.chunks_exact(8), b.chunks_exact(8));
@@ -57,6 +85,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// `tred2` on the transposed storage: `v(a, b) = u[b * n + a]`.
+#[inline(always)]
 fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
     let at = |a: usize, b: usize| b * n + a;
     for j in 0..n {
@@ -151,6 +180,7 @@ fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
 }
 
 /// `tql2` on the transposed storage: each rotation mixes two contiguous rows of `u`.
+#[inline(always)]
 fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
     for i in 1..n {
         e[i - 1] = e[i];
@@ -222,6 +252,7 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
 /// Applies one QL sweep's Givens rotations to the rows of `u`: `rotations[k]` mixes rows
 /// `i = m - 1 - k` and `i + 1` as `(row_i, row_i+1) <- (c row_i - s row_i+1, s row_i + c row_i+1)`,
 /// in that order (rows are contiguous, so each rotation is one vectorised pass).
+#[inline(always)]
 fn rotate_rows(u: &mut [f64], n: usize, m: usize, rotations: &[(f64, f64)]) {
     for (k, &(c, s)) in rotations.iter().enumerate() {
         let i = m - 1 - k;
@@ -230,6 +261,95 @@ fn rotate_rows(u: &mut [f64], n: usize, m: usize, rotations: &[(f64, f64)]) {
             let h = *b;
             *b = s * *a + c * h;
             *a = c * *a - s * h;
+        }
+    }
+}
+
+/// Runs `$body` (an expression of the given arguments) compiled for AVX2 where the CPU has it,
+/// else as built: `$name` is a safe function, `$imp` its body inlined into each version.
+macro_rules! with_avx2 {
+    ($(#[$doc:meta])* fn $name:ident($($arg:ident: $ty:ty),*) $(-> $ret:ty)? = $imp:ident) => {
+        $(#[$doc])*
+        pub(crate) fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
+                    $imp($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2 (just checked).
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $imp($($arg),*)
+        }
+    };
+}
+
+with_avx2! {
+    /// `y_k = sum_j scales[j] z_k[j] axis_j` for every `z_k` of `zs` (`y = B D z`, the axes being
+    /// the rows of `axes`), four samples at a time so that each axis is read once per block.
+    /// Runs with AVX2 where the CPU has it, with the same bits (no fused multiply-add).
+    fn scale_and_rotate(axes: &[f64], scales: &[f64], zs: &[Vec<f64>], n: usize) -> Vec<Vec<f64>>
+        = scale_and_rotate_impl
+}
+
+#[inline(always)]
+fn scale_and_rotate_impl(axes: &[f64], scales: &[f64], zs: &[Vec<f64>], n: usize) -> Vec<Vec<f64>> {
+    let mut out = Vec::with_capacity(zs.len());
+    for block in zs.chunks(4) {
+        let mut ys = vec![vec![0.0; n]; block.len()];
+        for j in 0..n {
+            let axis = &axes[j * n..(j + 1) * n];
+            for (y, z) in ys.iter_mut().zip(block) {
+                let c = scales[j] * z[j];
+                for (v, a) in y.iter_mut().zip(axis) {
+                    *v += c * a;
+                }
+            }
+        }
+        out.extend(ys);
+    }
+    out
+}
+
+with_avx2! {
+    /// The upper triangle of `C <- decay C + c1 pc pc^T + cmu sum_k w_k y_k y_k^T` (row-major
+    /// `n x n`), each row updated by the rank-one term then by the ranked samples in order.
+    /// Runs with AVX2 where the CPU has it, with the same bits (no fused multiply-add).
+    fn update_covariance(
+        covariance: &mut [f64],
+        n: usize,
+        decay: f64,
+        c1: f64,
+        path_c: &[f64],
+        cmu: f64,
+        ranked: &[(f64, Vec<f64>)]
+    ) = update_covariance_impl
+}
+
+#[inline(always)]
+fn update_covariance_impl(
+    covariance: &mut [f64],
+    n: usize,
+    decay: f64,
+    c1: f64,
+    path_c: &[f64],
+    cmu: f64,
+    ranked: &[(f64, Vec<f64>)],
+) {
+    for i in 0..n {
+        let row = &mut covariance[i * n + i..(i + 1) * n];
+        let pc_i = c1 * path_c[i];
+        for (c, p) in row.iter_mut().zip(&path_c[i..]) {
+            *c = decay * *c + pc_i * p;
+        }
+        for (w, y) in ranked {
+            let coefficient = cmu * w * y[i];
+            for (c, v) in row.iter_mut().zip(&y[i..]) {
+                *c += coefficient * v;
+            }
         }
     }
 }
