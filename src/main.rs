@@ -107,7 +107,9 @@ shoal import trajectories.h5 --format auto --units px --scale 2000 --out trial.c
     )]
     Compare(CompareArgs),
     /// Measure the simulate-and-score evaluation speed.
-    #[command(after_help = "Example:\n  shoal bench --evals 200 --frames 27000 --jobs 2")]
+    #[command(
+        after_help = "Examples:\n  shoal bench --evals 128 --frames 27000 --jobs 2\n  shoal bench --component all\n  shoal bench --scaling"
+    )]
     Bench(BenchArgs),
 }
 
@@ -303,9 +305,18 @@ struct BenchArgs {
     /// Evaluations.
     #[arg(long, default_value_t = 100)]
     evals: usize,
-    /// Frames per evaluation.
+    /// Frames per evaluation (and of the metrics trial).
     #[arg(long, default_value_t = 27000)]
     frames: usize,
+    /// What to time: evaluation, metrics, cma-es or all.
+    #[arg(long, default_value = "evaluation", value_parser = ["evaluation", "metrics", "cma-es", "all"])]
+    component: String,
+    /// Time the evaluations on 1, 2, ... up to the machine's cores, with the efficiency of each.
+    #[arg(long)]
+    scaling: bool,
+    /// Repeats of each measurement; the medians are printed.
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
 }
 
 fn stage_options(name: &str, a: &StageArgs) -> shoal::pipeline::RunOptions {
@@ -413,7 +424,16 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
         Command::Compare(a) => {
             commands::compare(&a.a, &a.b, a.column.as_deref(), &a.alternative, &a.method, a.json)
         }
-        Command::Bench(a) => commands::bench(&global, a.evals, a.frames),
+        Command::Bench(a) => commands::bench(
+            &global,
+            &commands::BenchOptions {
+                evals: a.evals,
+                frames: a.frames,
+                components: commands::BenchComponent::parse_list(&a.component)?,
+                scaling: a.scaling,
+                repeats: a.repeats,
+            },
+        ),
     }
 }
 

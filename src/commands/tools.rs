@@ -417,36 +417,156 @@ pub fn compare(
     Ok(())
 }
 
-/// `shoal bench`: evaluations per second of the simulate-and-score hot path.
-pub fn bench(global: &Global, evals: usize, frames: usize) -> Result<()> {
+/// What `shoal bench` times.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BenchComponent {
+    /// Simulate-and-score evaluations of random genomes.
+    Evaluation,
+    /// The histogram accumulator on one paper-sized trial.
+    Metrics,
+    /// CMA-ES's own cost per generation at the paper's size.
+    CmaEs,
+}
+
+impl BenchComponent {
+    /// `evaluation`, `metrics`, `cma-es`, or `all` (every component, in that order).
+    pub fn parse_list(name: &str) -> Result<Vec<BenchComponent>> {
+        use BenchComponent::*;
+        Ok(match name {
+            "evaluation" => vec![Evaluation],
+            "metrics" => vec![Metrics],
+            "cma-es" => vec![CmaEs],
+            "all" => vec![Evaluation, Metrics, CmaEs],
+            other => {
+                return Err(Error::Usage(format!(
+                    "unknown bench component {other:?}: expected evaluation, metrics, cma-es or all"
+                )))
+            }
+        })
+    }
+}
+
+/// Options of `shoal bench`.
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    /// Evaluations of the evaluation benchmark.
+    pub evals: usize,
+    /// Frames per evaluation, and of the metrics benchmark's trial.
+    pub frames: usize,
+    /// What to time.
+    pub components: Vec<BenchComponent>,
+    /// Time the evaluations on 1, 2, ... up to the machine's cores instead.
+    pub scaling: bool,
+    /// Repeats of each measurement; the medians are printed.
+    pub repeats: usize,
+}
+
+/// Dimension and population of the CMA-ES benchmark: the paper's genome and batch.
+const CMA_ES_BENCH_SIZE: (usize, usize) = (232, 120);
+/// Generations per CMA-ES repeat: enough for the lazy eigendecompositions to average out.
+const CMA_ES_BENCH_GENERATIONS: usize = 100;
+
+/// `shoal bench`: evaluations per second of the simulate-and-score hot path, and of its parts;
+/// one `key=value` line per measurement.
+pub fn bench(global: &Global, options: &BenchOptions) -> Result<()> {
     let settings = global.settings()?;
     let ctx = global.context(&settings);
-    // Score against the pipeline's reference when there is one, as a calibration does.
-    let reference_path = ReferenceArtefact::path(&ctx);
-    let reference = if reference_path.is_file() {
-        Some(ReferenceArtefact::read(&reference_path)?.reference)
-    } else {
-        None
-    };
-    let report = crate::parallel::install(global.jobs, || {
-        sim::bench(
+    let repeats = options.repeats.max(1);
+    let needs_evaluation =
+        options.scaling || options.components.contains(&BenchComponent::Evaluation);
+    let evaluation = if needs_evaluation {
+        // Score against the pipeline's reference when there is one, as a calibration does.
+        let reference_path = ReferenceArtefact::path(&ctx);
+        let reference = if reference_path.is_file() {
+            Some(ReferenceArtefact::read(&reference_path)?.reference)
+        } else {
+            None
+        };
+        Some(sim::bench::EvaluationBench::new(
             &settings.sim,
             &settings.metrics,
             settings.arena,
             settings.fps,
-            evals,
-            frames,
+            options.evals,
+            options.frames,
             reference,
-        )
-    })?;
-    println!(
-        "evaluations_per_second={:.2} agent_steps_per_second={:.0} frames={} agents={} jobs={}",
-        report.evaluations_per_second,
-        report.agent_steps_per_second,
-        report.frames,
-        report.agents,
-        report.jobs
-    );
+        )?)
+    } else {
+        None
+    };
+    let cpu = |ms: Option<f64>| ms.map_or_else(|| "n/a".to_string(), |ms| format!("{ms:.3}"));
+    if let (true, Some(evaluation)) = (options.scaling, &evaluation) {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        for point in evaluation.scaling(cores, repeats)? {
+            let r = &point.report;
+            println!(
+                "jobs={} evaluations_per_second={:.2} agent_steps_per_second={:.0} \
+                 efficiency={:.3} cpu_seconds={} evals={} frames={} repeats={repeats}",
+                point.jobs,
+                r.evaluations_per_second,
+                r.agent_steps_per_second,
+                point.efficiency,
+                r.cpu_seconds.map_or_else(|| "n/a".to_string(), |s| format!("{s:.3}")),
+                r.evaluations,
+                r.frames,
+            );
+        }
+        return Ok(());
+    }
+    for component in &options.components {
+        match component {
+            BenchComponent::Evaluation => {
+                let Some(evaluation) = &evaluation else { continue };
+                let report =
+                    crate::parallel::install(global.jobs, || Ok(evaluation.run_median(repeats)))?;
+                println!(
+                    "evaluations_per_second={:.2} agent_steps_per_second={:.0} \
+                     agent_steps_per_cpu_second={} frames={} agents={} jobs={} evals={} \
+                     repeats={repeats}",
+                    report.evaluations_per_second,
+                    report.agent_steps_per_second,
+                    report
+                        .agent_steps_per_cpu_second()
+                        .map_or_else(|| "n/a".to_string(), |r| format!("{r:.0}")),
+                    report.frames,
+                    report.agents,
+                    report.jobs,
+                    report.evaluations,
+                );
+            }
+            BenchComponent::Metrics => {
+                let (t, single) = sim::bench::metrics_bench(
+                    &settings.metrics,
+                    settings.arena,
+                    settings.fps,
+                    settings.sim.agents,
+                    options.frames,
+                    repeats.max(5),
+                );
+                println!(
+                    "metrics_ms_per_trial={:.3} metrics_cpu_ms_per_trial={} \
+                     single_trial_cpu_ms={} frames={} agents={} repeats={}",
+                    t.wall_ms,
+                    cpu(t.cpu_ms),
+                    cpu(single.cpu_ms),
+                    options.frames,
+                    settings.sim.agents,
+                    t.repeats
+                );
+            }
+            BenchComponent::CmaEs => {
+                let (n, lambda) = CMA_ES_BENCH_SIZE;
+                let t = sim::bench::cma_es_bench(n, lambda, CMA_ES_BENCH_GENERATIONS, repeats)?;
+                println!(
+                    "cma_es_ms_per_generation={:.3} cma_es_cpu_ms_per_generation={} n={n} \
+                     lambda={lambda} generations={CMA_ES_BENCH_GENERATIONS} repeats={}",
+                    t.wall_ms,
+                    cpu(t.cpu_ms),
+                    t.repeats
+                );
+            }
+        }
+    }
     Ok(())
 }
 

@@ -1,13 +1,26 @@
-//! Throughput of the evaluation path (the objective of MODEL.md section 7): what `shoal bench`
-//! and `benches/sim.rs` report.
+//! Throughput of the evaluation path (the objective of MODEL.md section 7) and of its parts:
+//! what `shoal bench` and the `cargo bench` targets report.
+//!
+//! - [`EvaluationBench`]: simulate-and-score evaluations per second of a batch of random genomes,
+//!   on one thread pool ([`EvaluationBench::run`]) or on pools of 1, 2, ... threads
+//!   ([`EvaluationBench::scaling`]);
+//! - [`metrics_bench`]: the histogram accumulator on one paper-sized trial;
+//! - [`cma_es_bench`]: CMA-ES's own cost (ask and tell, no objective) per generation.
+//!
+//! Every figure is the median of several repeats, in wall-clock time and, on Linux, in time spent
+//! on a CPU (`/proc/.../schedstat`), which a machine shared with other processes inflates far
+//! less.
 
+use std::f64::consts::PI;
 use std::time::Instant;
 
 use rand::Rng as _;
 
-use crate::data::trial::Arena;
+use crate::calibrate::{CmaEs, CmaEsSettings, Emitter, Evaluation as Fitness, Start};
+use crate::data::trial::{Arena, Trial};
 use crate::error::{Error, Result};
-use crate::metrics::{histograms, MetricsSettings, Reference};
+use crate::metrics::accumulator::LaneAccumulator;
+use crate::metrics::{histograms, HistogramAccumulator, MetricsSettings, Reference};
 use crate::seed::{evaluation_seed, rng_for};
 use crate::sim::evaluate::{simulate, Evaluator};
 use crate::sim::state::InitialState;
@@ -44,6 +57,28 @@ pub struct BenchReport {
 }
 
 impl BenchReport {
+    fn new(
+        evaluations: usize,
+        frames: usize,
+        agents: usize,
+        jobs: usize,
+        seconds: f64,
+        cpu_seconds: Option<f64>,
+    ) -> BenchReport {
+        let mut report = BenchReport {
+            evaluations,
+            frames,
+            agents,
+            jobs,
+            seconds,
+            evaluations_per_second: evaluations as f64 / seconds,
+            agent_steps_per_second: 0.0,
+            cpu_seconds,
+        };
+        report.agent_steps_per_second = report.agent_steps() / seconds;
+        report
+    }
+
     /// Agent steps per CPU second: the throughput of one fully available core.
     pub fn agent_steps_per_cpu_second(&self) -> Option<f64> {
         self.cpu_seconds.map(|cpu| self.agent_steps() / cpu.max(f64::MIN_POSITIVE))
@@ -65,10 +100,121 @@ fn process_cpu_ns() -> Option<u64> {
     Some(total)
 }
 
-/// Evaluates `evals` random genomes (uniform in [-1, 1]) of `frames` frames with `settings`
-/// otherwise, on the current rayon pool, and times it. The scores are computed against
-/// `reference`, or, when `None`, against a reference of a few simulated random genomes (built
-/// before the clock starts). Genomes and seeds come from fixed seeds, so runs are comparable.
+/// Nanoseconds that the calling thread has spent on a CPU, from `/proc/thread-self/schedstat`
+/// (Linux); `None` elsewhere.
+fn thread_cpu_ns() -> Option<u64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    stat.split_whitespace().next()?.parse().ok()
+}
+
+/// The median of `values` (the upper one of the middle two for an even count); NaN when empty.
+pub fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// A batch of random genomes ready to be evaluated and timed, possibly several times and on pools
+/// of different sizes (the reference and the genomes are built once, before any clock starts).
+#[derive(Debug, Clone)]
+pub struct EvaluationBench {
+    evaluator: Evaluator,
+    genomes: Vec<Vec<f64>>,
+    seeds: Vec<u64>,
+}
+
+impl EvaluationBench {
+    /// `evals` random genomes (uniform in [-1, 1]) of `frames` frames with `settings` otherwise,
+    /// scored against `reference`, or, when `None`, against a reference of a few simulated random
+    /// genomes. Genomes and seeds come from fixed seeds, so runs are comparable.
+    pub fn new(
+        settings: &SimSettings,
+        metrics: &MetricsSettings,
+        arena: Arena,
+        fps: f64,
+        evals: usize,
+        frames: usize,
+        reference: Option<Reference>,
+    ) -> Result<EvaluationBench> {
+        let settings = SimSettings { frames, ..settings.clone() };
+        settings.validate(arena, fps)?;
+        let reference = match reference {
+            Some(reference) => reference,
+            None => random_reference(&settings, metrics, arena, fps)?,
+        };
+        let genomes = (0..evals as u64).map(|k| random_genome(&settings, k)).collect();
+        let seeds = (0..evals as u64).map(|k| evaluation_seed(0, k)).collect();
+        let evaluator = Evaluator::new(settings, arena, fps, metrics.clone(), reference)?;
+        Ok(EvaluationBench { evaluator, genomes, seeds })
+    }
+
+    /// Evaluates the batch once on the current rayon pool, and times it.
+    pub fn run(&self) -> BenchReport {
+        let genome_refs: Vec<&[f64]> = self.genomes.iter().map(Vec::as_slice).collect();
+        let (start, cpu_start) = (Instant::now(), process_cpu_ns());
+        let evaluations = self.evaluator.evaluate_batch(&genome_refs, &self.seeds);
+        let seconds = start.elapsed().as_secs_f64().max(f64::MIN_POSITIVE);
+        let cpu_seconds = match (cpu_start, process_cpu_ns()) {
+            (Some(a), Some(b)) => Some(b.saturating_sub(a) as f64 * 1e-9),
+            _ => None,
+        };
+        debug_assert_eq!(evaluations.len(), self.genomes.len());
+        let settings = self.evaluator.settings();
+        BenchReport::new(
+            self.genomes.len(),
+            settings.frames,
+            settings.agents,
+            rayon::current_num_threads(),
+            seconds,
+            cpu_seconds,
+        )
+    }
+
+    /// [`EvaluationBench::run`] `repeats` times (at least once): the median wall-clock and the
+    /// median CPU time.
+    pub fn run_median(&self, repeats: usize) -> BenchReport {
+        let runs: Vec<BenchReport> = (0..repeats.max(1)).map(|_| self.run()).collect();
+        let seconds = median(runs.iter().map(|r| r.seconds).collect());
+        let cpu: Option<Vec<f64>> = runs.iter().map(|r| r.cpu_seconds).collect();
+        let first = &runs[0];
+        BenchReport::new(
+            first.evaluations,
+            first.frames,
+            first.agents,
+            first.jobs,
+            seconds,
+            cpu.map(median),
+        )
+    }
+
+    /// [`EvaluationBench::run_median`] on pools of 1, 2, ... `max_jobs` threads, with the parallel
+    /// efficiency of each: its rate over `jobs` times the rate of one thread.
+    pub fn scaling(&self, max_jobs: usize, repeats: usize) -> Result<Vec<ScalingPoint>> {
+        let mut points: Vec<ScalingPoint> = Vec::new();
+        for jobs in 1..=max_jobs.max(1) {
+            let report = crate::parallel::install(jobs, || Ok(self.run_median(repeats)))?;
+            let single = points
+                .first()
+                .map_or(report.evaluations_per_second, |p| p.report.evaluations_per_second);
+            let efficiency = report.evaluations_per_second / (jobs as f64 * single);
+            points.push(ScalingPoint { jobs, report, efficiency });
+        }
+        Ok(points)
+    }
+}
+
+/// One thread count of [`EvaluationBench::scaling`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ScalingPoint {
+    /// Threads of the pool.
+    pub jobs: usize,
+    /// What the evaluations measured on it.
+    pub report: BenchReport,
+    /// `rate(jobs) / (jobs * rate(1))`: 1 is perfect scaling.
+    pub efficiency: f64,
+}
+
+/// Evaluates `evals` random genomes of `frames` frames once on the current rayon pool, and times
+/// it: [`EvaluationBench::new`] then [`EvaluationBench::run`].
 pub fn bench(
     settings: &SimSettings,
     metrics: &MetricsSettings,
@@ -78,38 +224,151 @@ pub fn bench(
     frames: usize,
     reference: Option<Reference>,
 ) -> Result<BenchReport> {
-    let settings = SimSettings { frames, ..settings.clone() };
-    settings.validate(arena, fps)?;
-    let reference = match reference {
-        Some(reference) => reference,
-        None => random_reference(&settings, metrics, arena, fps)?,
-    };
-    let evaluator = Evaluator::new(settings.clone(), arena, fps, metrics.clone(), reference)?;
-    let genomes: Vec<Vec<f64>> = (0..evals as u64).map(|k| random_genome(&settings, k)).collect();
-    let genome_refs: Vec<&[f64]> = genomes.iter().map(Vec::as_slice).collect();
-    let seeds: Vec<u64> = (0..evals as u64).map(|k| evaluation_seed(0, k)).collect();
+    Ok(EvaluationBench::new(settings, metrics, arena, fps, evals, frames, reference)?.run())
+}
 
-    let (start, cpu_start) = (Instant::now(), process_cpu_ns());
-    let evaluations = evaluator.evaluate_batch(&genome_refs, &seeds);
-    let seconds = start.elapsed().as_secs_f64().max(f64::MIN_POSITIVE);
-    let cpu_seconds = match (cpu_start, process_cpu_ns()) {
-        (Some(a), Some(b)) => Some(b.saturating_sub(a) as f64 * 1e-9),
-        _ => None,
-    };
-    debug_assert_eq!(evaluations.len(), evals);
+/// Median times of one repeated measurement of a component.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ComponentTiming {
+    /// Median wall-clock milliseconds per unit (trial, generation).
+    pub wall_ms: f64,
+    /// Median milliseconds on a CPU per unit, where the kernel reports it (Linux).
+    pub cpu_ms: Option<f64>,
+    /// Repeats the medians are taken over.
+    pub repeats: usize,
+}
 
-    let mut report = BenchReport {
-        evaluations: evals,
-        frames,
-        agents: settings.agents,
-        jobs: rayon::current_num_threads(),
-        seconds,
-        evaluations_per_second: evals as f64 / seconds,
-        agent_steps_per_second: 0.0,
-        cpu_seconds,
-    };
-    report.agent_steps_per_second = report.agent_steps() / seconds;
-    Ok(report)
+/// Times `run` `repeats` times (at least once) on the calling thread; each run does `units`
+/// units of work.
+fn time_repeats(repeats: usize, units: usize, mut run: impl FnMut()) -> ComponentTiming {
+    let repeats = repeats.max(1);
+    let per_unit = 1e3 / units.max(1) as f64;
+    let (mut wall, mut cpu) = (Vec::new(), Vec::new());
+    for _ in 0..repeats {
+        let (start, cpu_start) = (Instant::now(), thread_cpu_ns());
+        run();
+        wall.push(start.elapsed().as_secs_f64() * per_unit);
+        if let (Some(a), Some(b)) = (cpu_start, thread_cpu_ns()) {
+            cpu.push(b.saturating_sub(a) as f64 * 1e-9 * per_unit);
+        }
+    }
+    let cpu_ms = (cpu.len() == repeats).then(|| median(cpu));
+    ComponentTiming { wall_ms: median(wall), cpu_ms, repeats }
+}
+
+/// A persistent random walk of `agents` agents bouncing inside `arena`, `frames` frames at `fps`,
+/// with 5 % of still steps: a stand-in for a tracked trial with every histogram filled.
+pub fn random_walk(arena: Arena, fps: f64, agents: usize, frames: usize, seed: u64) -> Trial {
+    let mut rng = rng_for("bench-walk", &[seed]);
+    let mut trial = Trial::new("bench", fps, arena, agents);
+    let mut x: Vec<f64> = (0..agents).map(|_| rng.gen_range(0.1..0.9) * arena.width).collect();
+    let mut y: Vec<f64> = (0..agents).map(|_| rng.gen_range(0.1..0.9) * arena.height).collect();
+    let mut heading: Vec<f64> = (0..agents).map(|_| rng.gen_range(-PI..PI)).collect();
+    for _ in 0..frames {
+        trial.push_frame(&x, &y);
+        for i in 0..agents {
+            heading[i] += rng.gen_range(-0.3..0.3);
+            if rng.gen_bool(0.05) {
+                continue;
+            }
+            let step = rng.gen_range(0.0..0.2) / fps;
+            x[i] = (x[i] + step * heading[i].cos()).clamp(0.0, arena.width);
+            y[i] = (y[i] + step * heading[i].sin()).clamp(0.0, arena.height);
+        }
+    }
+    trial
+}
+
+/// Lanes of the accumulator in [`metrics_bench`]: those of the engine's blocks.
+const METRICS_LANES: usize = 16;
+
+/// The histogram accumulator (all six histograms, `metrics` bins) on [`random_walk`]s of
+/// `agents` agents and `frames` frames, fed as the evaluation path feeds it (16 trials side by
+/// side, in chunks of frames): milliseconds per trial. Also returns the same for one stored trial
+/// at a time ([`HistogramAccumulator`], what `shoal metrics` uses).
+pub fn metrics_bench(
+    metrics: &MetricsSettings,
+    arena: Arena,
+    fps: f64,
+    agents: usize,
+    frames: usize,
+    repeats: usize,
+) -> (ComponentTiming, ComponentTiming) {
+    const L: usize = METRICS_LANES;
+    let trials: Vec<Trial> =
+        (0..L as u64).map(|k| random_walk(arena, fps, agents, frames, k)).collect();
+    // [frame][x of every agent, then y of every agent][lane], as the evaluation buffers them.
+    let mut lanes = vec![[0.0; L]; frames * 2 * agents];
+    for (lane, trial) in trials.iter().enumerate() {
+        for t in 0..frames {
+            let (xs, ys) = trial.frame(t);
+            for i in 0..agents {
+                lanes[(t * 2) * agents + i][lane] = xs[i];
+                lanes[(t * 2 + 1) * agents + i][lane] = ys[i];
+            }
+        }
+    }
+    let mut accumulator = LaneAccumulator::<L>::new(metrics, arena, fps, agents);
+    let chunk = 32 * 2 * agents.max(1);
+    let batched = time_repeats(repeats, L, || {
+        accumulator.reset();
+        for frames in lanes.chunks(chunk) {
+            accumulator.push_frames(frames);
+        }
+        for lane in 0..L {
+            std::hint::black_box(accumulator.finish(lane));
+        }
+    });
+    let mut single = HistogramAccumulator::new(metrics, arena, fps, agents);
+    let trial = &trials[0];
+    let one = time_repeats(repeats, 1, || {
+        single.reset();
+        for t in 0..trial.n_frames() {
+            let (x, y) = trial.frame(t);
+            single.push_frame(x, y);
+        }
+        std::hint::black_box(single.finish());
+    });
+    (batched, one)
+}
+
+/// CMA-ES's own cost per generation (sampling, ranking, the updates and the eigendecompositions
+/// they trigger; the objective, a sphere, is negligible) over `generations` generations at
+/// dimension `n` and population `lambda`: the mean per generation, median over repeats.
+pub fn cma_es_bench(
+    n: usize,
+    lambda: usize,
+    generations: usize,
+    repeats: usize,
+) -> Result<ComponentTiming> {
+    let mut settings = CmaEsSettings::new(Start::Point(vec![0.0; n]), 0.5);
+    settings.population = Some(lambda);
+    settings.max_restarts = Some(0);
+    // A run that stops (it cannot on a sphere this short) would time nothing: an error.
+    let mut failure = None;
+    let timing = time_repeats(repeats, generations, || {
+        let mut cma = match CmaEs::new(settings.clone(), n) {
+            Ok(cma) => cma,
+            Err(e) => return failure = Some(e),
+        };
+        let mut rng = rng_for("bench-cma-es", &[0]);
+        for g in 0..generations as u64 {
+            let genomes = match cma.ask(None, &mut rng) {
+                Ok(genomes) if genomes.len() == lambda => genomes,
+                Ok(_) => return failure = Some(Error::Other("bench: CMA-ES stopped".into())),
+                Err(e) => return failure = Some(e),
+            };
+            let fitness: Vec<Fitness> = genomes
+                .iter()
+                .map(|x| Fitness::new(-x.iter().map(|v| v * v).sum::<f64>(), vec![]))
+                .collect();
+            cma.tell(&genomes, &fitness, g * lambda as u64, &mut rng);
+        }
+    });
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(timing),
+    }
 }
 
 /// Genome `k` of the benchmark, uniform in [-1, 1].
@@ -163,5 +422,42 @@ mod tests {
         if let Some(cpu) = report.agent_steps_per_cpu_second() {
             assert!(cpu > 0.0);
         }
+    }
+
+    #[test]
+    fn median_takes_the_middle_of_the_sorted_values() {
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), 3.0);
+        assert!(median(Vec::new()).is_nan());
+    }
+
+    #[test]
+    fn scaling_starts_at_one_thread_with_efficiency_one() {
+        let bench =
+            EvaluationBench::new(&paper_settings(), &paper_metrics(), SQUARE, 15.0, 2, 30, None)
+                .unwrap();
+        let points = bench.scaling(2, 1).unwrap();
+        assert_eq!(points.iter().map(|p| p.jobs).collect::<Vec<_>>(), [1, 2]);
+        assert_eq!(points[0].efficiency, 1.0);
+        assert!(points.iter().all(|p| p.report.evaluations == 2 && p.efficiency > 0.0));
+    }
+
+    #[test]
+    fn component_benches_time_every_repeat() {
+        let (lanes, one) = metrics_bench(&paper_metrics(), SQUARE, 15.0, 5, 50, 3);
+        assert_eq!((lanes.repeats, one.repeats), (3, 3));
+        assert!(lanes.wall_ms > 0.0 && one.wall_ms > 0.0);
+        let cma = cma_es_bench(6, 8, 4, 2).unwrap();
+        assert_eq!(cma.repeats, 2);
+        assert!(cma.wall_ms > 0.0);
+    }
+
+    #[test]
+    fn random_walks_stay_inside_the_arena() {
+        let arena = Arena { width: 2.0, height: 0.5 };
+        let trial = random_walk(arena, 15.0, 3, 500, 1);
+        assert_eq!((trial.n_frames(), trial.n_agents), (500, 3));
+        assert!(trial.x.iter().all(|x| (0.0..=2.0).contains(x)));
+        assert!(trial.y.iter().all(|y| (0.0..=0.5).contains(y)));
     }
 }
