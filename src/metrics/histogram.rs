@@ -148,8 +148,8 @@ impl BinCounter {
         &self.slots
     }
 
-    /// The bin of `value`, as [`BinSpec::bin_of`].
-    #[inline(always)]
+    /// The bin of `value`, as [`BinSpec::bin_of`] (the accumulator does the same in two steps).
+    #[cfg(test)]
     pub(crate) fn bin_of(&self, value: f64) -> usize {
         correct_bin(&self.slots, guess_index(self.guess_bits(value)), value)
     }
