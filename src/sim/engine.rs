@@ -259,8 +259,8 @@ impl<R: Real, const L: usize> Engine<R, L> {
             };
         }
         // The rank of a neighbour is how many others come before it by (distance, index); its
-        // inputs then go to that slot. Counting and picking with 0/1 factors is exact (one
-        // term is the value, the others are zeros) and vectorises without any shuffle.
+        // inputs then go to that slot. Counting with 0/1 and picking with a select per
+        // neighbour (exactly one has each rank) vectorises without any shuffle.
         for m in 0..others {
             let mut rank = [R::ZERO; L];
             let own = self.neighbours[m].distance;
@@ -287,11 +287,12 @@ impl<R: Real, const L: usize> Engine<R, L> {
             let mut sorted = [[R::ZERO; L]; 4];
             for neighbour in &self.neighbours {
                 for l in 0..L {
-                    let pick = if neighbour.rank[l] == slot_rank { R::ONE } else { R::ZERO };
-                    sorted[0][l] = sorted[0][l] + pick * neighbour.distance[l];
-                    sorted[1][l] = sorted[1][l] + pick * neighbour.bearing[l];
-                    sorted[2][l] = sorted[2][l] + pick * neighbour.alignment[l];
-                    sorted[3][l] = sorted[3][l] + pick * neighbour.speed_difference[l];
+                    let pick = neighbour.rank[l] == slot_rank;
+                    let keep = |kept: R, value: R| if pick { value } else { kept };
+                    sorted[0][l] = keep(sorted[0][l], neighbour.distance[l]);
+                    sorted[1][l] = keep(sorted[1][l], neighbour.bearing[l]);
+                    sorted[2][l] = keep(sorted[2][l], neighbour.alignment[l]);
+                    sorted[3][l] = keep(sorted[3][l], neighbour.speed_difference[l]);
                 }
             }
             let [distance, bearing, alignment, speed_difference] = sorted;
