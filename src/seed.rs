@@ -34,6 +34,24 @@ pub fn evaluation_seed(run_seed: u64, index: u64) -> u64 {
     derive_seed("eval", &[run_seed, index])
 }
 
+/// Seed of simulation `j` of evaluation `index` when an evaluation pools several simulations
+/// (`calibrate.simulations_per_eval`): the first is [`evaluation_seed`], so that one simulation
+/// per evaluation is the paper's protocol, bit for bit.
+pub fn simulation_seed(run_seed: u64, index: u64, j: u64) -> u64 {
+    if j == 0 {
+        evaluation_seed(run_seed, index)
+    } else {
+        derive_seed("eval", &[run_seed, index, j])
+    }
+}
+
+/// Seed of repeat `repeat` of simulation `j` when the elite found at evaluation `index` of run
+/// `run_seed` is re-evaluated at the end of the run (`calibrate.reevaluate`): a stream that the
+/// calibration and the evaluate stage never draw from.
+pub fn reevaluation_seed(run_seed: u64, index: u64, repeat: u64, j: u64) -> u64 {
+    derive_seed("reevaluate", &[run_seed, index, repeat, j])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -43,5 +61,14 @@ mod tests {
         assert_ne!(derive_seed("a", &[1]), derive_seed("b", &[1]));
         assert_ne!(derive_seed("a", &[1, 2]), derive_seed("a", &[2, 1]));
         assert_eq!(derive_seed("a", &[7]), derive_seed("a", &[7]));
+    }
+
+    #[test]
+    fn first_simulation_of_an_evaluation_is_the_single_simulation_seed() {
+        assert_eq!(simulation_seed(4, 9, 0), evaluation_seed(4, 9));
+        let seeds: Vec<u64> = (0..3).map(|j| simulation_seed(4, 9, j)).collect();
+        assert!(seeds[0] != seeds[1] && seeds[1] != seeds[2] && seeds[0] != seeds[2]);
+        assert_ne!(simulation_seed(4, 9, 1), simulation_seed(4, 10, 1));
+        assert_ne!(reevaluation_seed(4, 9, 0, 0), evaluation_seed(4, 9));
     }
 }

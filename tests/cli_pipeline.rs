@@ -207,3 +207,111 @@ fn compare_prints_scipy_values() {
     std::fs::write(p.path("c.txt"), "1\nx\n").unwrap();
     p.shoal(&["compare", "a.txt", "c.txt"]).code(1).says(&["c.txt", "line 2"]);
 }
+
+/// The keys of issue 13 on: several simulations per evaluation, re-evaluated elites, held-out
+/// Control trials.
+const HONEST: [&str; 8] = [
+    "--set",
+    "calibrate.simulations_per_eval=2",
+    "--set",
+    "calibrate.reevaluate.repeats=2",
+    "--set",
+    "calibrate.reevaluate.top=3",
+    "--set",
+    "control.holdout=1",
+];
+
+fn with_honest<'a>(args: &[&'a str]) -> Vec<&'a str> {
+    HONEST.iter().copied().chain(args.iter().copied()).collect()
+}
+
+#[test]
+fn pooled_reevaluated_held_out_runs_are_identical_with_one_and_two_threads() {
+    let one = Project::with_config(TINY_CONFIG);
+    let two = Project::with_config(TINY_CONFIG);
+    one.shoal(&with_honest(&["-q", "--jobs", "1", "stats"])).ok();
+    two.shoal(&with_honest(&["-q", "--jobs", "2", "stats"])).ok();
+    let (a, b) = (files_under(&one.path("derived")), files_under(&two.path("derived")));
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    for (k, v) in &a {
+        assert!(v == &b[k], "{k} differs between --jobs 1 and --jobs 2");
+    }
+    assert!(a.contains_key("metrics/heldout.json"));
+    assert!(a.contains_key("calibrate/cvt-map-elites/run-0/reevaluated.csv"));
+}
+
+#[test]
+fn reevaluation_chooses_the_best_and_the_report_shows_the_gap_and_held_out_scores() {
+    let p = Project::with_config(TINY_CONFIG);
+    p.shoal(&with_honest(&["-q", "run"])).ok();
+    for method in ["cvt-map-elites", "cma-es", "nsga3", "random"] {
+        let dir = format!("derived/calibrate/{method}/run-0");
+        let best: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p.path(&format!("{dir}/best.json"))).unwrap())
+                .unwrap();
+        assert_eq!(best["simulations_per_eval"], serde_json::json!(2), "{method}");
+        let re = &best["reevaluated"];
+        assert_eq!(re["repeats"], serde_json::json!(2), "{method}");
+        // The chosen genome has the highest re-evaluated score of the candidates.
+        let table = std::fs::read_to_string(p.path(&format!("{dir}/reevaluated.csv"))).unwrap();
+        let max = table
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(2).unwrap().parse::<f64>().unwrap())
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(re["score"].as_f64().unwrap(), max, "{method}");
+        let rows = table.lines().count() - 1;
+        assert_eq!(re["candidates"].as_u64().unwrap() as usize, rows, "{method}");
+    }
+    let scores: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(p.path("derived/evaluate/cma-es/run-0/scores.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(scores["pooled_s"].as_array().unwrap().len(), 2);
+    assert_eq!(scores["heldout_scores"].as_array().unwrap().len(), 2);
+    let md = std::fs::read_to_string(p.path("reports/report.md")).unwrap();
+    for needle in [
+        "## Generalisation gap",
+        "Re-evaluated S",
+        "Held-out S",
+        "## Held-out Control trials",
+        "## Appendix: statistical tests",
+        "Holm",
+    ] {
+        assert!(md.contains(needle), "missing {needle}:\n{md}");
+    }
+    assert!(md.find("## Generalisation gap") < md.find("## Protocol"), "{md}");
+    let tests = std::fs::read_to_string(p.path("derived/stats/tests.csv")).unwrap();
+    let header: Vec<&str> = tests.lines().next().unwrap().split(',').collect();
+    assert!(header.contains(&"family") && header.contains(&"p_adjusted"), "{header:?}");
+    assert!(p.path("reports/figures/fig7_generalisation.png").is_file());
+}
+
+#[test]
+fn an_interrupted_pooled_reevaluated_calibration_resumes_to_the_same_result() {
+    let whole = Project::with_config(TINY_CONFIG);
+    whole.shoal(&with_honest(&["-q", "calibrate", "--method", "cma-es"])).ok();
+    let cut = Project::with_config(TINY_CONFIG);
+    cut.shoal(&with_honest(&["-q", "calibrate", "--method", "cma-es", "--stop-after-batches", "2"]))
+        .code(1)
+        .says(&["stopped after 2 batches"]);
+    cut.shoal(&with_honest(&["calibrate", "--method", "cma-es"])).ok().says(&["resuming"]);
+    for f in ["best.json", "history.csv", "population.csv", "reevaluated.csv"] {
+        let rel = format!("derived/calibrate/cma-es/run-0/{f}");
+        let a = std::fs::read(whole.path(&rel)).unwrap();
+        let b = std::fs::read(cut.path(&rel)).unwrap();
+        assert_eq!(a, b, "{f}: resumed run differs from the uninterrupted one");
+    }
+}
+
+#[test]
+fn a_held_out_trial_that_does_not_exist_is_refused_by_name() {
+    let p = Project::with_config(TINY_CONFIG);
+    p.shoal(&["--set", "control.holdout=[\"nope\"]", "metrics"])
+        .code(2)
+        .says(&["nope", "synthetic-trial-00"]);
+    p.shoal(&["--set", "control.holdout=2", "metrics"]).code(2).says(&["at least one must stay"]);
+    p.shoal(&["--set", "calibrate.simulations_per_eval=0", "status"])
+        .code(2)
+        .says(&["calibrate.simulations_per_eval"]);
+}

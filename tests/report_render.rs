@@ -27,6 +27,8 @@ fn test_row(a: &str, b: &str, score: &str, p: f64) -> TestRow {
         score: score.into(),
         u: 12.5,
         p,
+        family: score.into(),
+        p_adjusted: p,
         effect_size: 0.75,
         median_a: 0.8123,
         median_b: 0.6,
@@ -60,6 +62,7 @@ fn report(figure: PathBuf) -> ReportData {
             median_s: 0.81,
         }],
         tests: vec![test_row("CMA-ES", "Random search", "S", 0.000_01)],
+        correction: "Holm's step-down correction (family-wise error rate)".into(),
         figures: vec![ReportFigure { caption: "Scores \"best\"".into(), path: figure }],
         provenance: Provenance {
             config_hash: "ab12cd".into(),
@@ -167,6 +170,7 @@ fn batch() -> BatchReportData {
             trial("lone", None, 0.7),
         ],
         tests: vec![test_row("wild type", "mutant & co", "S", 0.02)],
+        correction: "Holm's step-down correction (family-wise error rate)".into(),
         figures: vec![],
     }
 }

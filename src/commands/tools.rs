@@ -614,6 +614,7 @@ pub fn batch_report(
             }
         }
     }
+    report::adjust_rows(&mut tests, settings.stats.correction);
     let out_dir = out.map(Path::to_path_buf).unwrap_or_else(|| ctx.reports().join("batch"));
     let (control, _) = crate::pipeline::stages::report::describe_control(&settings);
     let mut data = report::BatchReportData {
@@ -622,6 +623,7 @@ pub fn batch_report(
         synthetic_control: reference.synthetic,
         trials: rows,
         tests,
+        correction: settings.stats.correction.describe().to_string(),
         figures: Vec::new(),
     };
     let figure = report::batch_scores_figure(&out_dir.join("figures"), "batch_scores", &data)?;

@@ -11,5 +11,5 @@ pub mod settings;
 pub use load::{DEFAULT_CONFIG, DEFAULT_PROFILE};
 pub use settings::{
     CalibrateSettings, CentroidSettings, ControlSource, EvaluateSettings, FigureSettings,
-    MethodName, Settings, StatsSettings,
+    Holdout, MethodName, ReevaluateSettings, Settings, StatsSettings,
 };

@@ -36,7 +36,17 @@ pub struct RawArena {
 #[serde(deny_unknown_fields)]
 pub struct RawControl {
     pub leave_one_out: bool,
+    pub holdout: RawHoldout,
+    pub holdout_seed: i64,
     pub sources: Vec<RawSource>,
+}
+
+/// `control.holdout`: a number of trials drawn with `control.holdout_seed`, or trial names.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum RawHoldout {
+    Count(i64),
+    Names(Vec<String>),
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -169,9 +179,18 @@ pub struct RawCalibrate {
     pub batch: i64,
     pub domain: [f64; 2],
     pub checkpoint_every_s: f64,
+    pub simulations_per_eval: i64,
+    pub reevaluate: RawReevaluate,
     pub map_elites: RawMapElites,
     pub cma_es: RawCmaEs,
     pub nsga3: RawNsga3,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawReevaluate {
+    pub top: i64,
+    pub repeats: i64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -222,6 +241,7 @@ pub struct RawStats {
     pub alternative: String,
     pub method: String,
     pub alpha: f64,
+    pub correction: String,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -2,7 +2,7 @@
 //! configuration; every out-of-range value is reported with its key path and line.
 
 use super::load::MergedConfig;
-use super::raw::{RawBinSpec, RawConfig, RawSource};
+use super::raw::{RawBinSpec, RawConfig, RawHoldout, RawSource};
 use crate::calibrate;
 use crate::data::clean::CleanSettings;
 use crate::data::synth::{FishModelParams, SynthSettings};
@@ -84,6 +84,11 @@ pub struct CalibrateSettings {
     pub domain: (f64, f64),
     /// Seconds between checkpoints.
     pub checkpoint_every_s: f64,
+    /// Simulations k per evaluation, from k initial states, scored on their pooled histograms
+    /// (1: the paper). The budget counts evaluations (genomes): a run simulates budget x k trials.
+    pub simulations_per_eval: usize,
+    /// Re-evaluation of the final candidates on fresh seeds.
+    pub reevaluate: ReevaluateSettings,
     /// CVT-MAP-Elites.
     pub map_elites: calibrate::MapElitesSettings,
     /// Its centroids.
@@ -92,6 +97,97 @@ pub struct CalibrateSettings {
     pub cma_es: calibrate::CmaEsSettings,
     /// NSGA-III.
     pub nsga3: calibrate::Nsga3Settings,
+}
+
+/// Re-evaluation at the end of a calibration run (`[calibrate.reevaluate]`): the best genomes
+/// re-simulated on fresh seeds, and the run's best chosen by that score.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ReevaluateSettings {
+    /// Genomes of the final population re-evaluated, best first (with the run's best); for
+    /// CVT-MAP-Elites every elite of the archive is.
+    pub top: usize,
+    /// Fresh evaluations per genome (each of `simulations_per_eval` simulations); 0 = off.
+    pub repeats: usize,
+}
+
+impl ReevaluateSettings {
+    /// Whether re-evaluation is on.
+    pub fn enabled(&self) -> bool {
+        self.repeats > 0
+    }
+}
+
+/// Which Control trials are held out of the reference that calibration fits (`control.holdout`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Holdout {
+    /// None: every trial is in the reference (the paper).
+    None,
+    /// This many trials, drawn with a seed among the cleaned trials.
+    Count {
+        /// How many.
+        count: usize,
+        /// Seed of the draw.
+        seed: u64,
+    },
+    /// These trials, by name (the cleaned trial's file stem).
+    Names(Vec<String>),
+}
+
+impl Holdout {
+    /// Whether any trial is held out.
+    pub fn enabled(&self) -> bool {
+        !matches!(self, Holdout::None)
+    }
+
+    /// Splits `names` into (training, held out), each in the order of `names`. Errors when a
+    /// named trial is not among them, or when no trial would be left for training.
+    pub fn split(&self, names: &[String]) -> crate::Result<(Vec<usize>, Vec<usize>)> {
+        let held: Vec<usize> = match self {
+            Holdout::None => Vec::new(),
+            Holdout::Count { count, seed } => {
+                if *count >= names.len() {
+                    return Err(crate::Error::Usage(format!(
+                        "control.holdout = {count}, but the Control has {} trial(s): at least \
+                         one must stay for training",
+                        names.len()
+                    )));
+                }
+                use rand::seq::SliceRandom;
+                let mut order: Vec<usize> = (0..names.len()).collect();
+                order.shuffle(&mut crate::seed::rng_for("holdout", &[*seed]));
+                let mut held = order[..*count].to_vec();
+                held.sort_unstable();
+                held
+            }
+            Holdout::Names(wanted) => {
+                let mut held = Vec::new();
+                for w in wanted {
+                    match names.iter().position(|n| n == w) {
+                        Some(i) => held.push(i),
+                        None => {
+                            return Err(crate::Error::Usage(format!(
+                                "control.holdout names trial `{w}`, which is not a cleaned \
+                                 Control trial; the trials are: {}",
+                                names.join(", ")
+                            )))
+                        }
+                    }
+                }
+                held.sort_unstable();
+                held.dedup();
+                if held.len() >= names.len() {
+                    return Err(crate::Error::Usage(
+                        "control.holdout holds out every Control trial: at least one must stay \
+                         for training"
+                            .into(),
+                    ));
+                }
+                held
+            }
+        };
+        let train = (0..names.len()).filter(|i| !held.contains(i)).collect();
+        Ok((train, held))
+    }
 }
 
 /// Evaluate-stage settings.
@@ -112,6 +208,8 @@ pub struct StatsSettings {
     pub method: String,
     /// Significance level of the marks.
     pub alpha: f64,
+    /// Correction for multiple comparisons within each family of tests.
+    pub correction: crate::stats::Correction,
 }
 
 /// Figure settings.
@@ -176,6 +274,8 @@ pub struct Settings {
     pub control: Vec<ControlSource>,
     /// Leave-one-out scoring of the control trials.
     pub leave_one_out: bool,
+    /// Control trials held out of the calibration's reference.
+    pub holdout: Holdout,
     /// Synthetic Control generator.
     pub synth: SynthSettings,
     /// Where the synthetic raw files go (relative to `root`).
@@ -446,6 +546,10 @@ impl Validator<'_> {
                     return Err(self.err("stats.alpha", "expected a level in (0, 1)"));
                 }
             },
+            correction: self
+                .one_of("stats.correction", &st.correction, &crate::stats::Correction::NAMES)?
+                .parse()
+                .map_err(|e: crate::Error| self.err("stats.correction", e.to_string()))?,
         };
         let f = &raw.figures;
         let figures = FigureSettings {
@@ -469,6 +573,7 @@ impl Validator<'_> {
             fps,
             control,
             leave_one_out: raw.control.leave_one_out,
+            holdout: self.holdout()?,
             synth,
             synth_out_dir: PathBuf::from(&s.out_dir),
             clean,
@@ -480,6 +585,27 @@ impl Validator<'_> {
             figures,
             report_title: raw.report.title.clone(),
             effective,
+        })
+    }
+
+    fn holdout(&self) -> Result<Holdout, ConfigError> {
+        let c = &self.merged.raw.control;
+        let seed = self.count("control.holdout_seed", c.holdout_seed, 0)? as u64;
+        Ok(match &c.holdout {
+            RawHoldout::Count(0) => Holdout::None,
+            RawHoldout::Count(n) => {
+                Holdout::Count { count: self.count("control.holdout", *n, 0)?, seed }
+            }
+            RawHoldout::Names(names) if names.is_empty() => Holdout::None,
+            RawHoldout::Names(names) => {
+                if let Some(bad) = names.iter().find(|n| n.trim().is_empty()) {
+                    return Err(self.err(
+                        "control.holdout",
+                        format!("expected trial names, found \"{bad}\""),
+                    ));
+                }
+                Holdout::Names(names.clone())
+            }
         })
     }
 
@@ -635,6 +761,15 @@ impl Validator<'_> {
             domain: (lo, hi),
             checkpoint_every_s: self
                 .positive("calibrate.checkpoint_every_s", c.checkpoint_every_s)?,
+            simulations_per_eval: self.count(
+                "calibrate.simulations_per_eval",
+                c.simulations_per_eval,
+                1,
+            )?,
+            reevaluate: ReevaluateSettings {
+                top: self.count("calibrate.reevaluate.top", c.reevaluate.top, 1)?,
+                repeats: self.count("calibrate.reevaluate.repeats", c.reevaluate.repeats, 0)?,
+            },
             map_elites: calibrate::MapElitesSettings { initial_batch, batch, mutation },
             centroids: CentroidSettings {
                 cells,

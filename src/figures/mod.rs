@@ -11,6 +11,7 @@
 
 mod archive;
 mod convergence;
+mod generalisation;
 mod histograms;
 mod presence;
 mod scores;
@@ -19,6 +20,7 @@ mod trajectories;
 
 pub use archive::{archive, ArchiveInput, Elite, FEATURE_NAMES};
 pub use convergence::{convergence, ConvergenceInput, ConvergenceMethod};
+pub use generalisation::{generalisation, GapMethod, GapPoint, GeneralisationInput};
 pub use histograms::{histograms, HistogramCase, HistogramPanel, HistogramsInput, Spread};
 pub use presence::{presence, PresenceCase, PresenceInput};
 pub use scores::{scores, significance_stars, ScoreCase, ScoresInput, SignificanceMark};

@@ -36,7 +36,7 @@ pub struct SignificanceMark {
     pub case_b: String,
     /// The score (one of [`ScoresInput::scores`]).
     pub score: String,
-    /// Two-sided p-value.
+    /// Two-sided p-value, adjusted for multiple comparisons where the caller corrects.
     pub p: f64,
 }
 

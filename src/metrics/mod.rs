@@ -11,6 +11,7 @@
 pub mod accumulator;
 pub mod histogram;
 pub mod json;
+mod pool;
 pub mod quantities;
 pub mod score;
 

@@ -23,6 +23,8 @@ pub struct BatchReportData {
     pub trials: Vec<TrialRow>,
     /// Mann-Whitney U tests between groups.
     pub tests: Vec<TestRow>,
+    /// The correction for multiple comparisons, as a phrase.
+    pub correction: String,
     /// Figures, in order.
     pub figures: Vec<ReportFigure>,
 }
@@ -108,7 +110,7 @@ pub fn batch_scores_figure(dir: &Path, stem: &str, data: &BatchReportData) -> Re
             case_a: t.a.clone(),
             case_b: t.b.clone(),
             score: t.score.clone(),
-            p: t.p,
+            p: t.p_adjusted,
         })
         .collect();
     let input = ScoresInput {
@@ -177,7 +179,7 @@ pub(crate) fn document(data: &BatchReportData) -> Document {
     if data.tests.is_empty() {
         blocks.push(Block::Paragraph("No test was run.".into()));
     } else {
-        blocks.push(tests_note());
+        blocks.push(tests_note(&data.correction, "one family per score"));
         blocks.push(tests_table(&data.tests));
     }
 

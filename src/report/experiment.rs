@@ -24,8 +24,17 @@ pub struct ReportData {
     pub protocol: Protocol,
     /// One row per calibration method.
     pub results: Vec<MethodRow>,
+    /// The generalisation gap, one row per method (empty in reports made before it existed).
+    #[serde(default)]
+    pub generalisation: Vec<GapRow>,
+    /// Median S of the held-out Control trials against the training reference: what a fresh
+    /// real group scores, the yardstick of the held-out column (`None` without held-out trials).
+    #[serde(default)]
+    pub heldout_control: Option<f64>,
     /// Mann-Whitney U tests between methods (and against the Control).
     pub tests: Vec<TestRow>,
+    /// The correction for multiple comparisons, as a phrase.
+    pub correction: String,
     /// Figures, in order.
     pub figures: Vec<ReportFigure>,
     /// Where the numbers come from.
@@ -76,6 +85,21 @@ pub struct MethodRow {
     pub median_s: f64,
 }
 
+/// One method's S from calibration to unseen data: medians over runs of each run's value.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GapRow {
+    /// Method name.
+    pub method: String,
+    /// S of the run's best in calibration.
+    pub calibration_s: f64,
+    /// Its re-evaluated S on fresh seeds at the end of calibration (`calibrate.reevaluate`).
+    pub reevaluated_s: Option<f64>,
+    /// Mean S over the evaluate stage's fresh seeds (against the training reference).
+    pub fresh_s: f64,
+    /// Mean S of the same fresh trials against the held-out Control trials (`control.holdout`).
+    pub heldout_s: Option<f64>,
+}
+
 /// One two-sided Mann-Whitney U test (MODEL.md section 8).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TestRow {
@@ -89,6 +113,10 @@ pub struct TestRow {
     pub u: f64,
     /// Two-sided p-value.
     pub p: f64,
+    /// The family the test was corrected within (one table of the report).
+    pub family: String,
+    /// p adjusted within its family for multiple comparisons (the stars use it).
+    pub p_adjusted: f64,
     /// Rank-biserial correlation.
     pub effect_size: f64,
     /// Median of the first sample.
@@ -100,7 +128,8 @@ pub struct TestRow {
 }
 
 impl TestRow {
-    /// The row of a comparison from [`crate::stats::compare_groups`] on `score`.
+    /// The row of a comparison from [`crate::stats::compare_groups`] on `score`, in family
+    /// `score`, with `p_adjusted` equal to p until [`adjust_rows`] corrects it.
     pub fn from_comparison(score: &str, comparison: &Comparison) -> TestRow {
         let test = &comparison.test;
         TestRow {
@@ -109,6 +138,8 @@ impl TestRow {
             score: score.to_string(),
             u: test.u,
             p: test.p,
+            family: score.to_string(),
+            p_adjusted: test.p,
             effect_size: test.effect_size,
             median_a: test.median1,
             median_b: test.median2,
@@ -119,6 +150,16 @@ impl TestRow {
             }
             .to_string(),
         }
+    }
+}
+
+/// Sets `p_adjusted` of every row, correcting each family on its own.
+pub fn adjust_rows(rows: &mut [TestRow], correction: crate::stats::Correction) {
+    let p: Vec<f64> = rows.iter().map(|t| t.p).collect();
+    let families: Vec<&str> = rows.iter().map(|t| t.family.as_str()).collect();
+    let adjusted = crate::stats::adjust_by_family(&p, &families, correction);
+    for (t, a) in rows.iter_mut().zip(adjusted) {
+        t.p_adjusted = a;
     }
 }
 
@@ -154,6 +195,7 @@ pub(crate) fn tests_table(tests: &[TestRow]) -> Block {
         ("Median B".to_string(), Align::Right),
         ("U".to_string(), Align::Right),
         ("p".to_string(), Align::Right),
+        ("p adjusted".to_string(), Align::Right),
         ("".to_string(), Align::Left),
         ("Effect size (rank-biserial)".to_string(), Align::Right),
         ("p from".to_string(), Align::Left),
@@ -169,7 +211,8 @@ pub(crate) fn tests_table(tests: &[TestRow]) -> Block {
                 fixed3(t.median_b),
                 u_statistic(t.u),
                 p_value(t.p),
-                stars(t.p),
+                p_value(t.p_adjusted),
+                stars(t.p_adjusted),
                 fixed3(t.effect_size),
                 t.method.clone(),
             ]
@@ -178,16 +221,16 @@ pub(crate) fn tests_table(tests: &[TestRow]) -> Block {
     Block::Table { columns, rows }
 }
 
-/// What the tests table shows, shared by both reports.
-pub(crate) fn tests_note() -> Block {
-    Block::Paragraph(
+/// What the tests table shows, shared by both reports; `correction` as
+/// [`crate::stats::Correction::describe`] says it, `family` what one family is.
+pub(crate) fn tests_note(correction: &str, family: &str) -> Block {
+    Block::Paragraph(format!(
         "Two-sided Mann-Whitney U tests with tie and continuity corrections (exact p for small \
          samples without ties, else the normal approximation). U is that of the first sample (A); \
          the effect size, the rank-biserial correlation 2U / (n_A n_B) - 1, is positive when A \
-         tends to be larger. * p < 0.05, ** p < 0.01, *** p < 0.001; no correction for multiple \
-         comparisons."
-            .into(),
-    )
+         tends to be larger. p adjusted: {correction}, within each family of tests ({family}); \
+         the stars use it: * p < 0.05, ** p < 0.01, *** p < 0.001."
+    ))
 }
 
 /// The numbered figure blocks of a report.
@@ -221,6 +264,13 @@ pub(crate) fn document(data: &ReportData) -> Document {
         blocks.push(Block::Warning(SYNTHETIC_CONTROL_WARNING.into()));
     }
 
+    results_blocks(data, &mut blocks);
+
+    if !data.figures.is_empty() {
+        blocks.push(heading("Figures"));
+        blocks.extend(figure_blocks(&data.figures));
+    }
+
     let protocol = &data.protocol;
     blocks.push(heading("Protocol"));
     let budgets = protocol
@@ -240,6 +290,37 @@ pub(crate) fn document(data: &ReportData) -> Document {
     rows.extend(protocol.settings.iter().cloned());
     blocks.push(key_value_table(rows));
 
+    blocks.push(heading("Appendix: statistical tests"));
+    if data.tests.is_empty() {
+        blocks.push(Block::Paragraph("No test was run.".into()));
+    } else {
+        blocks.push(tests_note(&data.correction, "one family per table: per score"));
+        blocks.push(tests_table(&data.tests));
+    }
+
+    let provenance = &data.provenance;
+    blocks.push(heading("Provenance"));
+    blocks.push(key_value_table(vec![
+        ("Configuration hash".into(), provenance.config_hash.clone()),
+        ("shoal version".into(), provenance.shoal_version.clone()),
+        ("Date".into(), provenance.date.clone()),
+    ]));
+    if !provenance.stage_times.is_empty() {
+        blocks.push(Block::Table {
+            columns: vec![("Stage".into(), Align::Left), ("Wall time (s)".into(), Align::Right)],
+            rows: provenance
+                .stage_times
+                .iter()
+                .map(|(stage, seconds)| vec![stage.clone(), format!("{seconds:.1}")])
+                .collect(),
+        });
+    }
+    Document { title: data.title.clone(), blocks }
+}
+
+/// What the report leads with: the best-S comparison, the generalisation gap and the held-out
+/// scores.
+fn results_blocks(data: &ReportData, blocks: &mut Vec<Block>) {
     blocks.push(heading("Results"));
     blocks.push(Block::Paragraph(
         "Best S: median (first to third quartile) over runs of each run's best \
@@ -282,37 +363,92 @@ pub(crate) fn document(data: &ReportData) -> Document {
             .collect(),
     });
 
-    blocks.push(heading("Statistical tests"));
-    if data.tests.is_empty() {
-        blocks.push(Block::Paragraph("No test was run.".into()));
-    } else {
-        blocks.push(tests_note());
-        blocks.push(tests_table(&data.tests));
+    let best_tests: Vec<TestRow> =
+        data.tests.iter().filter(|t| t.family == "best_s").cloned().collect();
+    if !best_tests.is_empty() {
+        blocks.push(Block::Paragraph(format!(
+            "Best S between methods (Mann-Whitney U on the runs' best S; p adjusted: {}):",
+            data.correction
+        )));
+        blocks.push(tests_table(&best_tests));
     }
 
-    if !data.figures.is_empty() {
-        blocks.push(heading("Figures"));
-        blocks.extend(figure_blocks(&data.figures));
+    if !data.generalisation.is_empty() {
+        blocks.push(heading("Generalisation gap"));
+        let heldout = data.generalisation.iter().any(|g| g.heldout_s.is_some());
+        let reevaluated = data.generalisation.iter().any(|g| g.reevaluated_s.is_some());
+        blocks.push(Block::Paragraph(
+            "Medians over runs. Calibration: the S of each run's best as the optimiser saw it (the \
+             luckiest of many noisy draws: optimistic). Re-evaluated: its mean S on fresh seeds at \
+             the end of calibration, which chose it. Fresh seeds: its mean S on the evaluate \
+             stage's seeds, scored as in calibration. Held-out: the same fresh trials against the \
+             Control trials that calibration never saw. Gap: calibration minus fresh seeds."
+                .into(),
+        ));
+        let right = |name: &str| (name.to_string(), Align::Right);
+        let mut columns = vec![("Method".to_string(), Align::Left), right("Calibration S")];
+        if reevaluated {
+            columns.push(right("Re-evaluated S"));
+        }
+        columns.push(right("Fresh-seed S"));
+        if heldout {
+            columns.push(right("Held-out S"));
+        }
+        columns.push(right("Gap"));
+        let opt = |v: Option<f64>| v.map_or("–".to_string(), fixed3);
+        let rows = data
+            .generalisation
+            .iter()
+            .map(|g| {
+                let mut row = vec![g.method.clone(), fixed3(g.calibration_s)];
+                if reevaluated {
+                    row.push(opt(g.reevaluated_s));
+                }
+                row.push(fixed3(g.fresh_s));
+                if heldout {
+                    row.push(opt(g.heldout_s));
+                }
+                row.push(fixed3(g.calibration_s - g.fresh_s));
+                row
+            })
+            .collect();
+        blocks.push(Block::Table { columns, rows });
+        if heldout {
+            blocks.push(heading("Held-out Control trials"));
+            let mut text = "Train: the fresh trials against the reference of the training Control \
+                            trials (the one calibration fitted); held-out: against the reference \
+                            of the held-out trials."
+                .to_string();
+            if let Some(c) = data.heldout_control {
+                text.push_str(&format!(
+                    " Yardstick: the held-out Control trials themselves score a median S of {} \
+                     against the training reference.",
+                    fixed3(c)
+                ));
+            }
+            blocks.push(Block::Paragraph(text));
+            blocks.push(Block::Table {
+                columns: vec![
+                    ("Method".into(), Align::Left),
+                    right("Train S"),
+                    right("Held-out S"),
+                    right("Train - held-out"),
+                ],
+                rows: data
+                    .generalisation
+                    .iter()
+                    .map(|g| {
+                        vec![
+                            g.method.clone(),
+                            fixed3(g.fresh_s),
+                            opt(g.heldout_s),
+                            opt(g.heldout_s.map(|h| g.fresh_s - h)),
+                        ]
+                    })
+                    .collect(),
+            });
+        }
     }
-
-    let provenance = &data.provenance;
-    blocks.push(heading("Provenance"));
-    blocks.push(key_value_table(vec![
-        ("Configuration hash".into(), provenance.config_hash.clone()),
-        ("shoal version".into(), provenance.shoal_version.clone()),
-        ("Date".into(), provenance.date.clone()),
-    ]));
-    if !provenance.stage_times.is_empty() {
-        blocks.push(Block::Table {
-            columns: vec![("Stage".into(), Align::Left), ("Wall time (s)".into(), Align::Right)],
-            rows: provenance
-                .stage_times
-                .iter()
-                .map(|(stage, seconds)| vec![stage.clone(), format!("{seconds:.1}")])
-                .collect(),
-        });
-    }
-    Document { title: data.title.clone(), blocks }
 }
 
 #[cfg(test)]

@@ -15,7 +15,7 @@ mod markdown;
 use std::path::Path;
 
 pub use batch::{batch_scores_figure, BatchReportData, TrialRow, BATCH_SCORES};
-pub use experiment::{MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow};
+pub use experiment::{adjust_rows, GapRow, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow};
 
 use crate::Result;
 

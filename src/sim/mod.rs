@@ -13,6 +13,7 @@ pub mod bench;
 mod engine;
 pub mod evaluate;
 pub mod mlp;
+mod pooled;
 mod real;
 pub mod state;
 

@@ -18,8 +18,8 @@ pub struct Comparison {
 }
 
 /// Tests every pair of groups `a` before `b` in the given order (`(0, 1), (0, 2), ..., (1, 2)...`),
-/// `a` as the first sample. No correction for multiple comparisons is applied: the report shows
-/// each p-value as it is. An empty group or one holding NaN is an error naming the group.
+/// `a` as the first sample. The p-values are not corrected here: [`super::Correction`] adjusts
+/// them per family afterwards. An empty group or one holding NaN is an error naming the group.
 pub fn compare_groups(
     groups: &[(String, Vec<f64>)],
     alternative: Alternative,

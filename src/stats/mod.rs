@@ -3,11 +3,13 @@
 //! comparison of groups that the stats stage reports.
 
 mod compare;
+mod correction;
 mod mann_whitney;
 mod sample;
 mod summary;
 
 pub use compare::{compare_groups, Comparison};
+pub use correction::{adjust_by_family, Correction};
 pub use mann_whitney::{mann_whitney, Alternative, MannWhitney, Method};
 pub use sample::read_sample;
 pub use summary::Summary;

@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::pipeline::lock::{hash_file, Lock};
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Stage, Unit};
-use crate::seed::{derive_seed, evaluation_seed};
+use crate::seed::{derive_seed, reevaluation_seed, simulation_seed};
 use crate::sim::Evaluator;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -23,8 +23,15 @@ pub struct Calibrate;
 
 /// Keys every calibration run reads. `calibrate.runs` and `calibrate.methods` are not among
 /// them: adding a seed or a method runs only the new units.
-const SHARED_PARAMS: &[&str] =
-    &["sim", "arena", "calibrate.budget", "calibrate.batch", "calibrate.domain"];
+const SHARED_PARAMS: &[&str] = &[
+    "sim",
+    "arena",
+    "calibrate.budget",
+    "calibrate.batch",
+    "calibrate.domain",
+    "calibrate.simulations_per_eval",
+    "calibrate.reevaluate",
+];
 
 fn method_params(method: MethodName) -> &'static [&'static str] {
     match method {
@@ -65,6 +72,112 @@ pub struct BestGenome {
     pub profile: String,
     /// Whether the Control was synthetic.
     pub synthetic_control: bool,
+    /// Simulations pooled per evaluation (`calibrate.simulations_per_eval`); absent means 1.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub simulations_per_eval: usize,
+    /// The re-evaluation on fresh seeds that chose this genome (`calibrate.reevaluate`); absent
+    /// in runs without it (and in best.json files written before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reevaluated: Option<Reevaluated>,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(k: &usize) -> bool {
+    *k == 1
+}
+
+/// The re-evaluated score of a run's best genome.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Reevaluated {
+    /// Mean S over the fresh evaluations.
+    pub score: f64,
+    /// Their standard deviation (n - 1 in the denominator; 0 for one repeat).
+    pub spread: f64,
+    /// Fresh evaluations (each pooling `simulations_per_eval` simulations).
+    pub repeats: usize,
+    /// Genomes re-evaluated, among which this one scored best.
+    pub candidates: usize,
+}
+
+impl BestGenome {
+    /// The score the run's best was chosen by: the re-evaluated one where there is one, else
+    /// the calibration's S.
+    pub fn selection_score(&self) -> f64 {
+        self.reevaluated.map_or(self.s, |r| r.score)
+    }
+}
+
+/// A genome re-evaluated at the end of a run, with its calibration evaluation.
+struct Candidate<'a> {
+    index: u64,
+    genome: &'a [f64],
+    evaluation: &'a calibrate::Evaluation,
+    reevaluated: Reevaluated,
+}
+
+/// The candidates of `result` (every elite of an archive, else the best `top` of the final
+/// population and the run's best), each re-evaluated `repeats` times on fresh seeds, in the
+/// order they were listed.
+fn reevaluate<'a>(
+    problem: &SimProblem,
+    result: &'a RunResult,
+    stream: u64,
+    top: usize,
+    repeats: usize,
+) -> Vec<Candidate<'a>> {
+    let mut listed: Vec<(u64, &[f64], &calibrate::Evaluation)> = match &result.archive {
+        Some(elites) => {
+            elites.iter().map(|e| (e.index, e.genome.as_slice(), &e.evaluation)).collect()
+        }
+        None => {
+            let mut pop: Vec<&Member> =
+                result.population.iter().filter(|m| !m.evaluation.objective.is_nan()).collect();
+            pop.sort_by(|a, b| {
+                b.evaluation.objective.total_cmp(&a.evaluation.objective).then(a.index.cmp(&b.index))
+            });
+            pop.into_iter().take(top).map(|m| (m.index, m.genome.as_slice(), &m.evaluation)).collect()
+        }
+    };
+    if let Some(best) = &result.best {
+        if !listed.iter().any(|(i, _, _)| *i == best.index) {
+            listed.insert(0, (best.index, best.genome.as_slice(), &best.evaluation));
+        }
+    }
+    let genomes: Vec<Vec<f64>> = listed
+        .iter()
+        .flat_map(|(_, g, _)| std::iter::repeat(g.to_vec()).take(repeats))
+        .collect();
+    let scores = problem.evaluate_with_seeds(&genomes, |g, j| {
+        reevaluation_seed(stream, listed[g / repeats].0, (g % repeats) as u64, j)
+    });
+    listed
+        .iter()
+        .zip(scores.chunks(repeats))
+        .map(|(&(index, genome, evaluation), s)| {
+            let values: Vec<f64> = s.iter().map(|e| e.objective).collect();
+            let n = values.len() as f64;
+            let mean = values.iter().sum::<f64>() / n;
+            let spread = if values.len() > 1 {
+                (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+            } else {
+                0.0
+            };
+            Candidate {
+                index,
+                genome,
+                evaluation,
+                reevaluated: Reevaluated {
+                    score: mean,
+                    spread,
+                    repeats,
+                    candidates: listed.len(),
+                },
+            }
+        })
+        .collect()
 }
 
 /// The calibration problem: a genome is simulated from the initial state of
@@ -72,6 +185,7 @@ pub struct BestGenome {
 pub struct SimProblem {
     evaluator: Evaluator,
     run_seed: u64,
+    simulations: usize,
 }
 
 impl SimProblem {
@@ -84,7 +198,33 @@ impl SimProblem {
             reference.metrics.clone(),
             reference.reference.clone(),
         )?;
-        Ok(SimProblem { evaluator, run_seed })
+        let simulations = settings.calibrate.simulations_per_eval;
+        Ok(SimProblem { evaluator, run_seed, simulations })
+    }
+
+    /// Scores `genomes`, genome `g` on `simulations` simulations whose seeds
+    /// `seed(g, j)` gives, pooled (see [`Evaluator::evaluate_pooled`]).
+    pub fn evaluate_with_seeds(
+        &self,
+        genomes: &[Vec<f64>],
+        seed: impl Fn(usize, u64) -> u64,
+    ) -> Vec<calibrate::Evaluation> {
+        let k = self.simulations;
+        let refs: Vec<&[f64]> = genomes.iter().map(Vec::as_slice).collect();
+        let seeds: Vec<u64> =
+            (0..genomes.len()).flat_map(|g| (0..k as u64).map(move |j| (g, j))).map(|(g, j)| seed(g, j)).collect();
+        self.evaluator
+            .evaluate_pooled(&refs, &seeds, k)
+            .into_iter()
+            .map(|e| {
+                let s = e.scores;
+                calibrate::Evaluation {
+                    objective: s.s,
+                    features: e.features.to_vec(),
+                    extra: vec![s.d, s.l, s.p, s.e, s.a, s.w],
+                }
+            })
+            .collect()
     }
 }
 
@@ -102,22 +242,9 @@ impl Problem for SimProblem {
     }
 
     fn evaluate_batch(&self, genomes: &[Vec<f64>], first_index: u64) -> Vec<calibrate::Evaluation> {
-        let refs: Vec<&[f64]> = genomes.iter().map(Vec::as_slice).collect();
-        let seeds: Vec<u64> = (0..genomes.len() as u64)
-            .map(|k| evaluation_seed(self.run_seed, first_index + k))
-            .collect();
-        self.evaluator
-            .evaluate_batch(&refs, &seeds)
-            .into_iter()
-            .map(|e| {
-                let s = e.scores;
-                calibrate::Evaluation {
-                    objective: s.s,
-                    features: e.features.to_vec(),
-                    extra: vec![s.d, s.l, s.p, s.e, s.a, s.w],
-                }
-            })
-            .collect()
+        self.evaluate_with_seeds(genomes, |g, j| {
+            simulation_seed(self.run_seed, first_index + g as u64, j)
+        })
     }
 }
 
@@ -179,36 +306,63 @@ fn score_columns(mut table: Table, evaluations: &[&calibrate::Evaluation]) -> Ta
     table.with("S", ColumnData::F64(evaluations.iter().map(|e| e.objective).collect()))
 }
 
-/// Writes the outputs of a finished run; returns their paths.
+/// Writes the outputs of a finished run; returns their paths. With `candidates` (the
+/// re-evaluated genomes), the best by re-evaluated score (the earliest on ties) is the run's best.
 fn write_outputs(
     ctx: &Context,
     dir: &Path,
     method: MethodName,
     seed: u64,
     result: &RunResult,
+    candidates: &[Candidate<'_>],
     synthetic: bool,
 ) -> Result<Vec<PathBuf>> {
     let best: &Member = result.best.as_ref().ok_or_else(|| {
         Error::Other(format!("{}: no valid evaluation in the whole run", unit_id(method, seed)))
     })?;
+    let chosen = candidates.iter().fold(None::<&Candidate>, |acc, c| match acc {
+        Some(a)
+            if a.reevaluated.score > c.reevaluated.score
+                || (a.reevaluated.score == c.reevaluated.score && a.index <= c.index) =>
+        {
+            Some(a)
+        }
+        _ if c.reevaluated.score.is_nan() => acc,
+        _ => Some(c),
+    });
+    let (index, genome, evaluation, reevaluated) = match chosen {
+        Some(c) => (c.index, c.genome, c.evaluation, Some(c.reevaluated)),
+        None => (best.index, best.genome.as_slice(), &best.evaluation, None),
+    };
     let mut scores = [0.0; 6];
-    for (k, v) in best.evaluation.extra.iter().take(6).enumerate() {
+    for (k, v) in evaluation.extra.iter().take(6).enumerate() {
         scores[k] = *v;
     }
     let best_genome = BestGenome {
         method,
         run: seed,
-        genome: best.genome.clone(),
-        s: best.evaluation.objective,
+        genome: genome.to_vec(),
+        s: evaluation.objective,
         scores,
-        evaluation_index: best.index,
+        evaluation_index: index,
         profile: ctx.settings.profile.clone(),
         synthetic_control: synthetic,
+        simulations_per_eval: ctx.settings.calibrate.simulations_per_eval,
+        reevaluated,
     };
     let mut outputs = Vec::new();
     let best_path = dir.join("best.json");
     write_json(&best_path, &best_genome)?;
     outputs.push(best_path);
+    if !candidates.is_empty() {
+        let col = |f: fn(&Candidate) -> f64| ColumnData::F64(candidates.iter().map(f).collect());
+        let table = Table::new()
+            .with("index", ColumnData::U64(candidates.iter().map(|c| c.index).collect()))
+            .with("S", col(|c| c.evaluation.objective))
+            .with("reevaluated_S", col(|c| c.reevaluated.score))
+            .with("reevaluated_sd", col(|c| c.reevaluated.spread));
+        outputs.extend(table.write_csv_and_parquet(dir, "reevaluated")?);
+    }
 
     let h = &result.history;
     let opt = |f: fn(&calibrate::HistoryRow) -> Option<f64>| {
@@ -386,8 +540,17 @@ impl Stage for Calibrate {
                 checkpoint.display()
             )));
         }
+        let r = settings.calibrate.reevaluate;
+        let candidates = if r.enabled() {
+            crate::parallel::install(ctx.jobs, || {
+                Ok(reevaluate(&problem, &result, stream, r.top, r.repeats))
+            })?
+        } else {
+            Vec::new()
+        };
         let seconds = started.elapsed().as_secs_f64();
-        let outputs = write_outputs(ctx, &dir, method, seed, &result, reference.synthetic)?;
+        let outputs =
+            write_outputs(ctx, &dir, method, seed, &result, &candidates, reference.synthetic)?;
         let _ = std::fs::remove_file(&checkpoint);
         let _ = std::fs::remove_file(&key_path);
         if ctx.shows_progress() {
@@ -398,6 +561,15 @@ impl Stage for Calibrate {
                 result.evaluations,
                 dir.display()
             );
+            if let Ok(best) = read_best(&dir.join("best.json")) {
+                if let Some(r) = best.reevaluated {
+                    eprintln!(
+                        "{}: {} genomes re-evaluated {} times; best S {:.4} (sd {:.4}) on fresh \
+                         seeds, S {:.4} in calibration",
+                        unit.id, r.candidates, r.repeats, r.score, r.spread, best.s
+                    );
+                }
+            }
         }
         Ok(outputs)
     }

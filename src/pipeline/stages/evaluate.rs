@@ -3,7 +3,7 @@
 //! scores, for the figures and statistics.
 
 use super::calibrate::{read_best, run_dir, BestGenome};
-use super::metrics::{scores_table, ReferenceArtefact};
+use super::metrics::{scores_table, HeldOutArtefact, ReferenceArtefact};
 use crate::atomic::{read_json, write_json};
 use crate::config::MethodName;
 use crate::data::Trial;
@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 /// The evaluate stage.
 pub struct Evaluate;
 
-const PARAMS: &[&str] = &["evaluate", "sim", "arena"];
+const PARAMS: &[&str] = &["evaluate", "sim", "arena", "calibrate.simulations_per_eval"];
 
 /// Folder of the evaluation of one run.
 pub fn eval_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
@@ -33,6 +33,16 @@ pub fn fresh_seed(base: u64, method: MethodName, run: u64, repeat: u64) -> u64 {
         "evaluate",
         &[base, MethodName::ALL.iter().position(|m| *m == method).unwrap_or(0) as u64, run, repeat],
     )
+}
+
+/// Seed of simulation `j` of the pooled fresh repeat `repeat` (`j = 0` is the fresh trial).
+pub fn pooled_seed(base: u64, method: MethodName, run: u64, repeat: u64, j: u64) -> u64 {
+    if j == 0 {
+        fresh_seed(base, method, run, repeat)
+    } else {
+        let m = MethodName::ALL.iter().position(|x| *x == method).unwrap_or(0) as u64;
+        derive_seed("evaluate-pooled", &[base, m, run, repeat, j])
+    }
 }
 
 /// `scores.json` of an evaluated run: one entry per fresh trial.
@@ -48,6 +58,19 @@ pub struct EvaluatedRun {
     pub seeds: Vec<u64>,
     /// Scores of each fresh trial.
     pub scores: Vec<Scores>,
+    /// The re-evaluated score that chose the genome (`calibrate.reevaluate`), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reevaluated_s: Option<f64>,
+    /// With `calibrate.simulations_per_eval = k > 1`: S of each fresh repeat scored as in
+    /// calibration, on the histograms pooled over k fresh simulations (the first is the trial).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pooled_s: Option<Vec<f64>>,
+    /// With `control.holdout`: each fresh trial's scores against the held-out reference.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heldout_scores: Option<Vec<Scores>>,
+    /// With both: the pooled S of each repeat against the held-out reference.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heldout_pooled_s: Option<Vec<f64>>,
 }
 
 impl EvaluatedRun {
@@ -55,6 +78,24 @@ impl EvaluatedRun {
     pub fn read(path: &Path) -> Result<EvaluatedRun> {
         read_json(path)
     }
+
+    /// S on fresh seeds measured as in calibration (pooled over k simulations where k > 1).
+    pub fn fresh_s(&self) -> Vec<f64> {
+        self.pooled_s.clone().unwrap_or_else(|| self.scores.iter().map(|x| x.s).collect())
+    }
+
+    /// S against the held-out reference, measured as [`EvaluatedRun::fresh_s`]; `None` without
+    /// held-out trials.
+    pub fn heldout_s(&self) -> Option<Vec<f64>> {
+        self.heldout_pooled_s
+            .clone()
+            .or_else(|| self.heldout_scores.as_ref().map(|v| v.iter().map(|x| x.s).collect()))
+    }
+}
+
+/// Mean of a sample (NaN when empty).
+pub fn mean(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len() as f64
 }
 
 impl Stage for Evaluate {
@@ -82,14 +123,12 @@ impl Stage for Evaluate {
                 let mut params = ctx.params(PARAMS);
                 params.insert("run.method".into(), serde_json::json!(method));
                 params.insert("run.seed".into(), serde_json::json!(seed));
-                units.push(Unit {
-                    id: format!("evaluate/{method}/run-{seed}"),
-                    inputs: vec![
-                        run_dir(ctx, method, seed).join("best.json"),
-                        ReferenceArtefact::path(ctx),
-                    ],
-                    params,
-                });
+                let mut inputs =
+                    vec![run_dir(ctx, method, seed).join("best.json"), ReferenceArtefact::path(ctx)];
+                if ctx.settings.holdout.enabled() {
+                    inputs.push(HeldOutArtefact::path(ctx));
+                }
+                units.push(Unit { id: format!("evaluate/{method}/run-{seed}"), inputs, params });
             }
         }
         Ok(units)
@@ -120,6 +159,40 @@ impl Stage for Evaluate {
         })?;
         let scores: Vec<Scores> =
             trials.iter().map(|(_, h)| metrics::score(h, &reference.reference)).collect();
+        let heldout = match unit.inputs.get(2) {
+            Some(p) => Some(HeldOutArtefact::read(p)?.reference),
+            None => None,
+        };
+        let heldout_scores: Option<Vec<Scores>> = heldout
+            .as_ref()
+            .map(|h| trials.iter().map(|(_, set)| metrics::score(set, &h.reference)).collect());
+        // Scored as in calibration: k simulations pooled, the first being the fresh trial.
+        let k = s.calibrate.simulations_per_eval;
+        let (pooled_s, heldout_pooled_s) = if k > 1 {
+            let evaluator = sim::Evaluator::new(
+                s.sim.clone(),
+                reference.arena,
+                reference.fps,
+                reference.metrics.clone(),
+                reference.reference.clone(),
+            )?;
+            let pooled_seeds: Vec<u64> = (0..repeats)
+                .flat_map(|r| (0..k as u64).map(move |j| (r, j)))
+                .map(|(r, j)| pooled_seed(s.evaluate.seed, best.method, best.run, r, j))
+                .collect();
+            let genomes = vec![best.genome.as_slice(); repeats as usize];
+            let sets = crate::parallel::install(ctx.jobs, || {
+                Ok(evaluator.pooled_histograms_batch(&genomes, &pooled_seeds, k))
+            })?;
+            let s_of = |r: &metrics::Reference| -> Vec<f64> {
+                sets.iter()
+                    .map(|set| set.as_ref().map_or(0.0, |set| metrics::score(set, r).s))
+                    .collect()
+            };
+            (Some(s_of(&reference.reference)), heldout.as_ref().map(|h| s_of(&h.reference)))
+        } else {
+            (None, None)
+        };
         let dir = eval_dir(ctx, best.method, best.run);
         let mut outputs = Vec::new();
 
@@ -162,6 +235,10 @@ impl Stage for Evaluate {
             calibration_s: best.s,
             seeds,
             scores,
+            reevaluated_s: best.reevaluated.map(|r| r.score),
+            pooled_s,
+            heldout_scores,
+            heldout_pooled_s,
         };
         let json = dir.join("scores.json");
         write_json(&json, &run)?;
@@ -177,6 +254,9 @@ impl Stage for Evaluate {
                 best.s,
                 dir.display()
             );
+            if let Some(h) = run.heldout_s() {
+                eprintln!("{}: mean S {:.4} against the held-out trials", unit.id, mean(&h));
+            }
         }
         if run.scores.is_empty() {
             return Err(Error::Other(format!("{}: no fresh trial", unit.id)));

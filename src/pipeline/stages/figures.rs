@@ -20,20 +20,30 @@ use std::path::{Path, PathBuf};
 pub struct Figures;
 
 /// Each figure's file stem and caption, in report order.
-pub const FIGURES: [(&str, &str); 6] = [
+pub const FIGURES: [(&str, &str); 7] = [
     ("fig1_trajectories", "One minute of one agent's trajectory: the Control and the best run of each method."),
     ("fig2_presence", "Presence density in the arena (shared colour scale)."),
-    ("fig3_scores", "Similarity scores and biomimetism score S of the Control trials and of each method's evaluated best controllers; stars mark Mann-Whitney tests against the Control."),
+    ("fig3_scores", "Similarity scores and biomimetism score S of the Control trials and of each method's evaluated best controllers; stars mark Mann-Whitney tests against the Control and between methods, on p adjusted for multiple comparisons."),
     ("fig4_histograms", "Histograms of the behavioural metrics: mean over trials and min-max band."),
     ("fig5_convergence", "Best S against evaluations: median and range over the runs of each method."),
     ("fig6_archive", "The CVT-MAP-Elites archive of the best run: elites' S in 2-D projections of the feature space."),
+    ("fig7_generalisation", "The generalisation gap: each run's best S in calibration, re-evaluated on fresh seeds at the end of calibration (where on), on the evaluate stage's fresh seeds, and against the held-out Control trials (where any); median and quartiles over the runs of each method."),
 ];
 
-/// The run of `method` whose calibration reached the highest S (the lowest seed on ties).
+/// The stages of the generalisation gap: summary kind of the stats artefact, and label.
+pub const GAP_STAGES: [(&str, &str); 4] = [
+    ("calibration_s", "calibration"),
+    ("reevaluated_s", "re-evaluated"),
+    ("fresh_s", "fresh seeds"),
+    ("heldout_s", "held-out trials"),
+];
+
+/// The run of `method` whose best reached the highest S, re-evaluated where it was
+/// (`calibrate.reevaluate`), else in calibration (the lowest seed on ties).
 pub fn best_run(ctx: &Context, method: MethodName) -> Result<u64> {
     let mut best = (0, f64::NEG_INFINITY);
     for seed in 0..ctx.settings.calibrate.runs {
-        let s = read_best(&run_dir(ctx, method, seed).join("best.json"))?.s;
+        let s = read_best(&run_dir(ctx, method, seed).join("best.json"))?.selection_score();
         if s > best.1 {
             best = (seed, s);
         }
@@ -89,7 +99,7 @@ impl Stage for Figures {
     }
 
     fn version(&self) -> u32 {
-        1
+        2
     }
 
     fn upstream(&self) -> &'static [&'static str] {
@@ -239,17 +249,23 @@ impl Stage for Figures {
                     .collect(),
             });
         }
+        // Against the Control, then between methods (as the paper's figure 3).
         let mut marks = Vec::new();
-        for (m, _) in &evaluated {
-            for (key, _) in keys {
-                if let Some(t) = stats.find("evaluated", key, CONTROL, m.as_str()) {
-                    if t.test.p < stats.alpha {
-                        marks.push(figures::SignificanceMark {
-                            case_a: control.clone(),
-                            case_b: m.to_string(),
-                            score: key.to_string(),
-                            p: t.test.p,
-                        });
+        let label = |group: &str| if group == CONTROL { control.clone() } else { group.to_string() };
+        let groups: Vec<&str> =
+            std::iter::once(CONTROL).chain(evaluated.iter().map(|(m, _)| m.as_str())).collect();
+        for (i, a) in groups.iter().enumerate() {
+            for b in &groups[i + 1..] {
+                for (key, _) in keys {
+                    if let Some(t) = stats.find("evaluated", key, a, b) {
+                        if t.p_adjusted < stats.alpha {
+                            marks.push(figures::SignificanceMark {
+                                case_a: label(a),
+                                case_b: label(b),
+                                score: key.to_string(),
+                                p: t.p_adjusted,
+                            });
+                        }
                     }
                 }
             }
@@ -351,6 +367,39 @@ impl Stage for Figures {
                 },
             )?);
         }
+        // 7. The generalisation gap.
+        let stage_of = |kind: &str, group: &str| {
+            stats.summaries.iter().find(|r| r.kind == kind && r.score == "S" && r.group == group)
+        };
+        let shown: Vec<(&str, &str)> = GAP_STAGES
+            .iter()
+            .copied()
+            .filter(|(kind, _)| methods.iter().any(|m| stage_of(kind, m.as_str()).is_some()))
+            .collect();
+        files.push(figures::generalisation(
+            &dir,
+            FIGURES[6].0,
+            &figures::GeneralisationInput {
+                title: "Generalisation gap".into(),
+                stages: shown.iter().map(|(_, label)| label.to_string()).collect(),
+                methods: methods
+                    .iter()
+                    .map(|m| figures::GapMethod {
+                        label: m.to_string(),
+                        points: shown
+                            .iter()
+                            .map(|(kind, _)| {
+                                stage_of(kind, m.as_str()).map(|r| figures::GapPoint {
+                                    median: r.summary.median,
+                                    q1: r.summary.q1,
+                                    q3: r.summary.q3,
+                                })
+                            })
+                            .collect(),
+                    })
+                    .collect(),
+            },
+        )?);
         if ctx.shows_progress() {
             eprintln!("figures: {} figures (PNG and SVG) -> {}", files.len(), dir.display());
         }

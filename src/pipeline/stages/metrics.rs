@@ -16,7 +16,35 @@ use std::path::{Path, PathBuf};
 pub struct Metrics;
 
 /// Keys the metrics stage reads.
-pub const PARAMS: &[&str] = &["metrics", "control.leave_one_out", "arena"];
+pub const PARAMS: &[&str] = &[
+    "metrics",
+    "control.leave_one_out",
+    "control.holdout",
+    "control.holdout_seed",
+    "arena",
+];
+
+/// `derived/metrics/heldout.json` (with `control.holdout`): the reference of the held-out
+/// Control trials, and each held-out trial's scores against the training reference.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct HeldOutArtefact {
+    /// The reference built from the held-out trials only.
+    pub reference: ReferenceArtefact,
+    /// Each held-out trial against the training reference (what a fresh real group scores).
+    pub scores: Vec<ControlScores>,
+}
+
+impl HeldOutArtefact {
+    /// Path of the artefact under a project root.
+    pub fn path(ctx: &Context) -> PathBuf {
+        ctx.stage_dir("metrics").join("heldout.json")
+    }
+
+    /// Reads the artefact.
+    pub fn read(path: &Path) -> Result<HeldOutArtefact> {
+        read_json(path)
+    }
+}
 
 /// `derived/metrics/reference.json`: the Control reference and what it was computed with, so
 /// that a trial scored against it later is binned the same way.
@@ -128,9 +156,14 @@ impl Stage for Metrics {
                 })
                 .collect::<Result<Vec<_>>>()
         })?;
-        let reference = Reference::from_sets(&sets)?;
-        let scores = metrics::score_controls(&sets, s.leave_one_out)?;
-        let names: Vec<String> = sets.iter().map(|h| h.name.clone()).collect();
+        // Calibration fits the training trials only; the held-out ones are kept for the
+        // evaluate stage.
+        let all_names: Vec<String> = sets.iter().map(|h| h.name.clone()).collect();
+        let (train, held) = s.holdout.split(&all_names)?;
+        let training: Vec<HistogramSet> = train.iter().map(|&i| sets[i].clone()).collect();
+        let reference = Reference::from_sets(&training)?;
+        let scores = metrics::score_controls(&training, s.leave_one_out)?;
+        let names: Vec<String> = training.iter().map(|h| h.name.clone()).collect();
         let dir = ctx.stage_dir("metrics");
         let artefact = ReferenceArtefact {
             reference,
@@ -144,6 +177,33 @@ impl Stage for Metrics {
         write_json(&reference_path, &artefact)?;
         let histograms_path = dir.join("histograms.json");
         write_json(&histograms_path, &sets)?;
+        let mut extra = Vec::new();
+        if !held.is_empty() {
+            let held_sets: Vec<HistogramSet> = held.iter().map(|&i| sets[i].clone()).collect();
+            let heldout = HeldOutArtefact {
+                reference: ReferenceArtefact {
+                    reference: Reference::from_sets(&held_sets)?,
+                    trials: held_sets.iter().map(|h| h.name.clone()).collect(),
+                    ..artefact.clone()
+                },
+                scores: held_sets
+                    .iter()
+                    .map(|h| ControlScores {
+                        trial: h.name.clone(),
+                        scores: metrics::score(h, &artefact.reference),
+                    })
+                    .collect(),
+            };
+            let path = HeldOutArtefact::path(ctx);
+            write_json(&path, &heldout)?;
+            extra.push(path);
+            if ctx.shows_progress() {
+                eprintln!(
+                    "metrics: held out of the reference: {}",
+                    heldout.reference.trials.join(", ")
+                );
+            }
+        }
         let table = scores_table(&names, &scores);
         let [csv, parquet] = table.write_csv_and_parquet(&dir, "scores")?;
         let json = dir.join("scores.json");
@@ -163,6 +223,8 @@ impl Stage for Metrics {
                 dir.display()
             );
         }
-        Ok(vec![reference_path, histograms_path, csv, parquet, json])
+        let mut outputs = vec![reference_path, histograms_path, csv, parquet, json];
+        outputs.extend(extra);
+        Ok(outputs)
     }
 }

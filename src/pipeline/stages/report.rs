@@ -93,19 +93,43 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
             median_s: median("S", m.as_str()),
         });
     }
+    let gap = |kind: &str, group: &str| summary(kind, "S", group).map(|x| x.median);
+    let generalisation = s
+        .calibrate
+        .methods
+        .iter()
+        .filter_map(|m| {
+            Some(report::GapRow {
+                method: m.to_string(),
+                calibration_s: gap("calibration_s", m.as_str())?,
+                reevaluated_s: gap("reevaluated_s", m.as_str()),
+                fresh_s: gap("fresh_s", m.as_str())?,
+                heldout_s: gap("heldout_s", m.as_str()),
+            })
+        })
+        .collect();
+    let heldout_control = if s.holdout.enabled() {
+        let held = super::metrics::HeldOutArtefact::read(&super::metrics::HeldOutArtefact::path(ctx))?;
+        let values: Vec<f64> = held.scores.iter().map(|c| c.scores.s).collect();
+        crate::stats::Summary::of(&values).ok().map(|x| x.median)
+    } else {
+        None
+    };
     let tests = stats
         .tests
         .iter()
         .map(|t| TestRow {
             a: t.a.clone(),
             b: t.b.clone(),
-            score: if t.kind == "best_s" {
-                "best S of the runs".into()
-            } else {
-                format!("{} (evaluated)", t.score)
+            score: match t.kind.as_str() {
+                "best_s" => "best S of the runs".into(),
+                "heldout" => format!("{} (held-out trials)", t.score),
+                _ => format!("{} (evaluated)", t.score),
             },
             u: t.test.u,
             p: t.test.p,
+            family: t.family.clone(),
+            p_adjusted: t.p_adjusted,
             effect_size: t.test.effect_size,
             median_a: t.test.median1,
             median_b: t.test.median2,
@@ -128,11 +152,28 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         ("frames per simulated trial".to_string(), s.sim.frames as u64),
         ("fresh trials per best genome".to_string(), s.evaluate.repeats as u64),
     ];
+    // The budget counts evaluations (genomes); each pools k simulations.
+    if c.simulations_per_eval > 1 {
+        budgets.insert(1, ("simulations per evaluation".into(), c.simulations_per_eval as u64));
+        budgets.insert(2, ("simulations per run".into(), (c.budget * c.simulations_per_eval) as u64));
+    }
+    if c.reevaluate.enabled() {
+        budgets.push(("re-evaluations per candidate genome".into(), c.reevaluate.repeats as u64));
+        budgets.push(("candidates re-evaluated (non-archive methods)".into(), c.reevaluate.top as u64));
+    }
     if c.methods.contains(&MethodName::CvtMapElites) {
         budgets.push(("CVT-MAP-Elites initial batch".into(), c.map_elites.initial_batch as u64));
         budgets.push(("CVT cells".into(), c.centroids.cells as u64));
     }
-    let settings = vec![
+    let mut settings = vec![
+        (
+            "budget counts".to_string(),
+            format!(
+                "evaluations (genomes); an evaluation pools {} simulation(s) from as many initial \
+                 states",
+                c.simulations_per_eval
+            ),
+        ),
         ("arena".to_string(), format!("{} x {} m", s.arena.width, s.arena.height)),
         ("frame rate".into(), format!("{} fps", s.fps)),
         ("agents".into(), s.sim.agents.to_string()),
@@ -162,6 +203,11 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
             },
         ),
     ];
+    if let crate::config::Holdout::Names(names) = &s.holdout {
+        settings.push(("held-out Control trials".into(), names.join(", ")));
+    } else if let crate::config::Holdout::Count { count, seed } = &s.holdout {
+        settings.push(("held-out Control trials".into(), format!("{count}, drawn with seed {seed}")));
+    }
     let mut stage_times: BTreeMap<String, f64> = BTreeMap::new();
     let mut latest = 0;
     for record in lock.units.values() {
@@ -184,7 +230,10 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
             settings,
         },
         results,
+        generalisation,
+        heldout_control,
         tests,
+        correction: stats.correction.describe().to_string(),
         figures,
         provenance: Provenance {
             config_hash: config_hash(s),
@@ -220,6 +269,9 @@ impl Stage for Report {
                 .map(|(stem, _)| ctx.reports().join("figures").join(format!("{stem}.png"))),
         );
         inputs.retain(|p| p.is_file() || p.ends_with("stats.json"));
+        if ctx.settings.holdout.enabled() {
+            inputs.push(super::metrics::HeldOutArtefact::path(ctx));
+        }
         Ok(vec![Unit {
             id: "report".into(),
             inputs,

@@ -47,8 +47,13 @@ pub struct TestRecord {
     pub a: String,
     /// Second group.
     pub b: String,
+    /// The family the test is corrected within (one table of the report): `best_s` or
+    /// `evaluated/<score>`.
+    pub family: String,
     /// The test.
     pub test: stats::MannWhitney,
+    /// Its p-value adjusted within the family (`stats.correction`); the figures' marks use it.
+    pub p_adjusted: f64,
 }
 
 /// One group summary of `derived/stats/stats.json`.
@@ -73,6 +78,8 @@ pub struct StatsArtefact {
     pub summaries: Vec<SummaryRecord>,
     /// Significance level of the marks.
     pub alpha: f64,
+    /// Correction applied within each family.
+    pub correction: stats::Correction,
 }
 
 impl StatsArtefact {
@@ -91,6 +98,16 @@ impl StatsArtefact {
         self.tests.iter().find(|t| {
             t.kind == kind && t.score == score && ((t.a == a && t.b == b) || (t.a == b && t.b == a))
         })
+    }
+}
+
+/// Sets every test's `p_adjusted`, correcting each family on its own.
+pub fn adjust(tests: &mut [TestRecord], correction: stats::Correction) {
+    let p: Vec<f64> = tests.iter().map(|t| t.test.p).collect();
+    let families: Vec<&str> = tests.iter().map(|t| t.family.as_str()).collect();
+    let adjusted = stats::adjust_by_family(&p, &families, correction);
+    for (t, a) in tests.iter_mut().zip(adjusted) {
+        t.p_adjusted = a;
     }
 }
 
@@ -131,7 +148,7 @@ impl Stage for Stats {
     }
 
     fn version(&self) -> u32 {
-        1
+        2
     }
 
     fn upstream(&self) -> &'static [&'static str] {
@@ -176,7 +193,9 @@ impl Stage for Stats {
                 score: "S".into(),
                 a: cmp.first,
                 b: cmp.second,
+                family: "best_s".into(),
                 test: cmp.test,
+                p_adjusted: f64::NAN,
             });
         }
 
@@ -208,13 +227,63 @@ impl Stage for Stats {
                     score: key.into(),
                     a: cmp.first,
                     b: cmp.second,
+                    family: format!("evaluated/{key}"),
                     test: cmp.test,
+                    p_adjusted: f64::NAN,
                 });
             }
         }
 
+        // The generalisation gap: per run, S in calibration, re-evaluated on fresh seeds at the
+        // end of calibration, on the evaluate stage's fresh seeds, and against the held-out
+        // Control trials; summarised over the runs of each method.
+        let mut heldout_groups = Vec::new();
+        for (m, runs) in &evaluated {
+            let mut per_kind: Vec<(&str, Vec<f64>)> = vec![
+                ("calibration_s", runs.iter().map(|r| r.calibration_s).collect()),
+                ("fresh_s", runs.iter().map(|r| super::evaluate::mean(&r.fresh_s())).collect()),
+            ];
+            let re: Vec<f64> = runs.iter().filter_map(|r| r.reevaluated_s).collect();
+            if re.len() == runs.len() {
+                per_kind.push(("reevaluated_s", re));
+            }
+            let held: Vec<Vec<f64>> = runs.iter().filter_map(|r| r.heldout_s()).collect();
+            if held.len() == runs.len() {
+                per_kind.push(("heldout_s", held.iter().map(|h| super::evaluate::mean(h)).collect()));
+                heldout_groups.push((m.to_string(), held.concat()));
+            }
+            for (kind, values) in per_kind {
+                summaries.push(SummaryRecord {
+                    kind: kind.into(),
+                    score: "S".into(),
+                    group: m.to_string(),
+                    summary: Summary::of(&values)?,
+                });
+            }
+        }
+        for (group, values) in &heldout_groups {
+            summaries.push(SummaryRecord {
+                kind: "heldout".into(),
+                score: "S".into(),
+                group: group.clone(),
+                summary: Summary::of(values)?,
+            });
+        }
+        for cmp in stats::compare_groups(&heldout_groups, alternative, method)? {
+            tests.push(TestRecord {
+                kind: "heldout".into(),
+                score: "S".into(),
+                a: cmp.first,
+                b: cmp.second,
+                family: "heldout/S".into(),
+                test: cmp.test,
+                p_adjusted: f64::NAN,
+            });
+        }
+        adjust(&mut tests, s.stats.correction);
         let dir = ctx.stage_dir("stats");
-        let artefact = StatsArtefact { tests, summaries, alpha: s.stats.alpha };
+        let artefact =
+            StatsArtefact { tests, summaries, alpha: s.stats.alpha, correction: s.stats.correction };
         let json = StatsArtefact::path(ctx);
         write_json(&json, &artefact)?;
         let t = &artefact.tests;
@@ -229,6 +298,8 @@ impl Stage for Stats {
             .with("n_b", ColumnData::U64(t.iter().map(|r| r.test.n2 as u64).collect()))
             .with("U", f64_col(|r| r.test.u))
             .with("p", f64_col(|r| r.test.p))
+            .with("family", str_col(|r| r.family.clone()))
+            .with("p_adjusted", f64_col(|r| r.p_adjusted))
             .with("method", str_col(|r| r.test.method.as_str().to_string()))
             .with("alternative", str_col(|r| r.test.alternative.as_str().to_string()))
             .with("effect_size", f64_col(|r| r.test.effect_size))
