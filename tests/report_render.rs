@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use shoal::report::{
     batch_scores_figure, render_batch_html, render_batch_markdown, render_html, render_markdown,
-    BatchReportData, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow, TrialRow,
+    BatchReportData, GapRow, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow, TrialRow,
 };
 
 /// A tiny valid PNG (1 x 1, white), enough to check embedding.
@@ -61,6 +61,14 @@ fn report(figure: PathBuf) -> ReportData {
             median_e: 0.8,
             median_s: 0.81,
         }],
+        generalisation: vec![GapRow {
+            method: "CMA-ES".into(),
+            calibration_s: 0.8,
+            reevaluated_s: Some(0.75),
+            fresh_s: 0.7,
+            heldout_s: Some(0.6),
+        }],
+        heldout_control: Some(0.65),
         tests: vec![test_row("CMA-ES", "Random search", "S", 0.000_01)],
         correction: "Holm's step-down correction (family-wise error rate)".into(),
         figures: vec![ReportFigure { caption: "Scores \"best\"".into(), path: figure }],
@@ -94,18 +102,35 @@ fn markdown_report_has_every_section_and_says_synthetic_first() {
     assert!(md.starts_with("# Calibration \\<quick\\> &amp; co\n"), "{md}");
     assert!(in_order(&md, "Synthetic Control", "## Protocol"), "warning first:\n{md}");
     for section in
-        ["## Protocol", "## Results", "## Statistical tests", "## Figures", "## Provenance"]
+        ["## Protocol", "## Results", "## Appendix: statistical tests", "## Figures", "## Provenance"]
     {
         assert!(md.contains(section), "missing {section}:\n{md}");
     }
     assert!(md.contains("| Run seeds | 0 .. 9 (10 seeds) |"), "{md}");
     assert!(md.contains("| CMA-ES\\|\\<b\\> | 10 | 0.812 (0.800–0.830) |"), "{md}");
     assert!(
-        md.contains("| CMA-ES | Random search | S | 0.812 | 0.600 | 12.5 | 1.0e-5 | \\*\\*\\* |"),
+        md.contains(
+            "| CMA-ES | Random search | S | 0.812 | 0.600 | 12.5 | 1.0e-5 | 1.0e-5 | \\*\\*\\* |"
+        ),
         "{md}"
     );
     assert!(md.contains("![Scores \"best\"](<figures/scores.png>)"), "{md}");
     assert!(md.contains("| calibrate | 12.3 |"), "{md}");
+}
+
+#[test]
+fn markdown_report_leads_with_the_generalisation_gap_and_held_out_scores() {
+    let md = render_markdown(&report(PathBuf::from("figures/scores.png")));
+    assert!(in_order(&md, "## Results", "## Generalisation gap"), "{md}");
+    assert!(in_order(&md, "## Generalisation gap", "## Held-out Control trials"), "{md}");
+    assert!(in_order(&md, "## Held-out Control trials", "## Protocol"), "{md}");
+    assert!(in_order(&md, "## Protocol", "## Appendix: statistical tests"), "{md}");
+    // Calibration, re-evaluated, fresh seeds, held-out, gap = 0.8 - 0.7.
+    assert!(md.contains("| CMA-ES | 0.800 | 0.750 | 0.700 | 0.600 | 0.100 |"), "{md}");
+    // Train, held-out, their difference; and the Control's own held-out yardstick.
+    assert!(md.contains("| CMA-ES | 0.700 | 0.600 | 0.100 |"), "{md}");
+    assert!(md.contains("median S of 0.650"), "{md}");
+    assert!(md.contains("Holm's step-down correction"), "{md}");
 }
 
 #[test]
