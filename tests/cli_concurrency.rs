@@ -70,30 +70,6 @@ fn starts(outputs: &[String]) -> BTreeMap<String, usize> {
     n
 }
 
-/// Every artefact under `dir` except the lock, leases and lock files.
-fn artefacts(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
-        let Ok(entries) = std::fs::read_dir(dir) else { return };
-        for entry in entries.flatten() {
-            let p = entry.path();
-            let rel = p.strip_prefix(root).unwrap().to_string_lossy().to_string();
-            if p.is_dir() {
-                if rel != "derived/leases" {
-                    walk(root, &p, out);
-                }
-            } else if !rel.starts_with("derived/shoal.lock") {
-                let bytes = std::fs::read(&p).unwrap();
-                out.insert(rel.clone(), common::without_timings(&rel, &bytes));
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    for top in ["raw", "derived", "reports"] {
-        walk(dir, &dir.join(top), &mut out);
-    }
-    out
-}
-
 #[test]
 fn four_concurrent_calibrations_on_a_fresh_project_all_succeed_and_build_upstream_once() {
     let units = [("cma-es", "0"), ("cma-es", "1"), ("random", "0"), ("random", "1")];
@@ -172,8 +148,8 @@ fn two_shoal_runs_at_once_run_every_unit_once_and_match_one_run() {
         lock_units(&p),
         "every unit of the lock ran exactly once"
     );
-    let one = artefacts(alone.dir.path());
-    let two = artefacts(p.dir.path());
+    let one = common::artefacts(alone.dir.path());
+    let two = common::artefacts(p.dir.path());
     assert_eq!(one.keys().collect::<Vec<_>>(), two.keys().collect::<Vec<_>>());
     for (k, v) in &one {
         assert!(v == &two[k], "{k} differs between one shoal run and two at once");

@@ -106,21 +106,6 @@ fn text(out: &Output) -> String {
 /// and the lock; the lock separately, with its timings (seconds, finish and modification times)
 /// removed.
 fn artefacts(dir: &Path) -> (BTreeMap<String, Vec<u8>>, serde_json::Value) {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
-        let Ok(entries) = std::fs::read_dir(dir) else { return };
-        for entry in entries.flatten() {
-            let p = entry.path();
-            let rel = p.strip_prefix(root).unwrap().to_string_lossy().to_string();
-            if p.is_dir() {
-                if rel != "derived/leases" && rel != "derived/slurm" {
-                    walk(root, &p, out);
-                }
-            } else if !rel.starts_with("derived/shoal.lock") {
-                let bytes = std::fs::read(&p).unwrap();
-                out.insert(rel.clone(), common::without_timings(&rel, &bytes));
-            }
-        }
-    }
     fn untimed(v: &mut serde_json::Value) {
         match v {
             serde_json::Value::Object(map) => {
@@ -133,10 +118,7 @@ fn artefacts(dir: &Path) -> (BTreeMap<String, Vec<u8>>, serde_json::Value) {
             _ => {}
         }
     }
-    let mut out = BTreeMap::new();
-    for top in ["raw", "derived", "reports"] {
-        walk(dir, &dir.join(top), &mut out);
-    }
+    let out = common::artefacts(dir);
     let mut lock: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("derived/shoal.lock")).unwrap()).unwrap();
     untimed(&mut lock);

@@ -271,19 +271,10 @@ fn now_unix() -> u64 {
 
 /// `YYYYMMDD-HHMMSS` (UTC) of a Unix time.
 pub fn timestamp(unix: u64) -> String {
-    let days = (unix / 86_400) as i64;
-    let secs = unix % 86_400;
-    // Howard Hinnant's civil_from_days.
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!("{y:04}{m:02}{d:02}-{:02}{:02}{:02}", secs / 3600, secs / 60 % 60, secs % 60)
+    // The report's calendar date, `YYYY-MM-DD HH:MM UTC`, with the seconds added.
+    let date = crate::pipeline::stages::report::utc_date(unix);
+    let digits: String = date.trim_end_matches(" UTC").replace(['-', ':'], "").replace(' ', "-");
+    format!("{digits}{:02}", unix % 60)
 }
 
 /// The global options to pass to every job, unchanged.

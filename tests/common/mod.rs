@@ -139,3 +139,30 @@ pub fn without_timings(rel: &str, bytes: &[u8]) -> Vec<u8> {
         .collect();
     kept.join("\n").into_bytes()
 }
+
+/// Every artefact under `raw/`, `derived/` and `reports/` of a project, with
+/// [`without_timings`] applied; the lock, its lock file, leases and Slurm submissions left out.
+pub fn artefacts(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    use std::collections::BTreeMap;
+    use std::path::Path;
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        let Ok(entries) = std::fs::read_dir(dir) else { return };
+        for entry in entries.flatten() {
+            let p = entry.path();
+            let rel = p.strip_prefix(root).unwrap().to_string_lossy().to_string();
+            if p.is_dir() {
+                if rel != "derived/leases" && rel != "derived/slurm" {
+                    walk(root, &p, out);
+                }
+            } else if !rel.starts_with("derived/shoal.lock") {
+                let bytes = std::fs::read(&p).unwrap();
+                out.insert(rel.clone(), without_timings(&rel, &bytes));
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    for top in ["raw", "derived", "reports"] {
+        walk(dir, &dir.join(top), &mut out);
+    }
+    out
+}
