@@ -199,3 +199,32 @@ calibrate.checkpoint_every_s = 0.01
         );
     }
 }
+
+#[test]
+fn the_lease_of_a_killed_calibration_is_taken_over_and_the_run_resumes_from_its_checkpoint() {
+    let config = SMALL_BASE
+        .replace("sim.frames = 120", "sim.frames = 250")
+        .replace("calibrate.budget = 120", "calibrate.budget = 1200")
+        + "calibrate.runs = 1\ncalibrate.checkpoint_every_s = 0.01\n";
+    let p = Project::with_config(&config);
+    let mut child = spawn(p.dir.path(), &["--jobs", "1", "calibrate", "--method", "cma-es"]);
+    let checkpoint = p.path("derived/calibrate/cma-es/run-0/checkpoint.json");
+    let started = std::time::Instant::now();
+    while !checkpoint.is_file() {
+        assert!(started.elapsed().as_secs() < 120, "no checkpoint after 120 s");
+        if let Ok(Some(status)) = child.try_wait() {
+            panic!("the calibration ended ({status}) before its first checkpoint");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // kill -9: no handler runs, the lease stays behind with a dead pid.
+    child.kill().expect("kill the calibration");
+    child.wait().expect("reap it");
+    assert!(p.path("derived/leases/calibrate.cma-es.run-0.lease").is_file());
+    p.shoal(&["--jobs", "1", "calibrate", "--method", "cma-es"]).ok().says(&[
+        "taking over the lease",
+        "no longer running",
+        "resuming",
+    ]);
+    assert!(lock_units(&p).contains("calibrate/cma-es/run-0"));
+}
