@@ -5,6 +5,7 @@
 //!
 //! `data -> metrics -> sim -> calibrate -> stats -> figures -> report`,
 //!
+//! with [`export`] (a calibrated controller as C, ONNX or JSON for a robot) beside them,
 //! and [`pipeline`] wires them into cached stages driven by [`config`]. The binary `shoal` is a
 //! thin command-line layer over this library.
 
@@ -16,6 +17,7 @@ pub mod calibrate;
 pub mod commands;
 pub mod config;
 pub mod data;
+pub mod export;
 pub mod figures;
 pub mod metrics;
 pub mod parallel;

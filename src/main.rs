@@ -109,6 +109,52 @@ shoal import trajectories.h5 --format auto --units px --scale 2000 --out trial.c
     /// Measure the simulate-and-score evaluation speed.
     #[command(after_help = "Example:\n  shoal bench --evals 200 --frames 27000 --jobs 2")]
     Bench(BenchArgs),
+    /// Write a calibrated controller for a robot: C99 source, an ONNX model or JSON.
+    #[command(
+        after_help = "Examples:\n  shoal export --genome derived/calibrate/cma-es/run-0/best.json --format c --out robot/\n  \
+shoal export --genome best.json --format onnx --out robot/\n  shoal export --genome best.json --format json --out robot/"
+    )]
+    Export(ExportArgs),
+    /// Replace K fish of recorded trials by robots driven by a controller, and compare.
+    #[command(
+        after_help = "Examples:\n  shoal mixed --genome best.json --trials derived/clean/synthetic-trial-00.csv --robots 1 --out reports/mixed\n  \
+shoal mixed --genome best.json --trials zf07.csv --control zf07.csv --arena 0.3,0.3 --robots 1"
+    )]
+    Mixed(MixedArgs),
+}
+
+#[derive(Args)]
+struct ExportArgs {
+    /// Genome: a JSON array of numbers, or an object with a `genome` array (`best.json`).
+    #[arg(long)]
+    genome: PathBuf,
+    /// c (shoal_controller.h and .c), onnx (shoal_controller.onnx) or json.
+    #[arg(long)]
+    format: String,
+    /// Output folder.
+    #[arg(long, short = 'o', value_name = "DIR")]
+    out: PathBuf,
+}
+
+#[derive(Args)]
+struct MixedArgs {
+    /// Genome: a JSON array of numbers, or an object with a `genome` array (`best.json`).
+    #[arg(long)]
+    genome: PathBuf,
+    /// Recorded trials (canonical CSV or any supported format).
+    #[arg(long, required = true, num_args = 1.., value_name = "TRIAL")]
+    trials: Vec<PathBuf>,
+    /// Robots K per trial (in place of fish 0 .. K-1; each trial needs at least K + 1 fish).
+    #[arg(long, default_value_t = 1)]
+    robots: usize,
+    /// Control trials to build the reference from (default: the pipeline's Control).
+    #[arg(long, num_args = 1.., value_name = "FILE")]
+    control: Vec<PathBuf>,
+    /// Folder for the tables, figure, mixed trajectories and report.
+    #[arg(long, short = 'o', value_name = "DIR")]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    input: TrialArgs,
 }
 
 #[derive(Args)]
@@ -414,6 +460,21 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
             commands::compare(&a.a, &a.b, a.column.as_deref(), &a.alternative, &a.method, a.json)
         }
         Command::Bench(a) => commands::bench(&global, a.evals, a.frames),
+        Command::Export(a) => commands::export_controller(
+            &global,
+            &commands::ExportOptions { genome: a.genome, format: a.format, out: a.out },
+        ),
+        Command::Mixed(a) => commands::mixed_groups(
+            &global,
+            &commands::MixedOptions {
+                genome: a.genome,
+                trials: a.trials,
+                robots: a.robots,
+                input: a.input.into_input(),
+                control: a.control,
+                out: a.out,
+            },
+        ),
     }
 }
 

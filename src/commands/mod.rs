@@ -3,10 +3,12 @@
 
 mod inputs;
 mod pipeline_cmds;
+mod robots;
 mod tools;
 
 pub use inputs::{ImportOptions, TrialInput};
 pub use pipeline_cmds::{run_pipeline, status};
+pub use robots::{export_controller, mixed_groups, ExportOptions, MixedOptions};
 pub use tools::{
     batch_report, bench, compare, import, metrics_of_files, score_files, simulate, SimulateOptions,
 };

@@ -142,27 +142,37 @@ pub fn control_reference(
     input: &TrialInput,
 ) -> Result<ReferenceArtefact> {
     if !control.is_empty() {
-        let arena = input.arena(settings.arena)?;
         let fps = input.fps.unwrap_or(settings.fps);
-        let trials = load_trials(settings, control, input, arena, fps)?;
-        let sets = trials
-            .iter()
-            .map(|t| Ok(metrics::histograms(t, &settings.metrics)?.with_name(t.name.clone())))
-            .collect::<Result<Vec<_>>>()?;
-        return Ok(ReferenceArtefact {
-            reference: metrics::Reference::from_sets(&sets)?,
-            metrics: settings.metrics.clone(),
-            arena,
-            fps,
-            trials: trials.iter().map(|t| t.name.clone()).collect(),
-            synthetic: false,
-        });
+        return reference_from_files(settings, control, input, fps);
     }
     let quiet = Global { verbosity: Verbosity::Quiet, ..global.clone() };
     let options = RunOptions { targets: vec!["metrics".into()], ..RunOptions::default() };
     run_pipeline(&quiet, &options)?;
     let ctx = global.context(settings);
     ReferenceArtefact::read(&ReferenceArtefact::path(&ctx))
+}
+
+/// The reference of the control trials in `files`, read as `input` says and brought to `fps`.
+pub fn reference_from_files(
+    settings: &Settings,
+    files: &[PathBuf],
+    input: &TrialInput,
+    fps: f64,
+) -> Result<ReferenceArtefact> {
+    let arena = input.arena(settings.arena)?;
+    let trials = load_trials(settings, files, input, arena, fps)?;
+    let sets = trials
+        .iter()
+        .map(|t| Ok(metrics::histograms(t, &settings.metrics)?.with_name(t.name.clone())))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(ReferenceArtefact {
+        reference: metrics::Reference::from_sets(&sets)?,
+        metrics: settings.metrics.clone(),
+        arena,
+        fps,
+        trials: trials.iter().map(|t| t.name.clone()).collect(),
+        synthetic: false,
+    })
 }
 
 /// `shoal score TRIAL...`: scores trials against the Control reference.

@@ -12,6 +12,7 @@
 mod archive;
 mod convergence;
 mod histograms;
+mod mixed;
 mod presence;
 mod scores;
 mod style;
@@ -20,6 +21,7 @@ mod trajectories;
 pub use archive::{archive, ArchiveInput, Elite, FEATURE_NAMES};
 pub use convergence::{convergence, ConvergenceInput, ConvergenceMethod};
 pub use histograms::{histograms, HistogramCase, HistogramPanel, HistogramsInput, Spread};
+pub use mixed::{mixed_tracks, MixedTracksCase, MixedTracksInput};
 pub use presence::{presence, PresenceCase, PresenceInput};
 pub use scores::{scores, significance_stars, ScoreCase, ScoresInput, SignificanceMark};
 pub(crate) use style::summary_of_finite;

@@ -11,6 +11,7 @@ mod document;
 mod experiment;
 mod html;
 mod markdown;
+pub mod mixed;
 
 use std::path::Path;
 

@@ -181,10 +181,36 @@ impl<R: Real, const L: usize> Engine<R, L> {
     }
 
     /// The input vector of `agent` in `lane` from the last [`Engine::build_inputs`].
-    #[cfg(test)]
     pub(crate) fn input_vector(&self, agent: usize, lane: usize) -> Vec<f64> {
         let row = &self.input[agent * self.inputs..(agent + 1) * self.inputs];
         row.iter().map(|v| v[lane].to_f64()).collect()
+    }
+
+    /// The controller outputs `(y1, y2)` of `agent` in `lane` from the last step.
+    pub(crate) fn output_of(&self, agent: usize, lane: usize) -> [f64; 2] {
+        [self.output[2 * agent][lane].to_f64(), self.output[2 * agent + 1][lane].to_f64()]
+    }
+
+    /// The state `[x, y, heading, speed, angular_speed]` of `agent` in `lane`.
+    pub(crate) fn agent_state(&self, agent: usize, lane: usize) -> [f64; 5] {
+        [
+            self.x[agent][lane].to_f64(),
+            self.y[agent][lane].to_f64(),
+            self.heading[agent][lane].to_f64(),
+            self.speed[agent][lane].to_f64(),
+            self.angular_speed[agent][lane].to_f64(),
+        ]
+    }
+
+    /// Overwrites the state `[x, y, heading, speed, angular_speed]` of `agent` in `lane` (a
+    /// replayed recorded fish of a mixed group); the heading is wrapped as in [`Engine::load`].
+    pub(crate) fn set_agent_state(&mut self, agent: usize, lane: usize, state: [f64; 5]) {
+        let [x, y, heading, speed, angular_speed] = state;
+        self.x[agent][lane] = R::from_f64(x);
+        self.y[agent][lane] = R::from_f64(y);
+        self.heading[agent][lane] = R::from_f64(wrap_f64(heading));
+        self.speed[agent][lane] = R::from_f64(speed);
+        self.angular_speed[agent][lane] = R::from_f64(angular_speed);
     }
 
     /// One synchronous step of every agent in every lane.

@@ -7,13 +7,17 @@
 //! - `real`: the float types of the engine and their vectorisable tanh, atan2, sin and cos;
 //! - [`evaluate`]: [`simulate`] (a recorded trajectory) and the [`Evaluator`] (scores of batches
 //!   of genomes in parallel, without storing trajectories);
-//! - [`bench`]: the throughput measurement behind `shoal bench`.
+//! - [`bench`]: the throughput measurement behind `shoal bench`;
+//! - [`single`]: one step of one group, agent by agent (the reference of `shoal export`);
+//! - [`mixed`]: robots driven by a controller among replayed recorded fish (`shoal mixed`).
 
 pub mod bench;
 mod engine;
 pub mod evaluate;
+pub mod mixed;
 pub mod mlp;
 mod real;
+pub mod single;
 pub mod state;
 
 pub use bench::{bench, BenchReport};
