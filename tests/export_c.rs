@@ -139,7 +139,8 @@ fn c_export_compiles_warning_free_and_matches_the_engine_on_1000_states() {
         String::from_utf8_lossy(&compile.stderr)
     );
 
-    let settings = shoal::config::Settings::load(Some(&p.path("pipeline.toml")), None, &[]).unwrap();
+    let settings =
+        shoal::config::Settings::load(Some(&p.path("pipeline.toml")), None, &[]).unwrap();
     let arena = settings.arena;
     let states = random_states(5, arena, 3);
     let mut stdin = String::new();
@@ -165,8 +166,12 @@ fn c_export_compiles_warning_free_and_matches_the_engine_on_1000_states() {
     for s in &states {
         let steps = single_step(&genome, s, &settings.sim, arena, settings.fps).unwrap();
         for step in &steps {
-            let c: Vec<f64> =
-                lines.next().expect("a line per agent").split_whitespace().map(|v| v.parse().unwrap()).collect();
+            let c: Vec<f64> = lines
+                .next()
+                .expect("a line per agent")
+                .split_whitespace()
+                .map(|v| v.parse().unwrap())
+                .collect();
             assert_eq!(c.len(), 20 + 2 + 5);
             for (a, b) in c[..20].iter().zip(&step.inputs) {
                 inputs = inputs.max((a - b).abs());
@@ -205,9 +210,19 @@ fn export_rejects_a_genome_that_does_not_fit_the_agents() {
         .code(2)
         .says(&["--format", "c, onnx or json"]);
     // Six agents need 4 * 6 = 24 inputs: 24 * 10 + 10 + 20 + 2 = 272 weights.
-    p.shoal(&["--set", "sim.agents=6", "export", "--genome", "g.json", "--format", "json", "--out", "r"])
-        .code(1)
-        .says(&["232 numbers", "272"]);
+    p.shoal(&[
+        "--set",
+        "sim.agents=6",
+        "export",
+        "--genome",
+        "g.json",
+        "--format",
+        "json",
+        "--out",
+        "r",
+    ])
+    .code(1)
+    .says(&["232 numbers", "272"]);
 }
 
 #[test]

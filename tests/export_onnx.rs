@@ -81,7 +81,8 @@ fn onnx_export_passes_onnxruntime_on_the_inputs_of_1000_states() {
         .ok()
         .says(&["shoal_controller.onnx"]);
 
-    let settings = shoal::config::Settings::load(Some(&p.path("pipeline.toml")), None, &[]).unwrap();
+    let settings =
+        shoal::config::Settings::load(Some(&p.path("pipeline.toml")), None, &[]).unwrap();
     let arena = settings.arena;
     let (mut rows, mut expected) = (String::new(), Vec::new());
     for _ in 0..1000 {
@@ -120,10 +121,8 @@ fn onnx_export_passes_onnxruntime_on_the_inputs_of_1000_states() {
         String::from_utf8_lossy(&run.stderr)
     );
     let text = std::fs::read_to_string(p.path("outputs.txt")).unwrap();
-    let actual: Vec<Vec<f64>> = text
-        .lines()
-        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
-        .collect();
+    let actual: Vec<Vec<f64>> =
+        text.lines().map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect()).collect();
     assert_eq!(actual.len(), 1000);
     let mut deviation: f64 = 0.0;
     for (a, e) in actual.iter().zip(&expected) {

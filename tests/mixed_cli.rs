@@ -35,16 +35,41 @@ fn one_robot_among_the_3d_zef_five_fish() {
     let p = Project::with_config("");
     let zf = data.join("3dzef20_cscan/3d_ZebraFish_07.csv").to_string_lossy().to_string();
     p.shoal(&[
-        "import", &zf, "--format", "long-csv", "--columns", "frame=frame,id=id,x=3d_x,y=3d_y",
-        "--units", "cm", "--fps", "60", "--arena", "0.3,0.3", "--out", "zf07.csv",
+        "import",
+        &zf,
+        "--format",
+        "long-csv",
+        "--columns",
+        "frame=frame,id=id,x=3d_x,y=3d_y",
+        "--units",
+        "cm",
+        "--fps",
+        "60",
+        "--arena",
+        "0.3,0.3",
+        "--out",
+        "zf07.csv",
     ])
     .ok();
     write_genome(&p, "best.json", 232);
     // The recording is its own Control here: the only 5-fish recording of that tank.
     let out = p
         .shoal(&[
-            "mixed", "--genome", "best.json", "--trials", "zf07.csv", "--control", "zf07.csv",
-            "--arena", "0.3,0.3", "--fps", "60", "--robots", "1", "--out", "mixed",
+            "mixed",
+            "--genome",
+            "best.json",
+            "--trials",
+            "zf07.csv",
+            "--control",
+            "zf07.csv",
+            "--arena",
+            "0.3,0.3",
+            "--fps",
+            "60",
+            "--robots",
+            "1",
+            "--out",
+            "mixed",
         ])
         .ok()
         .says(&["zf07", "recording", "mixed", "distance to the nearest fish", "report.md"]);
@@ -78,7 +103,8 @@ fn one_robot_in_the_synthetic_control() {
     trials.sort();
     assert_eq!(trials.len(), 2, "{trials:?}");
     write_genome(&p, "best.json", 232);
-    let mut args = vec!["mixed", "--genome", "best.json", "--robots", "1", "--out", "m", "--trials"];
+    let mut args =
+        vec!["mixed", "--genome", "best.json", "--robots", "1", "--out", "m", "--trials"];
     args.extend(trials.iter().map(String::as_str));
     let out = p.shoal(&args).ok().says(&["SYNTHETIC Control", "linear speed"]);
     assert!(!out.stderr.contains("calibrated in"), "same arena, no note: {}", out.stderr);
@@ -97,9 +123,17 @@ fn mixed_names_a_genome_that_does_not_fit_the_agents() {
         .code(1)
         .says(&["best.json", "232 numbers", "trial `three`", "152"]);
     write_genome(&p, "three.json", 152);
-    p.shoal(&["mixed", "--genome", "three.json", "--trials", "three.csv", "--control", "three.csv"])
-        .ok()
-        .says(&["three", "mixed"]);
+    p.shoal(&[
+        "mixed",
+        "--genome",
+        "three.json",
+        "--trials",
+        "three.csv",
+        "--control",
+        "three.csv",
+    ])
+    .ok()
+    .says(&["three", "mixed"]);
 }
 
 #[test]
@@ -126,8 +160,16 @@ fn mixed_names_the_trial_with_fewer_fish_than_k_plus_one() {
     write_circles(&p, "two.csv", 2, 40);
     write_genome(&p, "best.json", 232);
     p.shoal(&[
-        "mixed", "--genome", "best.json", "--trials", "five.csv", "two.csv", "--control",
-        "five.csv", "--robots", "2",
+        "mixed",
+        "--genome",
+        "best.json",
+        "--trials",
+        "five.csv",
+        "two.csv",
+        "--control",
+        "five.csv",
+        "--robots",
+        "2",
     ])
     .code(1)
     .says(&["two", "has 2 fish", "3 needed for 2 robot(s)"]);

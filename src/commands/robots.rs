@@ -128,7 +128,8 @@ pub fn mixed_groups(global: &Global, options: &MixedOptions) -> Result<()> {
             reference.metrics.s_min,
         )?);
     }
-    let comparison = mixed::compare(&recordings, &groups, &reference.reference, &reference.metrics)?;
+    let comparison =
+        mixed::compare(&recordings, &groups, &reference.reference, &reference.metrics)?;
     let synthetic = if reference.synthetic { " (SYNTHETIC Control)" } else { "" };
     println!(
         "{} robot(s) in place of fish 0..{} of each trial; scored against {} control trial(s){synthetic}",

@@ -289,14 +289,18 @@ mod tests {
     fn source_holds_every_weight_once() {
         let settings = paper_settings();
         let genome: Vec<f64> = (0..232).map(|k| k as f64 / 1000.0 + 0.5).collect();
-        let c = Controller::new(genome, settings, Arena { width: 1.0, height: 1.0 }, 15.0, 0.001, "t")
-            .unwrap();
+        let c =
+            Controller::new(genome, settings, Arena { width: 1.0, height: 1.0 }, 15.0, 0.001, "t")
+                .unwrap();
         let text = source_text(&c);
         for k in 0..232 {
             let literal = format!("{}f", f32_literal(k as f64 / 1000.0 + 0.5));
             assert_eq!(text.matches(&literal).count(), 1, "{literal}");
         }
         let header = header_text(&c);
-        assert!(header.contains("#define SHOAL_INPUTS 20") && header.contains("#define SHOAL_HIDDEN 10"));
+        assert!(
+            header.contains("#define SHOAL_INPUTS 20")
+                && header.contains("#define SHOAL_HIDDEN 10")
+        );
     }
 }

@@ -62,7 +62,9 @@ pub(super) fn write(c: &Controller, dir: &Path) -> Result<PathBuf> {
     let text = serde_json::to_string_pretty(&document(c))
         .map_err(|e| Error::Other(format!("internal: cannot serialise the controller: {e}")))?;
     write_atomic_with(&path, |w| {
-        w.write_all(text.as_bytes()).and_then(|_| w.write_all(b"\n")).map_err(|e| Error::io(&path, e))
+        w.write_all(text.as_bytes())
+            .and_then(|_| w.write_all(b"\n"))
+            .map_err(|e| Error::io(&path, e))
     })?;
     Ok(path)
 }

@@ -200,11 +200,15 @@ pub(super) fn model_bytes(c: &Controller) -> Vec<u8> {
     let mlp = c.mlp();
     let (inputs, hidden) = (s.inputs(), s.hidden);
     let f = |v: f64| v as f32;
-    let w1: Vec<f32> =
-        (0..hidden).flat_map(|k| (0..inputs).map(move |i| (k, i))).map(|(k, i)| f(mlp.w1(k, i))).collect();
+    let w1: Vec<f32> = (0..hidden)
+        .flat_map(|k| (0..inputs).map(move |i| (k, i)))
+        .map(|(k, i)| f(mlp.w1(k, i)))
+        .collect();
     let b1: Vec<f32> = (0..hidden).map(|k| f(mlp.b1(k))).collect();
-    let w2: Vec<f32> =
-        (0..2).flat_map(|o| (0..hidden).map(move |k| (o, k))).map(|(o, k)| f(mlp.w2(o, k))).collect();
+    let w2: Vec<f32> = (0..2)
+        .flat_map(|o| (0..hidden).map(move |k| (o, k)))
+        .map(|(o, k)| f(mlp.w2(o, k)))
+        .collect();
     let b2: Vec<f32> = (0..2).map(|o| f(mlp.b2(o))).collect();
     let graph = GraphProto {
         node: vec![
@@ -312,7 +316,10 @@ mod tests {
         assert_eq!(model.opset_import[0].version, 13);
         assert_eq!(graph.initializer[0].dims, [10, 20]);
         assert_eq!(graph.initializer[0].float_data[21], (21.0 / 232.0) as f32);
-        assert_eq!(graph.initializer[3].float_data, [230.0 / 232.0, 231.0 / 232.0].map(|v: f64| v as f32));
+        assert_eq!(
+            graph.initializer[3].float_data,
+            [230.0 / 232.0, 231.0 / 232.0].map(|v: f64| v as f32)
+        );
         assert!(model.metadata_props.iter().any(|p| p.key == "input_layout"));
     }
 }

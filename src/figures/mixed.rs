@@ -9,8 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::style::{
     arena_chart, case_colour, draw_legend, grid_shape, panel_caption, render, titled, DrawResult,
-    Figure, FigureFiles, Swatch, ARENA_X_AREA, ARENA_Y_AREA, CAPTION_H, HEADER_H, LINE_PX,
-    THIN_PX,
+    Figure, FigureFiles, Swatch, ARENA_X_AREA, ARENA_Y_AREA, CAPTION_H, HEADER_H, LINE_PX, THIN_PX,
 };
 use super::{check_cases, invalid};
 use crate::data::trial::Arena;
@@ -88,10 +87,17 @@ impl TracksFigure<'_> {
             RGBColor(90, 90, 90).stroke_width(LINE_PX),
         )))?;
         let path = |(xs, ys): &(Vec<f64>, Vec<f64>)| -> Vec<(f64, f64)> {
-            xs.iter().copied().zip(ys.iter().copied()).filter(|(x, y)| x.is_finite() && y.is_finite()).collect()
+            xs.iter()
+                .copied()
+                .zip(ys.iter().copied())
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .collect()
         };
         for track in &case.fish {
-            chart.draw_series(std::iter::once(PathElement::new(path(track), FISH.stroke_width(THIN_PX))))?;
+            chart.draw_series(std::iter::once(PathElement::new(
+                path(track),
+                FISH.stroke_width(THIN_PX),
+            )))?;
         }
         for (k, track) in case.robots.iter().enumerate() {
             let colour = case_colour(k + 1);

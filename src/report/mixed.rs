@@ -141,9 +141,10 @@ pub fn tracks_figure(
     groups: &[MixedGroup],
     label: impl Fn(usize) -> String,
 ) -> Result<FigureFiles> {
-    let arena = groups.first().map(|g| g.trial.arena).ok_or_else(|| {
-        Error::Other("figure `mixed tracks`: no mixed group to draw".into())
-    })?;
+    let arena = groups
+        .first()
+        .map(|g| g.trial.arena)
+        .ok_or_else(|| Error::Other("figure `mixed tracks`: no mixed group to draw".into()))?;
     let cases = groups
         .iter()
         .take(6)

@@ -277,7 +277,8 @@ pub fn compare(
     let mut per_trial = vec![Vec::new(); bins.len()];
     for (recording, group) in recordings.iter().zip(groups) {
         let own = metrics::score(&metrics::histograms(recording, metrics_settings)?, reference);
-        let mixed = metrics::score(&metrics::histograms(&group.trial, metrics_settings)?, reference);
+        let mixed =
+            metrics::score(&metrics::histograms(&group.trial, metrics_settings)?, reference);
         scores.push((recording.name.clone(), own, mixed));
         let all: Vec<usize> = (0..recording.n_agents).collect();
         let fish_values = agent_quantities(recording, &all, &all, metrics_settings.s_min);
@@ -292,7 +293,8 @@ pub fn compare(
             robot_values[q].iter().for_each(|v| r.add(*v));
             fish_values[q].iter().for_each(|v| fish[q].add(*v));
             robot_values[q].iter().for_each(|v| robots[q].add(*v));
-            let freq = |h: &Histogram| h.frequencies().unwrap_or_else(|| vec![f64::NAN; bins[q].bins]);
+            let freq =
+                |h: &Histogram| h.frequencies().unwrap_or_else(|| vec![f64::NAN; bins[q].bins]);
             per_trial[q].push((freq(&f), freq(&r)));
         }
     }
