@@ -163,6 +163,15 @@ struct TrialArgs {
     /// Pixels per metre, with --units px.
     #[arg(long, value_name = "PX_PER_M")]
     scale: Option<f64>,
+    /// Column names of a long CSV: frame=COL,id=COL,x=COL,y=COL.
+    #[arg(long)]
+    columns: Option<String>,
+    /// Position of the arena's lower-left corner in source units: X,Y.
+    #[arg(long, value_name = "X,Y")]
+    offset: Option<String>,
+    /// Flip the y axis (image coordinates).
+    #[arg(long)]
+    flip_y: bool,
 }
 
 impl TrialArgs {
@@ -173,6 +182,9 @@ impl TrialArgs {
             scale: self.scale,
             fps: self.fps,
             arena: self.arena,
+            columns: self.columns,
+            offset: self.offset,
+            flip_y: self.flip_y,
         }
     }
 }
@@ -199,15 +211,6 @@ struct ImportArgs {
     files: Vec<PathBuf>,
     #[command(flatten)]
     input: TrialArgs,
-    /// Column names of a long CSV: frame=COL,id=COL,x=COL,y=COL.
-    #[arg(long)]
-    columns: Option<String>,
-    /// Position of the arena's lower-left corner in source units: X,Y.
-    #[arg(long, value_name = "X,Y")]
-    offset: Option<String>,
-    /// Flip the y axis (image coordinates).
-    #[arg(long)]
-    flip_y: bool,
     /// Output canonical CSV.
     #[arg(long, short = 'o')]
     out: PathBuf,
@@ -262,18 +265,12 @@ struct ReportArgs {
     /// Output folder of the batch report.
     #[arg(long, value_name = "DIR", requires = "trials")]
     out: Option<PathBuf>,
-    /// Format of the batch trial files.
-    #[arg(long, default_value = "auto", requires = "trials")]
-    format: String,
-    /// Units of the batch trial files.
-    #[arg(long, default_value = "m", requires = "trials")]
-    units: String,
-    /// Pixels per metre, with --units px.
-    #[arg(long, value_name = "PX_PER_M", requires = "trials")]
-    scale: Option<f64>,
-    /// Frame rate of the batch trial files.
+    /// Test trials whose fish count differs from the Control's too (they are flagged either way).
     #[arg(long, requires = "trials")]
-    fps: Option<f64>,
+    allow_group_size: bool,
+    /// How to read the batch trial files (as `shoal import`).
+    #[command(flatten)]
+    input: TrialArgs,
     #[command(flatten)]
     stage: StageArgs,
 }
@@ -359,17 +356,16 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
         Command::Score(a) => {
             commands::score_files(&global, &a.trials, &a.control, &a.input.into_input(), a.json)
         }
-        Command::Import(a) => commands::import(
-            &global,
-            &a.files,
-            &commands::ImportOptions {
-                input: a.input.into_input(),
-                columns: a.columns,
-                offset: a.offset,
-                flip_y: a.flip_y,
-            },
-            &a.out,
-        ),
+        Command::Import(a) => {
+            let input = a.input.into_input();
+            let options = commands::ImportOptions {
+                columns: input.columns.clone(),
+                offset: input.offset.clone(),
+                flip_y: input.flip_y,
+                input,
+            };
+            commands::import(&global, &a.files, &options, &a.out)
+        }
         Command::Simulate(a) => commands::simulate(
             &global,
             &commands::SimulateOptions {
@@ -399,14 +395,11 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
             Some(dir) => commands::batch_report(
                 &global,
                 &dir,
-                a.groups.as_deref(),
-                a.out.as_deref(),
-                &commands::TrialInput {
-                    format: a.format,
-                    units: a.units,
-                    scale: a.scale,
-                    fps: a.fps,
-                    arena: None,
+                &commands::BatchOptions {
+                    groups: a.groups,
+                    out: a.out,
+                    allow_group_size: a.allow_group_size,
+                    input: a.input.into_input(),
                 },
             ),
         },

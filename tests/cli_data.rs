@@ -172,3 +172,74 @@ fn batch_report_scores_real_five_fish_recordings_against_the_control() {
     assert!(p.path("reports/batch/batch_report.html").is_file());
     assert!(p.path("reports/batch/figures/batch_scores.png").is_file());
 }
+
+/// Links the 3D-ZeF recordings `ids` into `dir` (never copied into the repository).
+fn link_zebrafish(data: &std::path::Path, dir: &std::path::Path, ids: &[&str]) {
+    std::fs::create_dir_all(dir).unwrap();
+    for id in ids {
+        let name = format!("3d_ZebraFish_{id}.csv");
+        std::os::unix::fs::symlink(data.join("3dzef20_cscan").join(&name), dir.join(&name))
+            .unwrap();
+    }
+}
+
+const ZEF_FLAGS: [&str; 8] = [
+    "--format",
+    "long-csv",
+    "--columns",
+    "frame=frame,id=id,x=3d_x,y=3d_y",
+    "--units",
+    "cm",
+    "--fps",
+    "60",
+];
+
+#[test]
+fn batch_report_of_real_groups_of_1_2_5_and_10_fish_flags_and_refuses_by_name() {
+    let Some(data) = shared_data() else { return };
+    let p = Project::with_config(TINY_CONFIG);
+    p.shoal(&["-q", "metrics"]).ok();
+    link_zebrafish(&data, &p.path("batch"), &["05", "06", "07", "08"]);
+    // The long CSVs with their own column names are read directly, as by `shoal import`.
+    let mut args = vec!["report", "--trials", "batch"];
+    args.extend(ZEF_FLAGS);
+    p.shoal(&args).ok().says(&[
+        "3d_ZebraFish_05: refused: 1 fish",
+        "3d_ZebraFish_08: 10 fish, the Control 5: left out of the tests",
+        "scored 3 trial(s)",
+        "1 refused",
+    ]);
+    let md = std::fs::read_to_string(p.path("reports/batch/batch_report.md")).unwrap();
+    // Every trial's fish count, frames, duration and frame rate (15 s resampled to 15 fps).
+    for (trial, fish) in [("06", 2), ("07", 5), ("08", 10)] {
+        let row = md
+            .lines()
+            .find(|l| l.starts_with(&format!("| 3d\\_ZebraFish\\_{trial} |")))
+            .unwrap_or_else(|| panic!("no row for {trial}:\n{md}"));
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        assert_eq!(cells[3], fish.to_string(), "{row}");
+        let frames: usize = cells[4].parse().unwrap();
+        assert!((224..=225).contains(&frames), "{row}");
+        assert!(cells[5] == "15.0" || cells[5] == "14.9", "{row}");
+        assert_eq!(cells[6], "15", "{row}");
+    }
+    assert!(md.contains("2 fish, the Control 5: not tested"), "{md}");
+    assert!(md.contains("| 3d\\_ZebraFish\\_05 | 1 fish"), "refused by name:\n{md}");
+    // The Control, scored leave-one-out, is a group tested against the 5-fish trial only.
+    assert!(md.contains("| Control (leave-one-out) | 2 |"), "{md}");
+    assert!(md.contains("| (no group) | 1 |"), "{md}");
+    assert!(md.contains("| Control (leave-one-out) | (no group) | S |"), "{md}");
+    assert!(md.contains("Holm's step-down correction"), "{md}");
+    let svg = std::fs::read_to_string(p.path("reports/batch/figures/batch_scores.svg")).unwrap();
+    assert!(svg.contains("grey band: range of the Control trials"), "the Control's range drawn");
+    let scores = std::fs::read_to_string(p.path("reports/batch/scores.csv")).unwrap();
+    assert!(scores.lines().next().unwrap().ends_with("fish,frames,fps,duration_s,flag,tested"));
+    assert_eq!(scores.lines().count(), 4, "{scores}");
+
+    // --allow-group-size tests the 2- and 10-fish trials too, still flagged.
+    args.push("--allow-group-size");
+    p.shoal(&args).ok().says(&["tested anyway"]);
+    let md = std::fs::read_to_string(p.path("reports/batch/batch_report.md")).unwrap();
+    assert!(md.contains("| (no group) | 3 |"), "{md}");
+    assert!(md.contains("10 fish, the Control 5: tested (--allow-group-size)"), "{md}");
+}

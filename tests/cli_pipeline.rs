@@ -246,9 +246,10 @@ fn reevaluation_chooses_the_best_and_the_report_shows_the_gap_and_held_out_score
     p.shoal(&with_honest(&["-q", "run"])).ok();
     for method in ["cvt-map-elites", "cma-es", "nsga3", "random"] {
         let dir = format!("derived/calibrate/{method}/run-0");
-        let best: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(p.path(&format!("{dir}/best.json"))).unwrap())
-                .unwrap();
+        let best: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(p.path(&format!("{dir}/best.json"))).unwrap(),
+        )
+        .unwrap();
         assert_eq!(best["simulations_per_eval"], serde_json::json!(2), "{method}");
         let re = &best["reevaluated"];
         assert_eq!(re["repeats"], serde_json::json!(2), "{method}");
@@ -292,9 +293,16 @@ fn an_interrupted_pooled_reevaluated_calibration_resumes_to_the_same_result() {
     let whole = Project::with_config(TINY_CONFIG);
     whole.shoal(&with_honest(&["-q", "calibrate", "--method", "cma-es"])).ok();
     let cut = Project::with_config(TINY_CONFIG);
-    cut.shoal(&with_honest(&["-q", "calibrate", "--method", "cma-es", "--stop-after-batches", "2"]))
-        .code(1)
-        .says(&["stopped after 2 batches"]);
+    cut.shoal(&with_honest(&[
+        "-q",
+        "calibrate",
+        "--method",
+        "cma-es",
+        "--stop-after-batches",
+        "2",
+    ]))
+    .code(1)
+    .says(&["stopped after 2 batches"]);
     cut.shoal(&with_honest(&["calibrate", "--method", "cma-es"])).ok().says(&["resuming"]);
     for f in ["best.json", "history.csv", "population.csv", "reevaluated.csv"] {
         let rel = format!("derived/calibrate/cma-es/run-0/{f}");

@@ -208,6 +208,7 @@ fn scores_render_boxes_and_significance_marks() {
         scores: score_names,
         cases,
         marks,
+        band: None,
     };
     let files = scores(&dir, "scores", &input).expect("figure drawn");
     assert_figure(&files, &dir, "scores", &input.title, 6);
@@ -228,11 +229,19 @@ fn scores_refuse_marks_of_unknown_cases() {
             score: "S".into(),
             p: 0.01,
         }],
+        band: None,
     };
     let err = scores(dir.path(), "s", &input).expect_err("unknown case");
     assert!(err.to_string().contains("`Ghost`"), "{err}");
-    let empty = ScoresInput { cases: vec![], marks: vec![], ..input };
+    let empty = ScoresInput { cases: vec![], marks: vec![], ..input.clone() };
     assert!(scores(dir.path(), "s", &empty).is_err());
+    let band = ScoresInput {
+        marks: vec![],
+        band: Some(shoal::figures::ScoreBand { label: "Control".into(), ranges: vec![] }),
+        ..input
+    };
+    let err = scores(dir.path(), "s", &band).expect_err("a band without a range per score");
+    assert!(err.to_string().contains("one range per score"), "{err}");
 }
 
 fn histogram_panel(quantity: &str, unit: &str, lo: f64, hi: f64, bins: usize) -> HistogramPanel {

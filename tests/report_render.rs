@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 
 use shoal::report::{
     batch_scores_figure, render_batch_html, render_batch_markdown, render_html, render_markdown,
-    BatchReportData, GapRow, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow, TrialRow,
+    BatchReportData, GapRow, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow,
+    TrialRow, CONTROL_GROUP,
 };
 
 /// A tiny valid PNG (1 x 1, white), enough to check embedding.
@@ -101,9 +102,13 @@ fn markdown_report_has_every_section_and_says_synthetic_first() {
     let md = render_markdown(&report(PathBuf::from("figures/scores.png")));
     assert!(md.starts_with("# Calibration \\<quick\\> &amp; co\n"), "{md}");
     assert!(in_order(&md, "Synthetic Control", "## Protocol"), "warning first:\n{md}");
-    for section in
-        ["## Protocol", "## Results", "## Appendix: statistical tests", "## Figures", "## Provenance"]
-    {
+    for section in [
+        "## Protocol",
+        "## Results",
+        "## Appendix: statistical tests",
+        "## Figures",
+        "## Provenance",
+    ] {
         assert!(md.contains(section), "missing {section}:\n{md}");
     }
     assert!(md.contains("| Run seeds | 0 .. 9 (10 seeds) |"), "{md}");
@@ -179,6 +184,11 @@ fn trial(name: &str, group: Option<&str>, s: f64) -> TrialRow {
         a: 0.5,
         w: 0.6,
         s,
+        agents: 5,
+        frames: 900,
+        fps: 60.0,
+        flag: None,
+        excluded: false,
     }
 }
 
@@ -193,7 +203,19 @@ fn batch() -> BatchReportData {
             trial("mut-1", Some("mutant & co"), 0.5),
             trial("mut-2", Some("mutant & co"), 0.6),
             trial("lone", None, 0.7),
+            TrialRow {
+                flag: Some("10 fish, the Control 5".into()),
+                excluded: true,
+                agents: 10,
+                ..trial("big", Some("wild type"), 0.4)
+            },
         ],
+        control: vec![
+            trial("c-1", Some(CONTROL_GROUP), 0.85),
+            trial("c-2", Some(CONTROL_GROUP), 0.95),
+        ],
+        control_agents: Some(5),
+        refused: vec![("solo".into(), "1 fish: no distance or polarisation".into())],
         tests: vec![test_row("wild type", "mutant & co", "S", 0.02)],
         correction: "Holm's step-down correction (family-wise error rate)".into(),
         figures: vec![],
@@ -204,7 +226,9 @@ fn batch() -> BatchReportData {
 fn batch_markdown_has_groups_trials_and_tests() {
     let md = render_batch_markdown(&batch());
     assert!(in_order(&md, "Synthetic Control", "## Reference"), "{md}");
-    for section in ["## Reference", "## Groups", "## Trials", "## Tests between groups"] {
+    for section in
+        ["## Reference", "## Refused trials", "## Groups", "## Trials", "## Tests between groups"]
+    {
         assert!(md.contains(section), "missing {section}:\n{md}");
     }
     assert!(md.contains("Control: 10 synthetic trials \\<default\\>"), "{md}");
@@ -213,7 +237,11 @@ fn batch_markdown_has_groups_trials_and_tests() {
         md.contains("| wild type | 2 | 0.900 | 0.800 | 0.850 | 0.860 | 0.500 | 0.600 | 0.850 |"),
         "{md}"
     );
-    assert!(md.contains("| lone | (no group) |"), "{md}");
+    assert!(md.contains("| lone | (no group) | 5 | 900 | 15.0 | 60 |"), "{md}");
+    assert!(md.contains("| solo | 1 fish: no distance or polarisation |"), "{md}");
+    assert!(md.contains("10 fish, the Control 5: not tested |"), "{md}");
+    assert!(md.contains("| Control (leave-one-out) | 2 |"), "{md}");
+    assert!(md.contains("The Control trials have 5 fish"), "{md}");
     assert!(md.contains("| wild type | mutant &amp; co | S |"), "{md}");
     assert!(!md.contains("## Figures"), "no figure section without figures");
 }
@@ -231,6 +259,7 @@ fn batch_html_embeds_the_group_box_plots() {
     let svg = std::fs::read_to_string(&files.svg).expect("svg");
     assert!(svg.contains("mutant &amp; co") && svg.contains("(no group)"), "groups in legend");
     assert!(svg.contains("\n*\n"), "the test's mark is drawn");
+    assert!(svg.contains("grey band: range of the Control trials"), "the Control's range");
     data.figures.push(ReportFigure {
         caption: "Scores by group".into(),
         path: PathBuf::from("figures/batch-scores.png"),
@@ -238,5 +267,5 @@ fn batch_html_embeds_the_group_box_plots() {
     let html = render_batch_html(&data, dir.path()).expect("report rendered");
     assert!(html.contains("<td>mutant &amp; co</td>"), "group escaped");
     assert!(html.contains("data:image/png;base64,"), "figure embedded");
-    assert!(html.contains("<h2>Tests between groups</h2>"));
+    assert!(html.contains("<h2>Tests between groups and against the Control</h2>"));
 }

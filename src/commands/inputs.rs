@@ -19,9 +19,16 @@ pub struct TrialInput {
     pub fps: Option<f64>,
     /// `--arena W,H`.
     pub arena: Option<String>,
+    /// `--columns frame=COL,id=COL,x=COL,y=COL` (long CSV).
+    pub columns: Option<String>,
+    /// `--offset X,Y`.
+    pub offset: Option<String>,
+    /// `--flip-y`.
+    pub flip_y: bool,
 }
 
-/// The flags of `shoal import`.
+/// The flags of `shoal import` (the conversion flags repeat [`TrialInput`]'s, which win where
+/// both are given).
 #[derive(Debug, Clone)]
 pub struct ImportOptions {
     /// Format, units, fps and arena.
@@ -96,6 +103,11 @@ impl TrialInput {
         Ok(f)
     }
 
+    /// The format of `--format` with this input's own `--columns`.
+    pub fn read_format(&self) -> Result<Format> {
+        self.format(self.columns.as_deref())
+    }
+
     /// The units named by `--units` (and `--scale`).
     pub fn units(&self) -> Result<Units> {
         match (self.units.as_str(), self.scale) {
@@ -142,7 +154,7 @@ pub fn read_trial(
     arena: Arena,
     default_fps: f64,
 ) -> Result<(Trial, f64)> {
-    let columns = import_options.and_then(|o| o.columns.as_deref());
+    let columns = import_options.and_then(|o| o.columns.as_deref()).or(input.columns.as_deref());
     let format = input.format(columns)?;
     let units = input.units()?;
     if matches!(format, Format::Auto) && files.len() == 1 && is_canonical_csv(&files[0]) {
@@ -152,16 +164,11 @@ pub fn read_trial(
     }
     let raw = readers::read(files, &format)?;
     let fps = input.fps.or(raw.fps).unwrap_or(default_fps);
-    let (offset, flip_y) = match import_options {
-        Some(o) => (
-            match &o.offset {
-                Some(t) => parse_pair("--offset", t)?,
-                None => (0.0, 0.0),
-            },
-            o.flip_y,
-        ),
-        None => ((0.0, 0.0), false),
+    let offset = match import_options.and_then(|o| o.offset.as_ref()).or(input.offset.as_ref()) {
+        Some(t) => parse_pair("--offset", t)?,
+        None => (0.0, 0.0),
     };
+    let flip_y = import_options.is_some_and(|o| o.flip_y) || input.flip_y;
     let conversion = Conversion { units, offset, flip_y };
     let trial = import::to_trial(name, &raw, &conversion, arena, fps)?;
     Ok((trial, fps))

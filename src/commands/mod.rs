@@ -8,7 +8,8 @@ mod tools;
 pub use inputs::{ImportOptions, TrialInput};
 pub use pipeline_cmds::{run_pipeline, status};
 pub use tools::{
-    batch_report, bench, compare, import, metrics_of_files, score_files, simulate, SimulateOptions,
+    batch_report, bench, compare, import, metrics_of_files, score_files, simulate, BatchOptions,
+    SimulateOptions,
 };
 
 use crate::config::Settings;

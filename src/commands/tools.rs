@@ -48,7 +48,7 @@ pub fn load_trials(
     arena: Arena,
     fps: f64,
 ) -> Result<Vec<Trial>> {
-    let format = input.format(None)?;
+    let format = input.read_format()?;
     let groups: Vec<Vec<PathBuf>> = if format.is_per_individual() {
         vec![files.to_vec()]
     } else {
@@ -453,7 +453,7 @@ pub fn bench(global: &Global, evals: usize, frames: usize) -> Result<()> {
 /// The trials of a batch folder: each tracker file (for per-individual formats: the files
 /// directly in `dir` form one trial, and each sub-folder another), sorted by name.
 fn batch_trial_groups(dir: &Path, input: &TrialInput) -> Result<Vec<Vec<PathBuf>>> {
-    let per_individual = input.format(None)?.is_per_individual();
+    let per_individual = input.read_format()?.is_per_individual();
     let listed = |d: &Path| -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
         let mut files = Vec::new();
         let mut dirs = Vec::new();
@@ -526,39 +526,115 @@ fn read_groups(path: &Path) -> Result<std::collections::BTreeMap<String, String>
     Ok(map)
 }
 
+/// The options of `shoal report --trials DIR`.
+#[derive(Debug, Clone)]
+pub struct BatchOptions {
+    /// `--groups`: a CSV `trial,group`.
+    pub groups: Option<PathBuf>,
+    /// `--out`: the report's folder (default `reports/batch`).
+    pub out: Option<PathBuf>,
+    /// `--allow-group-size`: test trials whose fish count differs from the Control's too.
+    pub allow_group_size: bool,
+    /// How to read the trial files (the flags of `shoal import`).
+    pub input: TrialInput,
+}
+
 /// `shoal report --trials DIR`: scores a batch of new experimental trials against the Control
-/// and writes a report (Markdown, HTML, box plots, group tests) into `out`
-/// (default `reports/batch`).
-pub fn batch_report(
-    global: &Global,
-    dir: &Path,
-    groups: Option<&Path>,
-    out: Option<&Path>,
-    input: &TrialInput,
-) -> Result<()> {
+/// and writes a report (Markdown, HTML, box plots, tests between the groups and against the
+/// Control scored leave-one-out, corrected per score) into `options.out`
+/// (default `reports/batch`). A trial with fewer than 2 fish is refused by name; one whose fish
+/// count differs from the Control's is flagged and left out of the tests unless
+/// `options.allow_group_size`.
+pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Result<()> {
+    let input = &options.input;
+    let (groups, out) = (options.groups.as_deref(), options.out.as_deref());
     let settings = global.settings()?;
     let ctx = global.context(&settings);
     let reference = control_reference(global, &settings, &[], input)?;
+    let arena = input.arena(reference.arena)?;
+    if arena != reference.arena {
+        return Err(Error::Usage(format!(
+            "the trials' arena {} x {} m differs from the Control's {} x {} m: presence and wall \
+             histograms would not be comparable",
+            arena.width, arena.height, reference.arena.width, reference.arena.height
+        )));
+    }
+    // The Control trials that built the reference, each scored against the others.
+    let all_sets: Vec<metrics::HistogramSet> =
+        crate::atomic::read_json(&ctx.stage_dir("metrics").join("histograms.json"))?;
+    let control_sets: Vec<metrics::HistogramSet> =
+        all_sets.into_iter().filter(|h| reference.trials.contains(&h.name)).collect();
+    let control_agents = control_sets.first().map(|h| h.agents);
+    let control = if control_sets.len() >= 2 {
+        metrics::score_controls(&control_sets, true)?
+            .iter()
+            .zip(&control_sets)
+            .map(|(s, h)| report::TrialRow {
+                name: h.name.clone(),
+                group: Some(report::CONTROL_GROUP.into()),
+                d: s.d,
+                l: s.l,
+                p: s.p,
+                e: s.e,
+                a: s.a,
+                w: s.w,
+                s: s.s,
+                agents: h.agents,
+                frames: h.frames,
+                fps: reference.fps,
+                flag: None,
+                excluded: false,
+            })
+            .collect()
+    } else {
+        eprintln!("the Control has fewer than 2 trials: no leave-one-out Control group");
+        Vec::new()
+    };
     let group_of = match groups {
         Some(p) => read_groups(p)?,
         None => Default::default(),
     };
     let mut rows = Vec::new();
+    let mut refused = Vec::new();
     for files in batch_trial_groups(dir, input)? {
-        let stem = if files.len() > 1 || input.format(None)?.is_per_individual() {
+        let stem = if files.len() > 1 || input.read_format()?.is_per_individual() {
             files[0].parent().map(trial_name).unwrap_or_else(|| trial_name(&files[0]))
         } else {
             trial_name(&files[0])
         };
-        let is_multi = input.format(None)?.is_per_individual();
+        let is_multi = input.read_format()?.is_per_individual();
         let list = if is_multi { files.clone() } else { vec![files[0].clone()] };
         for mut trial in load_trials(&settings, &list, input, reference.arena, reference.fps)? {
             if is_multi {
                 trial.name = trial.name.replacen(&trial_name(&files[0]), &stem, 1);
             }
+            if trial.n_agents < 2 {
+                let why = format!(
+                    "{} fish: a trial needs at least 2 for the inter-individual distance D and \
+                     the polarisation P, so S cannot be computed",
+                    trial.n_agents
+                );
+                eprintln!("{}: refused: {why}", trial.name);
+                refused.push((trial.name.clone(), why));
+                continue;
+            }
             let set = metrics::histograms(&trial, &reference.metrics)?;
             let s = metrics::score(&set, &reference.reference);
             let group = group_of.get(&stem).or_else(|| group_of.get(&trial.name)).cloned();
+            let flag = control_agents
+                .filter(|&n| n != trial.n_agents)
+                .map(|n| format!("{} fish, the Control {n}", trial.n_agents));
+            if let Some(f) = &flag {
+                eprintln!(
+                    "{}: {f}: {}",
+                    trial.name,
+                    if options.allow_group_size {
+                        "tested anyway (--allow-group-size)"
+                    } else {
+                        "left out of the tests (--allow-group-size tests it)"
+                    }
+                );
+            }
             rows.push(report::TrialRow {
                 name: trial.name.clone(),
                 group,
@@ -569,44 +645,35 @@ pub fn batch_report(
                 a: s.a,
                 w: s.w,
                 s: s.s,
+                agents: trial.n_agents,
+                frames: trial.n_frames(),
+                fps: trial.fps,
+                excluded: flag.is_some() && !options.allow_group_size,
+                flag,
             });
         }
     }
     if let Some(p) = groups {
         for name in group_of.keys() {
             if !rows.iter().any(|r| r.name == *name || r.name.starts_with(&format!("{name}-part")))
+                && !refused.iter().any(|(r, _)| r == name)
             {
                 eprintln!("{}: trial `{name}` is not in {}", p.display(), dir.display());
             }
         }
     }
-    // Tests between the named groups, on every score.
+    // Tests on every score between every pair of groups, the Control first, each score a family.
     let alternative: stats::Alternative = settings.stats.alternative.parse()?;
     let method: stats::Method = settings.stats.method.parse()?;
     let mut tests = Vec::new();
-    let names: Vec<String> = {
-        let mut g: Vec<String> = rows.iter().filter_map(|r| r.group.clone()).collect();
-        g.dedup();
-        let mut unique = Vec::new();
-        for x in g {
-            if !unique.contains(&x) {
-                unique.push(x);
-            }
-        }
-        unique
-    };
-    if names.len() >= 2 {
+    let everyone: Vec<report::TrialRow> = control.iter().chain(&rows).cloned().collect();
+    let tested = report::groups(&everyone);
+    if tested.len() >= 2 {
         for (k, key) in report::BATCH_SCORES.iter().enumerate() {
-            let groups: Vec<(String, Vec<f64>)> = names
+            let groups: Vec<(String, Vec<f64>)> = tested
                 .iter()
-                .map(|g| {
-                    (
-                        g.clone(),
-                        rows.iter()
-                            .filter(|r| r.group.as_ref() == Some(g))
-                            .map(|r| r.scores()[k])
-                            .collect(),
-                    )
+                .map(|(g, members)| {
+                    (g.to_string(), members.iter().map(|r| r.scores()[k]).collect())
                 })
                 .collect();
             for cmp in stats::compare_groups(&groups, alternative, method)? {
@@ -616,12 +683,15 @@ pub fn batch_report(
     }
     report::adjust_rows(&mut tests, settings.stats.correction);
     let out_dir = out.map(Path::to_path_buf).unwrap_or_else(|| ctx.reports().join("batch"));
-    let (control, _) = crate::pipeline::stages::report::describe_control(&settings);
+    let (described, _) = crate::pipeline::stages::report::describe_control(&settings);
     let mut data = report::BatchReportData {
         title: format!("Batch report: {}", dir.display()),
-        reference: format!("{} control trial(s): {control}", reference.trials.len()),
+        reference: format!("{} control trial(s): {described}", reference.trials.len()),
         synthetic_control: reference.synthetic,
         trials: rows,
+        control,
+        control_agents,
+        refused,
         tests,
         correction: settings.stats.correction.describe().to_string(),
         figures: Vec::new(),
@@ -645,17 +715,29 @@ pub fn batch_report(
         .iter()
         .map(|t| metrics::Scores { d: t.d, l: t.l, p: t.p, e: t.e, a: t.a, w: t.w, s: t.s })
         .collect();
-    let table = crate::pipeline::stages::metrics::scores_table(&names, &scores).with(
-        "group",
-        crate::pipeline::table::ColumnData::Str(
-            data.trials.iter().map(|t| t.group.clone().unwrap_or_default()).collect(),
-        ),
-    );
+    use crate::pipeline::table::ColumnData;
+    let t = &data.trials;
+    let table = crate::pipeline::stages::metrics::scores_table(&names, &scores)
+        .with(
+            "group",
+            ColumnData::Str(t.iter().map(|t| t.group.clone().unwrap_or_default()).collect()),
+        )
+        .with("fish", ColumnData::U64(t.iter().map(|t| t.agents as u64).collect()))
+        .with("frames", ColumnData::U64(t.iter().map(|t| t.frames as u64).collect()))
+        .with("fps", ColumnData::F64(t.iter().map(|t| t.fps).collect()))
+        .with("duration_s", ColumnData::F64(t.iter().map(|t| t.duration_s()).collect()))
+        .with(
+            "flag",
+            ColumnData::Str(t.iter().map(|t| t.flag.clone().unwrap_or_default()).collect()),
+        )
+        .with("tested", ColumnData::Str(t.iter().map(|t| (!t.excluded).to_string()).collect()));
     table.write_csv(&out_dir.join("scores.csv"))?;
     println!(
-        "scored {} trial(s) against the Control{}; {} test(s) between groups",
+        "scored {} trial(s) against the Control{}; {} refused; {} test(s) between groups and \
+         against the Control",
         data.trials.len(),
         if reference.synthetic { " (SYNTHETIC)" } else { "" },
+        data.refused.len(),
         data.tests.len()
     );
     println!("report: {} and {}", md.display(), html.display());

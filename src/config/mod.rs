@@ -10,6 +10,6 @@ pub mod settings;
 
 pub use load::{DEFAULT_CONFIG, DEFAULT_PROFILE};
 pub use settings::{
-    CalibrateSettings, CentroidSettings, ControlSource, EvaluateSettings, FigureSettings,
-    Holdout, MethodName, ReevaluateSettings, Settings, StatsSettings,
+    CalibrateSettings, CentroidSettings, ControlSource, EvaluateSettings, FigureSettings, Holdout,
+    MethodName, ReevaluateSettings, Settings, StatsSettings,
 };

@@ -599,10 +599,8 @@ impl Validator<'_> {
             RawHoldout::Names(names) if names.is_empty() => Holdout::None,
             RawHoldout::Names(names) => {
                 if let Some(bad) = names.iter().find(|n| n.trim().is_empty()) {
-                    return Err(self.err(
-                        "control.holdout",
-                        format!("expected trial names, found \"{bad}\""),
-                    ));
+                    return Err(self
+                        .err("control.holdout", format!("expected trial names, found \"{bad}\"")));
                 }
                 Holdout::Names(names.clone())
             }

@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use super::check_cases;
 use super::style::{
-    case_colour, decimals_for, draw_legend, inches, padded_range, render, text, titled,
-    DrawResult, Figure, FigureFiles, Swatch, LABEL_PX, LINE_PX, NOTE_PX, TICK_MARK_PX, TICK_PX,
+    case_colour, decimals_for, draw_legend, inches, padded_range, render, text, titled, DrawResult,
+    Figure, FigureFiles, Swatch, LABEL_PX, LINE_PX, NOTE_PX, TICK_MARK_PX, TICK_PX,
 };
 use crate::Result;
 
@@ -48,11 +48,7 @@ pub struct GeneralisationInput {
 
 /// Draws each method's median S at each stage joined by a line, with its interquartile range
 /// as a bar, to `dir/stem.png` and `dir/stem.svg`.
-pub fn generalisation(
-    dir: &Path,
-    stem: &str,
-    input: &GeneralisationInput,
-) -> Result<FigureFiles> {
+pub fn generalisation(dir: &Path, stem: &str, input: &GeneralisationInput) -> Result<FigureFiles> {
     check_cases("generalisation", input.methods.len())?;
     if input.stages.is_empty() || input.methods.iter().any(|m| m.points.len() != input.stages.len())
     {
@@ -129,7 +125,11 @@ impl Figure for GapFigure<'_> {
                     vec![(*x, p.q1), (*x, p.q3)],
                     colour.stroke_width(LINE_PX),
                 )))?;
-                chart.draw_series(std::iter::once(Circle::new((*x, p.median), 10, colour.filled())))?;
+                chart.draw_series(std::iter::once(Circle::new(
+                    (*x, p.median),
+                    10,
+                    colour.filled(),
+                )))?;
             }
         }
         let (legend, note) = footer.split_vertically(FOOTER_H / 2);

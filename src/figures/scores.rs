@@ -51,6 +51,18 @@ pub struct ScoresInput {
     pub cases: Vec<ScoreCase>,
     /// Brackets to draw; only p < 0.05 gets one.
     pub marks: Vec<SignificanceMark>,
+    /// A reference range shaded across every panel (the Control's, in batch reports).
+    #[serde(default)]
+    pub band: Option<ScoreBand>,
+}
+
+/// A range of values shaded across each panel, behind the boxes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScoreBand {
+    /// What the band is, for the note under the figure.
+    pub label: String,
+    /// `(low, high)` per score, in the order of [`ScoresInput::scores`].
+    pub ranges: Vec<(f64, f64)>,
 }
 
 /// The conventional stars of a p-value: `***` below 0.001, `**` below 0.01, `*` below 0.05, and
@@ -86,6 +98,11 @@ pub fn scores(dir: &Path, stem: &str, input: &ScoresInput) -> Result<FigureFiles
                     input.scores.len()
                 ),
             ));
+        }
+    }
+    if let Some(band) = &input.band {
+        if band.ranges.len() != input.scores.len() {
+            return Err(invalid("scores", "the band needs one range per score"));
         }
     }
     let case_index = |label: &str| input.cases.iter().position(|c| c.label == label);
@@ -167,8 +184,12 @@ impl ScoresFigure<'_> {
         score: usize,
     ) -> DrawResult<DB> {
         let cases = &self.input.cases;
+        let band = self.input.band.as_ref().map(|b| b.ranges[score]);
         let (lo, hi) = padded_range(
-            cases.iter().flat_map(|c| c.values[score].iter().copied()),
+            cases
+                .iter()
+                .flat_map(|c| c.values[score].iter().copied())
+                .chain(band.into_iter().flat_map(|(a, b)| [a, b])),
             0.06,
             (0.0, 1.0),
         );
@@ -199,6 +220,12 @@ impl ScoresFigure<'_> {
             .light_line_style(TRANSPARENT)
             .draw()?;
         let plot = chart.plotting_area();
+        if let Some((low, high)) = band.filter(|(a, b)| a.is_finite() && b.is_finite()) {
+            plot.draw(&Rectangle::new(
+                [(0.0, low), (n, high)],
+                RGBColor(200, 200, 200).mix(0.5).filled(),
+            ))?;
+        }
         for (index, case) in cases.iter().enumerate() {
             let colour = case_colour(index);
             let centre = index as f64 + 0.5;
@@ -273,10 +300,17 @@ impl Figure for ScoresFigure<'_> {
             .map(|(i, c)| (c.label.clone(), case_colour(i), Swatch::Square))
             .collect();
         draw_legend(&legend, &entries)?;
+        let mut notes = Vec::new();
+        if let Some(band) = &self.input.band {
+            notes.push(format!("grey band: {}", band.label));
+        }
         if !self.marks.is_empty() {
+            notes.push("Two-sided Mann-Whitney U: * p < 0.05, ** p < 0.01, *** p < 0.001".into());
+        }
+        if !notes.is_empty() {
             let (w, h) = note.dim_in_pixel();
             note.draw(&Text::new(
-                "Two-sided Mann-Whitney U: * p < 0.05, ** p < 0.01, *** p < 0.001",
+                notes.join("; "),
                 (w as i32 / 2, h as i32 / 2),
                 text(NOTE_PX).pos(Pos::new(HPos::Center, VPos::Center)),
             ))?;

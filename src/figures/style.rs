@@ -28,13 +28,15 @@ pub(crate) const TICK_MARK_PX: u32 = 12;
 pub(crate) const LINE_PX: u32 = 4;
 pub(crate) const THIN_PX: u32 = 2;
 
-/// The two files a figure is written to.
+/// The files a figure is written to.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct FigureFiles {
     /// The raster version, for the HTML report.
     pub png: PathBuf,
-    /// The vector version, for print.
+    /// The vector version, for print and the web.
     pub svg: PathBuf,
+    /// The vector PDF, for journals and LaTeX.
+    pub pdf: PathBuf,
 }
 
 /// Registers the bundled DejaVu Sans as plotters' `sans-serif`, once, so that text renders on a
@@ -147,8 +149,11 @@ fn paint<DB: DrawingBackend>(
 pub(crate) fn render(dir: &Path, stem: &str, figure: &impl Figure) -> Result<FigureFiles> {
     ensure_fonts()?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let files =
-        FigureFiles { png: dir.join(format!("{stem}.png")), svg: dir.join(format!("{stem}.svg")) };
+    let files = FigureFiles {
+        png: dir.join(format!("{stem}.png")),
+        svg: dir.join(format!("{stem}.svg")),
+        pdf: dir.join(format!("{stem}.pdf")),
+    };
     let size = figure.size();
 
     // The image encoder picks the format from the extension, hence the suffix.
@@ -165,6 +170,13 @@ pub(crate) fn render(dir: &Path, stem: &str, figure: &impl Figure) -> Result<Fig
         paint(&root, figure).map_err(|e| drawing_failed(&files.svg, e))?;
     }
     crate::atomic::write_atomic(&files.svg, svg_text.as_bytes())?;
+
+    let mut pdf_content = String::new();
+    {
+        let root = super::pdf::PdfBackend::new(&mut pdf_content, size).into_drawing_area();
+        paint(&root, figure).map_err(|e| drawing_failed(&files.pdf, e))?;
+    }
+    crate::atomic::write_atomic(&files.pdf, &super::pdf::pdf_document(&pdf_content, size, DPI))?;
     Ok(files)
 }
 

@@ -21,6 +21,17 @@ pub struct BatchReportData {
     pub synthetic_control: bool,
     /// One row per scored trial.
     pub trials: Vec<TrialRow>,
+    /// The Control trials, each scored against the mean of the others (leave-one-out): the
+    /// yardstick group, tested against every other group.
+    #[serde(default)]
+    pub control: Vec<TrialRow>,
+    /// Fish per Control trial, against which each trial's count is checked.
+    #[serde(default)]
+    pub control_agents: Option<usize>,
+    /// Trials that cannot be scored, with why (e.g. fewer than 2 fish: no distance, no
+    /// polarisation).
+    #[serde(default)]
+    pub refused: Vec<(String, String)>,
     /// Mann-Whitney U tests between groups.
     pub tests: Vec<TestRow>,
     /// The correction for multiple comparisons, as a phrase.
@@ -50,13 +61,32 @@ pub struct TrialRow {
     pub w: f64,
     /// Biomimetism score S.
     pub s: f64,
+    /// Fish in the trial.
+    #[serde(default)]
+    pub agents: usize,
+    /// Frames scored (after cleaning and resampling).
+    #[serde(default)]
+    pub frames: usize,
+    /// Frame rate of the frames scored.
+    #[serde(default)]
+    pub fps: f64,
+    /// What is unlike the Control about the trial (its fish count), if anything.
+    #[serde(default)]
+    pub flag: Option<String>,
+    /// Left out of the group summaries, the tests and the figure (a flagged trial, unless
+    /// `--allow-group-size`).
+    #[serde(default)]
+    pub excluded: bool,
 }
 
 /// The score names of a trial row, in column order.
 pub const BATCH_SCORES: [&str; 7] = ["I_D", "I_L", "I_P", "I_E", "I_A", "I_W", "S"];
 
 /// The group shown for trials without one.
-const UNGROUPED: &str = "(no group)";
+pub const UNGROUPED: &str = "(no group)";
+
+/// The group of the Control trials scored leave-one-out.
+pub const CONTROL_GROUP: &str = "Control (leave-one-out)";
 
 impl TrialRow {
     /// The scores in the order of [`BATCH_SCORES`].
@@ -64,15 +94,26 @@ impl TrialRow {
         [self.d, self.l, self.p, self.e, self.a, self.w, self.s]
     }
 
-    fn group_label(&self) -> &str {
+    /// The trial's group, or [`UNGROUPED`].
+    pub fn group_label(&self) -> &str {
         self.group.as_deref().unwrap_or(UNGROUPED)
+    }
+
+    /// Duration in seconds (frames / fps; NaN without a frame rate).
+    pub fn duration_s(&self) -> f64 {
+        if self.fps > 0.0 {
+            self.frames as f64 / self.fps
+        } else {
+            f64::NAN
+        }
     }
 }
 
-/// The groups of `trials` in order of first appearance, each with its trials.
-fn groups(trials: &[TrialRow]) -> Vec<(&str, Vec<&TrialRow>)> {
+/// The groups of `trials` in order of first appearance, each with its trials that are not
+/// excluded.
+pub fn groups(trials: &[TrialRow]) -> Vec<(&str, Vec<&TrialRow>)> {
     let mut out: Vec<(&str, Vec<&TrialRow>)> = Vec::new();
-    for trial in trials {
+    for trial in trials.iter().filter(|t| !t.excluded) {
         match out.iter_mut().find(|(g, _)| *g == trial.group_label()) {
             Some((_, members)) => members.push(trial),
             None => out.push((trial.group_label(), vec![trial])),
@@ -91,7 +132,8 @@ fn median(values: impl IntoIterator<Item = f64>) -> f64 {
 /// of `data` between groups as significance marks, to `dir/stem.png` and `dir/stem.svg`. Tests on
 /// a score or group the figure does not show are left out.
 pub fn batch_scores_figure(dir: &Path, stem: &str, data: &BatchReportData) -> Result<FigureFiles> {
-    let groups = groups(&data.trials);
+    let all: Vec<TrialRow> = data.control.iter().chain(&data.trials).cloned().collect();
+    let groups = groups(&all);
     let cases = groups
         .iter()
         .map(|(label, members)| ScoreCase {
@@ -113,11 +155,21 @@ pub fn batch_scores_figure(dir: &Path, stem: &str, data: &BatchReportData) -> Re
             p: t.p_adjusted,
         })
         .collect();
+    let band = (!data.control.is_empty()).then(|| figures::ScoreBand {
+        label: "range of the Control trials (leave-one-out)".into(),
+        ranges: (0..BATCH_SCORES.len())
+            .map(|k| {
+                let v: Vec<f64> = data.control.iter().map(|t| t.scores()[k]).collect();
+                figures::summary_of_finite(&v).map_or((f64::NAN, f64::NAN), |s| (s.min, s.max))
+            })
+            .collect(),
+    });
     let input = ScoresInput {
         title: format!("{}: scores against the Control by group", data.title),
         scores: BATCH_SCORES.iter().map(|s| s.to_string()).collect(),
         cases,
         marks,
+        band,
     };
     figures::scores(dir, stem, &input)
 }
@@ -130,6 +182,21 @@ pub(crate) fn document(data: &BatchReportData) -> Document {
     }
     blocks.push(Block::Heading { level: 2, text: "Reference".into() });
     blocks.push(Block::Paragraph(data.reference.clone()));
+    if let Some(n) = data.control_agents {
+        blocks.push(Block::Paragraph(format!(
+            "The Control trials have {n} fish; a trial with another count is flagged below and \
+             left out of the tests unless `--allow-group-size` is given. The group {CONTROL_GROUP} \
+             is each Control trial scored against the mean of the others: the yardstick of what a \
+             real group scores."
+        )));
+    }
+    if !data.refused.is_empty() {
+        blocks.push(Block::Heading { level: 2, text: "Refused trials".into() });
+        blocks.push(Block::Table {
+            columns: vec![("Trial".into(), Align::Left), ("Why".into(), Align::Left)],
+            rows: data.refused.iter().map(|(t, why)| vec![t.clone(), why.clone()]).collect(),
+        });
+    }
     blocks.push(Block::Paragraph(
         "I_D, I_L, I_P, I_E: similarities (1 - Hellinger distance) of the inter-individual \
          distance, linear speed, polarisation and presence histograms to the Control's; S: their \
@@ -146,7 +213,7 @@ pub(crate) fn document(data: &BatchReportData) -> Document {
     blocks.push(Block::Paragraph("Medians over each group's trials.".into()));
     blocks.push(Block::Table {
         columns,
-        rows: groups(&data.trials)
+        rows: groups(&data.control.iter().chain(&data.trials).cloned().collect::<Vec<_>>())
             .into_iter()
             .map(|(group, members)| {
                 let mut row = vec![group.to_string(), members.len().to_string()];
@@ -160,22 +227,45 @@ pub(crate) fn document(data: &BatchReportData) -> Document {
     });
 
     blocks.push(Block::Heading { level: 2, text: "Trials".into() });
-    let mut columns = vec![("Trial".to_string(), Align::Left), ("Group".to_string(), Align::Left)];
+    let mut columns = vec![
+        ("Trial".to_string(), Align::Left),
+        ("Group".to_string(), Align::Left),
+        ("Fish".to_string(), Align::Right),
+        ("Frames".to_string(), Align::Right),
+        ("Duration (s)".to_string(), Align::Right),
+        ("fps".to_string(), Align::Right),
+    ];
     columns.extend(score_columns());
+    columns.push(("Flag".to_string(), Align::Left));
     blocks.push(Block::Table {
         columns,
         rows: data
             .trials
             .iter()
             .map(|t| {
-                let mut row = vec![t.name.clone(), t.group_label().to_string()];
+                let mut row = vec![
+                    t.name.clone(),
+                    t.group_label().to_string(),
+                    t.agents.to_string(),
+                    t.frames.to_string(),
+                    format!("{:.1}", t.duration_s()),
+                    format!("{}", t.fps),
+                ];
                 row.extend(t.scores().iter().map(|&v| fixed3(v)));
+                row.push(match (&t.flag, t.excluded) {
+                    (Some(f), true) => format!("{f}: not tested"),
+                    (Some(f), false) => format!("{f}: tested (--allow-group-size)"),
+                    (None, _) => String::new(),
+                });
                 row
             })
             .collect(),
     });
 
-    blocks.push(Block::Heading { level: 2, text: "Tests between groups".into() });
+    blocks.push(Block::Heading {
+        level: 2,
+        text: "Tests between groups and against the Control".into(),
+    });
     if data.tests.is_empty() {
         blocks.push(Block::Paragraph("No test was run.".into()));
     } else {
@@ -205,6 +295,11 @@ mod tests {
             a: s,
             w: s,
             s,
+            agents: 5,
+            frames: 900,
+            fps: 60.0,
+            flag: None,
+            excluded: false,
         }
     }
 

@@ -14,8 +14,12 @@ mod markdown;
 
 use std::path::Path;
 
-pub use batch::{batch_scores_figure, BatchReportData, TrialRow, BATCH_SCORES};
-pub use experiment::{adjust_rows, GapRow, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow};
+pub use batch::{
+    batch_scores_figure, groups, BatchReportData, TrialRow, BATCH_SCORES, CONTROL_GROUP, UNGROUPED,
+};
+pub use experiment::{
+    adjust_rows, GapRow, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow,
+};
 
 use crate::Result;
 

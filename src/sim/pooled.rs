@@ -116,6 +116,9 @@ mod tests {
         let genomes: Vec<Vec<f64>> = (0..4).map(|k| random_genome(&settings, k)).collect();
         let refs: Vec<&[f64]> = genomes.iter().map(Vec::as_slice).collect();
         let seeds = [1, 2, 3, 4];
-        assert_eq!(evaluator.evaluate_pooled(&refs, &seeds, 1), evaluator.evaluate_batch(&refs, &seeds));
+        assert_eq!(
+            evaluator.evaluate_pooled(&refs, &seeds, 1),
+            evaluator.evaluate_batch(&refs, &seeds)
+        );
     }
 }

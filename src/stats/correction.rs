@@ -149,10 +149,7 @@ mod tests {
 
     #[test]
     fn benjamini_hochberg_matches_the_hand_computation_and_statsmodels() {
-        close(
-            &Correction::BenjaminiHochberg.adjust(&P1),
-            &[0.03, 0.048, 0.048, 0.03, 0.2, 0.048],
-        );
+        close(&Correction::BenjaminiHochberg.adjust(&P1), &[0.03, 0.048, 0.048, 0.03, 0.2, 0.048]);
         close(&Correction::BenjaminiHochberg.adjust(&P2), &[0.625, 0.005, 0.5, 0.05, 0.9]);
     }
 

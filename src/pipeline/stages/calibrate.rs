@@ -136,9 +136,15 @@ fn reevaluate<'a>(
             let mut pop: Vec<&Member> =
                 result.population.iter().filter(|m| !m.evaluation.objective.is_nan()).collect();
             pop.sort_by(|a, b| {
-                b.evaluation.objective.total_cmp(&a.evaluation.objective).then(a.index.cmp(&b.index))
+                b.evaluation
+                    .objective
+                    .total_cmp(&a.evaluation.objective)
+                    .then(a.index.cmp(&b.index))
             });
-            pop.into_iter().take(top).map(|m| (m.index, m.genome.as_slice(), &m.evaluation)).collect()
+            pop.into_iter()
+                .take(top)
+                .map(|m| (m.index, m.genome.as_slice(), &m.evaluation))
+                .collect()
         }
     };
     if let Some(best) = &result.best {
@@ -146,10 +152,8 @@ fn reevaluate<'a>(
             listed.insert(0, (best.index, best.genome.as_slice(), &best.evaluation));
         }
     }
-    let genomes: Vec<Vec<f64>> = listed
-        .iter()
-        .flat_map(|(_, g, _)| std::iter::repeat(g.to_vec()).take(repeats))
-        .collect();
+    let genomes: Vec<Vec<f64>> =
+        listed.iter().flat_map(|(_, g, _)| std::iter::repeat(g.to_vec()).take(repeats)).collect();
     let scores = problem.evaluate_with_seeds(&genomes, |g, j| {
         reevaluation_seed(stream, listed[g / repeats].0, (g % repeats) as u64, j)
     });
@@ -169,12 +173,7 @@ fn reevaluate<'a>(
                 index,
                 genome,
                 evaluation,
-                reevaluated: Reevaluated {
-                    score: mean,
-                    spread,
-                    repeats,
-                    candidates: listed.len(),
-                },
+                reevaluated: Reevaluated { score: mean, spread, repeats, candidates: listed.len() },
             }
         })
         .collect()
@@ -211,8 +210,10 @@ impl SimProblem {
     ) -> Vec<calibrate::Evaluation> {
         let k = self.simulations;
         let refs: Vec<&[f64]> = genomes.iter().map(Vec::as_slice).collect();
-        let seeds: Vec<u64> =
-            (0..genomes.len()).flat_map(|g| (0..k as u64).map(move |j| (g, j))).map(|(g, j)| seed(g, j)).collect();
+        let seeds: Vec<u64> = (0..genomes.len())
+            .flat_map(|g| (0..k as u64).map(move |j| (g, j)))
+            .map(|(g, j)| seed(g, j))
+            .collect();
         self.evaluator
             .evaluate_pooled(&refs, &seeds, k)
             .into_iter()

@@ -123,8 +123,10 @@ impl Stage for Evaluate {
                 let mut params = ctx.params(PARAMS);
                 params.insert("run.method".into(), serde_json::json!(method));
                 params.insert("run.seed".into(), serde_json::json!(seed));
-                let mut inputs =
-                    vec![run_dir(ctx, method, seed).join("best.json"), ReferenceArtefact::path(ctx)];
+                let mut inputs = vec![
+                    run_dir(ctx, method, seed).join("best.json"),
+                    ReferenceArtefact::path(ctx),
+                ];
                 if ctx.settings.holdout.enabled() {
                     inputs.push(HeldOutArtefact::path(ctx));
                 }

@@ -1,4 +1,5 @@
-//! Stage `figures`: the paper's figures from the artefacts, into `reports/figures/` (PNG and SVG):
+//! Stage `figures`: the paper's figures from the artefacts, into `reports/figures/` (PNG, SVG
+//! and PDF):
 //! trajectories (figure 2A), presence (2B), similarity scores (3), histograms (4), convergence
 //! and the CVT-MAP-Elites archive.
 
@@ -251,7 +252,8 @@ impl Stage for Figures {
         }
         // Against the Control, then between methods (as the paper's figure 3).
         let mut marks = Vec::new();
-        let label = |group: &str| if group == CONTROL { control.clone() } else { group.to_string() };
+        let label =
+            |group: &str| if group == CONTROL { control.clone() } else { group.to_string() };
         let groups: Vec<&str> =
             std::iter::once(CONTROL).chain(evaluated.iter().map(|(m, _)| m.as_str())).collect();
         for (i, a) in groups.iter().enumerate() {
@@ -278,6 +280,7 @@ impl Stage for Figures {
                 scores: keys.iter().map(|(k, _)| k.to_string()).collect(),
                 cases: score_cases,
                 marks,
+                band: None,
             },
         )?);
 
@@ -401,8 +404,8 @@ impl Stage for Figures {
             },
         )?);
         if ctx.shows_progress() {
-            eprintln!("figures: {} figures (PNG and SVG) -> {}", files.len(), dir.display());
+            eprintln!("figures: {} figures (PNG, SVG and PDF) -> {}", files.len(), dir.display());
         }
-        Ok(files.into_iter().flat_map(|f| [f.png, f.svg]).collect())
+        Ok(files.into_iter().flat_map(|f| [f.png, f.svg, f.pdf]).collect())
     }
 }

@@ -16,13 +16,8 @@ use std::path::{Path, PathBuf};
 pub struct Metrics;
 
 /// Keys the metrics stage reads.
-pub const PARAMS: &[&str] = &[
-    "metrics",
-    "control.leave_one_out",
-    "control.holdout",
-    "control.holdout_seed",
-    "arena",
-];
+pub const PARAMS: &[&str] =
+    &["metrics", "control.leave_one_out", "control.holdout", "control.holdout_seed", "arena"];
 
 /// `derived/metrics/heldout.json` (with `control.holdout`): the reference of the held-out
 /// Control trials, and each held-out trial's scores against the training reference.

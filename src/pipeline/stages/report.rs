@@ -109,7 +109,8 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         })
         .collect();
     let heldout_control = if s.holdout.enabled() {
-        let held = super::metrics::HeldOutArtefact::read(&super::metrics::HeldOutArtefact::path(ctx))?;
+        let held =
+            super::metrics::HeldOutArtefact::read(&super::metrics::HeldOutArtefact::path(ctx))?;
         let values: Vec<f64> = held.scores.iter().map(|c| c.scores.s).collect();
         crate::stats::Summary::of(&values).ok().map(|x| x.median)
     } else {
@@ -155,11 +156,15 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
     // The budget counts evaluations (genomes); each pools k simulations.
     if c.simulations_per_eval > 1 {
         budgets.insert(1, ("simulations per evaluation".into(), c.simulations_per_eval as u64));
-        budgets.insert(2, ("simulations per run".into(), (c.budget * c.simulations_per_eval) as u64));
+        budgets
+            .insert(2, ("simulations per run".into(), (c.budget * c.simulations_per_eval) as u64));
     }
     if c.reevaluate.enabled() {
         budgets.push(("re-evaluations per candidate genome".into(), c.reevaluate.repeats as u64));
-        budgets.push(("candidates re-evaluated (non-archive methods)".into(), c.reevaluate.top as u64));
+        budgets.push((
+            "candidates re-evaluated (non-archive methods)".into(),
+            c.reevaluate.top as u64,
+        ));
     }
     if c.methods.contains(&MethodName::CvtMapElites) {
         budgets.push(("CVT-MAP-Elites initial batch".into(), c.map_elites.initial_batch as u64));
@@ -206,7 +211,8 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
     if let crate::config::Holdout::Names(names) = &s.holdout {
         settings.push(("held-out Control trials".into(), names.join(", ")));
     } else if let crate::config::Holdout::Count { count, seed } = &s.holdout {
-        settings.push(("held-out Control trials".into(), format!("{count}, drawn with seed {seed}")));
+        settings
+            .push(("held-out Control trials".into(), format!("{count}, drawn with seed {seed}")));
     }
     let mut stage_times: BTreeMap<String, f64> = BTreeMap::new();
     let mut latest = 0;

@@ -249,7 +249,8 @@ impl Stage for Stats {
             }
             let held: Vec<Vec<f64>> = runs.iter().filter_map(|r| r.heldout_s()).collect();
             if held.len() == runs.len() {
-                per_kind.push(("heldout_s", held.iter().map(|h| super::evaluate::mean(h)).collect()));
+                per_kind
+                    .push(("heldout_s", held.iter().map(|h| super::evaluate::mean(h)).collect()));
                 heldout_groups.push((m.to_string(), held.concat()));
             }
             for (kind, values) in per_kind {
@@ -282,8 +283,12 @@ impl Stage for Stats {
         }
         adjust(&mut tests, s.stats.correction);
         let dir = ctx.stage_dir("stats");
-        let artefact =
-            StatsArtefact { tests, summaries, alpha: s.stats.alpha, correction: s.stats.correction };
+        let artefact = StatsArtefact {
+            tests,
+            summaries,
+            alpha: s.stats.alpha,
+            correction: s.stats.correction,
+        };
         let json = StatsArtefact::path(ctx);
         write_json(&json, &artefact)?;
         let t = &artefact.tests;
