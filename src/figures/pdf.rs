@@ -351,7 +351,8 @@ mod tests {
         }
         let length: usize =
             text.split("/Length ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
-        let stream = text.split("stream\n").nth(1).unwrap();
+        let begin = text.find(">>\nstream\n").unwrap() + ">>\nstream\n".len();
+        let stream = &text[begin..];
         assert_eq!(&stream[length..length + 9], "endstream");
     }
 }
