@@ -10,8 +10,8 @@ pub use inputs::{ImportOptions, TrialInput};
 pub use pipeline_cmds::{calibrate, run_pipeline, status};
 pub use robots::{export_controller, mixed_groups, ExportOptions, MixedOptions};
 pub use tools::{
-    batch_report, bench, compare, import, metrics_of_files, score_files, simulate, BenchComponent,
-    BenchOptions, SimulateOptions,
+    batch_report, bench, compare, import, metrics_of_files, score_files, simulate, BatchOptions,
+    BenchComponent, BenchOptions, SimulateOptions,
 };
 
 use crate::config::Settings;

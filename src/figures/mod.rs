@@ -14,6 +14,7 @@ mod convergence;
 mod generalisation;
 mod histograms;
 mod mixed;
+mod pdf;
 mod presence;
 mod scores;
 mod style;
@@ -25,7 +26,7 @@ pub use generalisation::{generalisation, GapMethod, GapPoint, GeneralisationInpu
 pub use histograms::{histograms, HistogramCase, HistogramPanel, HistogramsInput, Spread};
 pub use mixed::{mixed_tracks, MixedTracksCase, MixedTracksInput};
 pub use presence::{presence, PresenceCase, PresenceInput};
-pub use scores::{scores, significance_stars, ScoreCase, ScoresInput, SignificanceMark};
+pub use scores::{scores, significance_stars, ScoreBand, ScoreCase, ScoresInput, SignificanceMark};
 pub(crate) use style::summary_of_finite;
 pub use style::{case_colour, viridis, FigureFiles, DPI, OKABE_ITO};
 pub use trajectories::{trajectories, TrajectoriesInput, TrajectoryCase};
