@@ -4,6 +4,11 @@
 //! A seed is `blake3(domain || parts as little-endian u64)` truncated to 64 bits, so streams for
 //! different purposes (`"eval"`, `"synth"`, `"kmeans"`, ...) never collide and a seed does not
 //! depend on thread count or on the order in which work is scheduled.
+//!
+//! The rule: a stream is named by stable names only, the stage, the method's configuration name
+//! (`cma-es`, `map-elites`, ...) and the purpose, joined by `/` into the domain; the numbers are
+//! the configured seeds, run seeds and indices of the work. Never a position in a list (reordering
+//! `calibrate.methods` or an enum changes nothing) and never a display string such as a unit id.
 
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
@@ -26,6 +31,19 @@ pub fn derive_seed(domain: &str, parts: &[u64]) -> u64 {
 /// A generator seeded from [`derive_seed`].
 pub fn rng_for(domain: &str, parts: &[u64]) -> Rng {
     Rng::seed_from_u64(derive_seed(domain, parts))
+}
+
+/// The stream of calibration run `run` of `method`: its initial genomes, variations and the
+/// simulator's initial states all derive from it, so runs of different methods are independent.
+pub fn calibration_stream(method: &str, run: u64) -> u64 {
+    derive_seed(&format!("calibrate/{method}/run"), &[run])
+}
+
+/// Seed of simulation `j` of fresh trial `repeat` of the best genome of run `run` of `method`,
+/// in the evaluate stage (`base` is `evaluate.seed`); `j > 0` only when evaluations pool
+/// several simulations.
+pub fn fresh_trial_seed(base: u64, method: &str, run: u64, repeat: u64, j: u64) -> u64 {
+    derive_seed(&format!("evaluate/{method}/fresh"), &[base, run, repeat, j])
 }
 
 /// Seed of evaluation `index` of a calibration run with seed `run_seed` (the simulator's initial
@@ -61,6 +79,16 @@ mod tests {
         assert_ne!(derive_seed("a", &[1]), derive_seed("b", &[1]));
         assert_ne!(derive_seed("a", &[1, 2]), derive_seed("a", &[2, 1]));
         assert_eq!(derive_seed("a", &[7]), derive_seed("a", &[7]));
+    }
+
+    #[test]
+    fn named_streams_separate_methods_runs_and_stages() {
+        assert_ne!(calibration_stream("cma-es", 0), calibration_stream("map-elites", 0));
+        assert_ne!(calibration_stream("cma-es", 0), calibration_stream("cma-es", 1));
+        assert_ne!(fresh_trial_seed(1, "cma-es", 0, 0, 0), fresh_trial_seed(1, "random", 0, 0, 0));
+        assert_ne!(fresh_trial_seed(1, "cma-es", 0, 0, 0), fresh_trial_seed(1, "cma-es", 0, 1, 0));
+        assert_ne!(fresh_trial_seed(1, "cma-es", 0, 0, 0), fresh_trial_seed(1, "cma-es", 0, 0, 1));
+        assert_ne!(fresh_trial_seed(1, "cma-es", 0, 0, 0), fresh_trial_seed(2, "cma-es", 0, 0, 0));
     }
 
     #[test]

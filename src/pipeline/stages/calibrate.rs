@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::pipeline::lock::{hash_file, Lock};
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Stage, Unit};
-use crate::seed::{derive_seed, reevaluation_seed, simulation_seed};
+use crate::seed::{reevaluation_seed, simulation_seed};
 use crate::sim::Evaluator;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -488,7 +488,7 @@ impl Stage for Calibrate {
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         // Each method's run `seed` draws its own streams (initial genomes, mutations and the
         // simulator's initial states), so that runs of different methods are independent samples.
-        let stream = derive_seed(&unit_id(method, 0), &[seed]);
+        let stream = crate::seed::calibration_stream(method.as_str(), seed);
         let problem = SimProblem::new(settings, &reference, stream)?;
         let checkpoint = dir.join("checkpoint.json");
         let key_path = dir.join("checkpoint.key");

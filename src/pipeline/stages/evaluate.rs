@@ -12,7 +12,6 @@ use crate::metrics::{self, HistogramSet, Scores};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Stage, Unit};
-use crate::seed::derive_seed;
 use crate::sim::{self, InitialState};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -29,20 +28,12 @@ pub fn eval_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
 
 /// The seed of fresh trial `repeat` of run `run` (never one the calibration used).
 pub fn fresh_seed(base: u64, method: MethodName, run: u64, repeat: u64) -> u64 {
-    derive_seed(
-        "evaluate",
-        &[base, MethodName::ALL.iter().position(|m| *m == method).unwrap_or(0) as u64, run, repeat],
-    )
+    crate::seed::fresh_trial_seed(base, method.as_str(), run, repeat, 0)
 }
 
 /// Seed of simulation `j` of the pooled fresh repeat `repeat` (`j = 0` is the fresh trial).
 pub fn pooled_seed(base: u64, method: MethodName, run: u64, repeat: u64, j: u64) -> u64 {
-    if j == 0 {
-        fresh_seed(base, method, run, repeat)
-    } else {
-        let m = MethodName::ALL.iter().position(|x| *x == method).unwrap_or(0) as u64;
-        derive_seed("evaluate-pooled", &[base, m, run, repeat, j])
-    }
+    crate::seed::fresh_trial_seed(base, method.as_str(), run, repeat, j)
 }
 
 /// `scores.json` of an evaluated run: one entry per fresh trial.
