@@ -503,11 +503,17 @@ pub(crate) enum InstructionSet {
 }
 
 impl InstructionSet {
-    /// The widest instruction set of this CPU.
+    /// The widest instruction set of this CPU, or of `SHOAL_SIMD` (`avx2` or `baseline`) when
+    /// that environment variable caps it: a knob to compare speeds, which cannot change results
+    /// (every set gives the same bits); other values are ignored.
     pub(crate) fn detect() -> InstructionSet {
+        let cap = std::env::var("SHOAL_SIMD").unwrap_or_default();
+        if cap == "baseline" {
+            return InstructionSet::Baseline;
+        }
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            if cap != "avx2" && std::arch::is_x86_feature_detected!("avx512f") {
                 return InstructionSet::Avx512;
             }
             if std::arch::is_x86_feature_detected!("avx2") {
