@@ -277,7 +277,12 @@ mod tests {
         for p in [&dead, &mine, &legacy, &other, &fresh_dead, &keep] {
             std::fs::write(p, b"partial").unwrap();
             if p != &fresh_dead {
-                std::fs::File::options().write(true).open(p).unwrap().set_modified(hour_ago).unwrap();
+                std::fs::File::options()
+                    .write(true)
+                    .open(p)
+                    .unwrap()
+                    .set_modified(hour_ago)
+                    .unwrap();
             }
         }
         assert_eq!(sweep_stale_temporaries(dir.path(), true, false), vec![dead.clone()]);

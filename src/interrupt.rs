@@ -71,16 +71,12 @@ static INSTALL: Once = Once::new();
 pub fn install() -> std::io::Result<()> {
     let mut result = Ok(());
     INSTALL.call_once(|| {
-        let signals = signal_hook::iterator::Signals::new([
-            libc::SIGINT,
-            libc::SIGTERM,
-            libc::SIGUSR1,
-        ]);
+        let signals =
+            signal_hook::iterator::Signals::new([libc::SIGINT, libc::SIGTERM, libc::SIGUSR1]);
         match signals {
             Ok(mut signals) => {
-                let spawned = std::thread::Builder::new()
-                    .name("shoal-signals".into())
-                    .spawn(move || {
+                let spawned =
+                    std::thread::Builder::new().name("shoal-signals".into()).spawn(move || {
                         for n in signals.forever() {
                             if let Some(signal) = Signal::from_number(n) {
                                 on_signal(signal);
@@ -98,9 +94,8 @@ pub fn install() -> std::io::Result<()> {
 }
 
 fn on_signal(signal: Signal) {
-    let first = REQUESTED
-        .compare_exchange(0, signal.number(), Ordering::SeqCst, Ordering::SeqCst)
-        .is_ok();
+    let first =
+        REQUESTED.compare_exchange(0, signal.number(), Ordering::SeqCst, Ordering::SeqCst).is_ok();
     if first && COOPERATING.load(Ordering::SeqCst) > 0 {
         eprintln!("\n{signal} received: writing a checkpoint, then stopping (again to stop now)");
         return;

@@ -223,7 +223,11 @@ fn resource_bombs_are_refused_with_key_and_estimate() {
         all.extend(needles.iter().copied());
         p.shoal(&["--set", set, cmd]).code(2).says(&all);
     }
-    p.shoal(&["--set", "sim.hidden=1000", "status"]).code(2).says(&["sim.hidden", "GB", "estimate"]);
+    p.shoal(&["--set", "sim.hidden=1000", "status"]).code(2).says(&[
+        "sim.hidden",
+        "GB",
+        "estimate",
+    ]);
     p.shoal(&["simulate", "--genome", "g.json", "--frames", "1000000000000", "--out", "s.csv"])
         .code(2)
         .says(&["--frames", "limit"]);
@@ -243,9 +247,11 @@ fn dry_run_estimates_the_duration_of_each_simulation_stage() {
 #[test]
 fn a_clean_stage_that_keeps_nothing_says_why() {
     let p = Project::with_config(TINY_CONFIG);
-    p.shoal(&["-q", "--set", "clean.min_trial_frames=100000", "clean"])
-        .code(1)
-        .says(&["no Control trial survived", "clean.min_trial_frames = 100000", "rejected"]);
+    p.shoal(&["-q", "--set", "clean.min_trial_frames=100000", "clean"]).code(1).says(&[
+        "no Control trial survived",
+        "clean.min_trial_frames = 100000",
+        "rejected",
+    ]);
     p.shoal(&["--set", "clean.min_trial_frames=1000000000", "clean"])
         .code(2)
         .says(&["clean.min_trial_frames", "limit"]);

@@ -211,10 +211,15 @@ fn npy_cases(path: &Path, file: &str) -> Vec<(String, Vec<u8>, Expect)> {
     let original = std::fs::read(path).unwrap();
     let a = Array3::<f64>::read_npy(original.as_slice()).unwrap();
     let (t, n, _) = a.dim();
-    let mut cases: Vec<(String, Vec<u8>, Expect)> = Vec::new();
-    cases.push(("empty-frames".into(), npy_bytes(&Array3::<f64>::zeros((0, n, 2))), err()));
-    cases.push(("zero-agents".into(), npy_bytes(&Array3::<f64>::zeros((t, 0, 2))), err()));
-    cases.push(("all-nan".into(), npy_bytes(&Array3::<f64>::from_elem((t, n, 2), f64::NAN)), err()));
+    let mut cases: Vec<(String, Vec<u8>, Expect)> = vec![
+        ("empty-frames".into(), npy_bytes(&Array3::<f64>::zeros((0, n, 2))), err()),
+        ("zero-agents".into(), npy_bytes(&Array3::<f64>::zeros((t, 0, 2))), err()),
+    ];
+    cases.push((
+        "all-nan".into(),
+        npy_bytes(&Array3::<f64>::from_elem((t, n, 2), f64::NAN)),
+        err(),
+    ));
     cases.push((
         "all-inf".into(),
         npy_bytes(&Array3::<f64>::from_elem((t, n, 2), f64::INFINITY)),
@@ -235,20 +240,29 @@ fn npy_cases(path: &Path, file: &str) -> Vec<(String, Vec<u8>, Expect)> {
     // A header that claims a billion frames over a few bytes: refused, never allocated.
     cases.push((
         "huge-claimed-shape".into(),
-        raw_npy("{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000, 100, 2), }", &[0; 64]),
+        raw_npy(
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000, 100, 2), }",
+            &[0; 64],
+        ),
         err(),
     ));
     // The same numbers, big-endian or in Fortran order, are the same trial.
     let payload: Vec<u8> = a.iter().flat_map(|v| v.to_be_bytes()).collect();
     cases.push((
         "big-endian".into(),
-        raw_npy(&format!("{{'descr': '>f8', 'fortran_order': False, 'shape': ({t}, {n}, 2), }}"), &payload),
+        raw_npy(
+            &format!("{{'descr': '>f8', 'fortran_order': False, 'shape': ({t}, {n}, 2), }}"),
+            &payload,
+        ),
         Expect::Same,
     ));
     let fortran: Vec<u8> = a.t().iter().flat_map(|v| v.to_le_bytes()).collect();
     cases.push((
         "fortran-order".into(),
-        raw_npy(&format!("{{'descr': '<f8', 'fortran_order': True, 'shape': ({t}, {n}, 2), }}"), &fortran),
+        raw_npy(
+            &format!("{{'descr': '<f8', 'fortran_order': True, 'shape': ({t}, {n}, 2), }}"),
+            &fortran,
+        ),
         Expect::Same,
     ));
     cases
@@ -266,7 +280,11 @@ fn pickle_cases(path: &Path, file: &str) -> Vec<(String, Vec<u8>, Expect)> {
     huge_string.extend(u32::MAX.to_le_bytes());
     huge_string.extend(b"abc.");
     vec![
-        ("pickle-os-system".into(), raw_npy(header, b"\x80\x02cos\nsystem\nX\x05\x00\x00\x00touch\x85R."), err()),
+        (
+            "pickle-os-system".into(),
+            raw_npy(header, b"\x80\x02cos\nsystem\nX\x05\x00\x00\x00touch\x85R."),
+            err(),
+        ),
         (
             "pickle-builtins-eval".into(),
             raw_npy(header, b"\x80\x02cbuiltins\neval\nX\x0a\x00\x00\x00print(\"x\")\x85R."),
@@ -274,7 +292,10 @@ fn pickle_cases(path: &Path, file: &str) -> Vec<(String, Vec<u8>, Expect)> {
         ),
         (
             "pickle-subprocess".into(),
-            raw_npy(header, b"\x80\x04\x95\x00\x00\x00\x00\x00\x00\x00\x00\x8c\nsubprocess\x8c\x05Popen\x93."),
+            raw_npy(
+                header,
+                b"\x80\x04\x95\x00\x00\x00\x00\x00\x00\x00\x00\x8c\nsubprocess\x8c\x05Popen\x93.",
+            ),
             err(),
         ),
         ("pickle-truncated".into(), original[..original.len() / 2].to_vec(), err()),
@@ -322,7 +343,11 @@ fn npz_cases(path: &Path, file: &str) -> Vec<(String, Vec<u8>, Expect)> {
     flipped[x_at] ^= 0x55;
     vec![
         ("npz-deflate".into(), compressed, Expect::Same),
-        ("npz-stored-rewritten".into(), rezip(path, zip::CompressionMethod::Stored, None), Expect::Same),
+        (
+            "npz-stored-rewritten".into(),
+            rezip(path, zip::CompressionMethod::Stored, None),
+            Expect::Same,
+        ),
         ("npz-without-X".into(), rezip(path, zip::CompressionMethod::Stored, Some("X.npy")), err()),
         ("npz-truncated".into(), original[..original.len() / 2].to_vec(), err()),
         ("npz-flipped-byte".into(), flipped, err()),
@@ -352,12 +377,21 @@ fn bases(data: &Path) -> Vec<Base> {
             key: "3dzef-long-csv",
             files: vec![d("3dzef20_cscan/3d_ZebraFish_07.csv")],
             extras: vec![],
-            flags: vec!["--format", "long-csv", "--columns", "frame=frame,id=id,x=3d_x,y=3d_y", "--units", "cm"],
+            flags: vec![
+                "--format",
+                "long-csv",
+                "--columns",
+                "frame=frame,id=id,x=3d_x,y=3d_y",
+                "--units",
+                "cm",
+            ],
             target: 0,
         },
         Base {
             key: "teelab-per-fish-csv",
-            files: (1..=5).map(|k| d(&format!("teelab_5fish/Clip0036_1C_4N_E4_4_bee{k}.csv"))).collect(),
+            files: (1..=5)
+                .map(|k| d(&format!("teelab_5fish/Clip0036_1C_4N_E4_4_bee{k}.csv")))
+                .collect(),
             extras: vec![],
             flags: vec!["--format", "per-fish-csv", "--units", "cm", "--fps", "25"],
             target: 0,
@@ -392,7 +426,9 @@ fn bases(data: &Path) -> Vec<Base> {
         },
         Base {
             key: "trex-npz",
-            files: (0..8).map(|k| d(&format!("trex_8guppies/corrected_npz/test_fish{k}.npz"))).collect(),
+            files: (0..8)
+                .map(|k| d(&format!("trex_8guppies/corrected_npz/test_fish{k}.npz")))
+                .collect(),
             extras: vec![],
             flags: vec!["--format", "trex-npz", "--units", "cm"],
             target: 0,
@@ -433,33 +469,48 @@ fn corpus(bases: &[Base]) -> Vec<Case> {
                 };
                 push(k, text_cases(&text, x, &name));
                 if base.key != "idtracker-csv" {
-                    let frame = column_of(&text, if base.key == "teelab-per-fish-csv" { "Frame" } else { "frame" });
+                    let frame = column_of(
+                        &text,
+                        if base.key == "teelab-per-fish-csv" { "Frame" } else { "frame" },
+                    );
                     push(k, frame_cases(&text, frame, &name));
                 }
                 if base.key == "3dzef-long-csv" {
                     let id = column_of(&text, "id");
                     let err = || Expect::Error(name.clone());
                     let floats = map_column(&text, id, |_, c| format!("{c}.0"));
-                    let mixed = map_column(&text, id, |line, c| if line % 2 == 0 { format!("{c}.0") } else { c.to_owned() });
+                    let mixed = map_column(&text, id, |line, c| {
+                        if line % 2 == 0 {
+                            format!("{c}.0")
+                        } else {
+                            c.to_owned()
+                        }
+                    });
                     let empty = set_cell(&text, 10, id, "");
-                    push(k, vec![
-                        ("ids-as-floats".into(), floats.into_bytes(), Expect::Same),
-                        ("ids-mixed-1-and-1.0".into(), mixed.into_bytes(), Expect::Same),
-                        ("id-empty".into(), empty.into_bytes(), err()),
-                    ]);
+                    push(
+                        k,
+                        vec![
+                            ("ids-as-floats".into(), floats.into_bytes(), Expect::Same),
+                            ("ids-mixed-1-and-1.0".into(), mixed.into_bytes(), Expect::Same),
+                            ("id-empty".into(), empty.into_bytes(), err()),
+                        ],
+                    );
                 }
                 if base.key == "trex-csv" {
                     // TRex writes inf where a fish was not tracked; other spellings of a gap
                     // are the same gaps.
                     assert!(text.contains(",inf"), "the TRex file has gaps");
                     let gap = |s: &str| text.replace(",inf", &format!(",{s}"));
-                    push(k, vec![
-                        ("gaps-as-nan".into(), gap("nan").into_bytes(), Expect::Same),
-                        ("gaps-as-NaN".into(), gap("NaN").into_bytes(), Expect::Same),
-                        ("gaps-as-minus-inf".into(), gap("-inf").into_bytes(), Expect::Same),
-                        ("gaps-as-infinity".into(), gap("infinity").into_bytes(), Expect::Same),
-                        ("gaps-as-empty".into(), gap("").into_bytes(), Expect::Same),
-                    ]);
+                    push(
+                        k,
+                        vec![
+                            ("gaps-as-nan".into(), gap("nan").into_bytes(), Expect::Same),
+                            ("gaps-as-NaN".into(), gap("NaN").into_bytes(), Expect::Same),
+                            ("gaps-as-minus-inf".into(), gap("-inf").into_bytes(), Expect::Same),
+                            ("gaps-as-infinity".into(), gap("infinity").into_bytes(), Expect::Same),
+                            ("gaps-as-empty".into(), gap("").into_bytes(), Expect::Same),
+                        ],
+                    );
                 }
             }
             "npy" => push(k, npy_cases(target, &name)),
@@ -565,19 +616,30 @@ fn every_broken_or_unusual_tracker_file_is_refused_by_name_or_read_as_the_origin
         match &case.expect {
             Expect::Error(needle) => {
                 if code != 1 || !said.contains("data error") || !said.contains(needle.as_str()) {
-                    failures.push(format!("{label}: expected a data error naming {needle}, got exit {code}:\n{said}"));
+                    failures.push(format!(
+                        "{label}: expected a data error naming {needle}, got exit {code}:\n{said}"
+                    ));
                 }
                 if out.exists() {
                     failures.push(format!("{label}: wrote {} although it failed", out.display()));
                 }
             }
             Expect::Same => {
-                let same = code == 0 && std::fs::read(&out).ok().as_ref() == Some(&baselines[case.base]);
+                let same =
+                    code == 0 && std::fs::read(&out).ok().as_ref() == Some(&baselines[case.base]);
                 if !same {
-                    failures.push(format!("{label}: expected the original's output, got exit {code}:\n{said}"));
+                    failures.push(format!(
+                        "{label}: expected the original's output, got exit {code}:\n{said}"
+                    ));
                 }
             }
         }
     }
-    assert!(failures.is_empty(), "{} of {} cases failed:\n{}", failures.len(), cases.len(), failures.join("\n\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n\n")
+    );
 }

@@ -303,12 +303,9 @@ fn merge(
     }
     // The file's own values, validated without any profile (see `MergedConfig::file_only`).
     let file_only = match &user_table {
-        Some(user) => Some(Box::new(merge_without_profile(
-            &merged,
-            user,
-            &locator_file,
-            text.clone(),
-        )?)),
+        Some(user) => {
+            Some(Box::new(merge_without_profile(&merged, user, &locator_file, text.clone())?))
+        }
         None => None,
     };
     let profile = profile.unwrap_or(DEFAULT_PROFILE).to_string();
@@ -395,15 +392,7 @@ fn merge(
     };
     let mut effective = merged;
     effective.remove("profiles");
-    Ok(MergedConfig {
-        raw,
-        effective,
-        profile,
-        file,
-        file_only,
-        profile_overrides,
-        locator,
-    })
+    Ok(MergedConfig { raw, effective, profile, file, file_only, profile_overrides, locator })
 }
 
 /// The merged embedded default and user file as they are, without a profile: the

@@ -952,7 +952,10 @@ mod tests {
                  paper or edit [profiles.quick]"
             ]
         );
-        assert!(Settings::load(Some(&path), Some("paper"), &[]).unwrap().profile_overrides.is_empty());
+        assert!(Settings::load(Some(&path), Some("paper"), &[])
+            .unwrap()
+            .profile_overrides
+            .is_empty());
     }
 
     #[test]

@@ -354,15 +354,23 @@ mod tests {
         let r = raw(vec![0.5, 1e308], vec![0.5, 0.5], 1);
         let conv = Conversion { units: Units::Centimetres, offset: (0.0, 0.0), flip_y: false };
         let files = [PathBuf::from("in/long.csv")];
-        let e = to_trial_from_files(&files, "out", &r, &conv, Arena { width: 1.0, height: 1.0 }, 15.0)
-            .unwrap_err()
-            .to_string();
+        let e =
+            to_trial_from_files(&files, "out", &r, &conv, Arena { width: 1.0, height: 1.0 }, 15.0)
+                .unwrap_err()
+                .to_string();
         assert!(e.contains("in/long.csv: frame 8"), "{e}");
         assert!(e.contains("1.000e306") && e.len() < 600, "{e}");
         let none = RawRecording { n_agents: 0, x: vec![], y: vec![], ..r };
-        let e = to_trial_from_files(&files, "out", &none, &conv, Arena { width: 1.0, height: 1.0 }, 15.0)
-            .unwrap_err()
-            .to_string();
+        let e = to_trial_from_files(
+            &files,
+            "out",
+            &none,
+            &conv,
+            Arena { width: 1.0, height: 1.0 },
+            15.0,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.starts_with("data error: in/long.csv:"), "{e}");
     }
 
