@@ -355,12 +355,7 @@ fn merge(
         })?;
         locator.overridden.insert(key);
     }
-    let raw: RawConfig = serde_path_to_error::deserialize(toml::Value::Table(merged.clone()))
-        .map_err(|e| {
-            let key = e.path().to_string();
-            let message = describe_serde_error(&e.inner().to_string());
-            locator.error(if key == "." { "" } else { &key }, message)
-        })?;
+    let raw = deserialize_raw(&merged, &locator)?;
     let profile_overrides = match (&user_table, profiles.get(&profile)) {
         (Some(user), Some(toml::Value::Table(active))) => {
             let mut file_values = Vec::new();
@@ -415,12 +410,7 @@ fn merge_without_profile(
     };
     let mut table = merged.clone();
     table.remove("profiles");
-    let raw: RawConfig = serde_path_to_error::deserialize(toml::Value::Table(table.clone()))
-        .map_err(|e| {
-            let key = e.path().to_string();
-            let message = describe_serde_error(&e.inner().to_string());
-            locator.error(if key == "." { "" } else { &key }, message)
-        })?;
+    let raw = deserialize_raw(&table, &locator)?;
     Ok(MergedConfig {
         raw,
         effective: table,
@@ -429,6 +419,15 @@ fn merge_without_profile(
         file_only: None,
         profile_overrides: Vec::new(),
         locator,
+    })
+}
+
+/// The raw configuration of a merged table, errors located by `locator`.
+fn deserialize_raw(table: &toml::Table, locator: &Locator) -> Result<RawConfig, ConfigError> {
+    serde_path_to_error::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
+        let key = e.path().to_string();
+        let message = describe_serde_error(&e.inner().to_string());
+        locator.error(if key == "." { "" } else { &key }, message)
     })
 }
 
