@@ -11,7 +11,7 @@ use super::style::{
     arena_chart, case_colour, draw_legend, grid_shape, panel_caption, render, titled, DrawResult,
     Figure, FigureFiles, Swatch, ARENA_X_AREA, ARENA_Y_AREA, CAPTION_H, HEADER_H, LINE_PX, THIN_PX,
 };
-use super::{check_cases, invalid};
+use super::{check_arena, check_cases, invalid};
 use crate::data::trial::Arena;
 use crate::Result;
 
@@ -41,13 +41,7 @@ pub struct MixedTracksInput {
 /// each robot starts), to `dir/stem.png` and `dir/stem.svg`.
 pub fn mixed_tracks(dir: &Path, stem: &str, input: &MixedTracksInput) -> Result<FigureFiles> {
     check_cases("mixed tracks", input.cases.len())?;
-    let Arena { width, height } = input.arena;
-    if !(width.is_finite() && height.is_finite() && width > 0.0 && height > 0.0) {
-        return Err(invalid(
-            "mixed tracks",
-            format!("the arena must have a positive finite size, got {width} x {height} m"),
-        ));
-    }
+    check_arena("mixed tracks", input.arena)?;
     for case in &input.cases {
         if case.fish.iter().chain(&case.robots).any(|(xs, ys)| xs.len() != ys.len()) {
             return Err(invalid(

@@ -46,3 +46,16 @@ fn check_cases(figure: &str, cases: usize) -> crate::Result<()> {
         Ok(())
     }
 }
+
+/// Refuses an arena panel whose arena has no positive finite size.
+fn check_arena(figure: &str, arena: crate::data::Arena) -> crate::Result<()> {
+    let crate::data::Arena { width, height } = arena;
+    if width.is_finite() && height.is_finite() && width > 0.0 && height > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(
+            figure,
+            format!("the arena must have a positive finite size, got {width} x {height} m"),
+        ))
+    }
+}

@@ -12,7 +12,7 @@ use super::style::{
     arena_chart, draw_colour_bar, grid_shape, panel_caption, render, titled, viridis, DrawResult,
     Figure, FigureFiles, ARENA_Y_AREA, CAPTION_H, HEADER_H, THIN_PX,
 };
-use super::{check_cases, invalid};
+use super::{check_arena, check_cases, invalid};
 use crate::data::trial::Arena;
 use crate::Result;
 
@@ -45,13 +45,7 @@ pub struct PresenceInput {
 /// colour bar, to `dir/stem.png` and `dir/stem.svg`.
 pub fn presence(dir: &Path, stem: &str, input: &PresenceInput) -> Result<FigureFiles> {
     check_cases("presence", input.cases.len())?;
-    let Arena { width, height } = input.arena;
-    if !(width.is_finite() && height.is_finite() && width > 0.0 && height > 0.0) {
-        return Err(invalid(
-            "presence",
-            format!("the arena must have a positive finite size, got {width} x {height} m"),
-        ));
-    }
+    check_arena("presence", input.arena)?;
     if input.cells_x == 0 || input.cells_y == 0 {
         return Err(invalid(
             "presence",

@@ -12,7 +12,7 @@ use super::style::{
     arena_chart, case_colour, draw_legend, grid_shape, panel_caption, render, titled, DrawResult,
     Figure, FigureFiles, Swatch, ARENA_Y_AREA, CAPTION_H, HEADER_H, LINE_PX, THIN_PX,
 };
-use super::{check_cases, invalid};
+use super::{check_arena, check_cases, invalid};
 use crate::data::trial::Arena;
 use crate::Result;
 
@@ -42,13 +42,7 @@ pub struct TrajectoriesInput {
 /// the arena outline, to `dir/stem.png` and `dir/stem.svg`.
 pub fn trajectories(dir: &Path, stem: &str, input: &TrajectoriesInput) -> Result<FigureFiles> {
     check_cases("trajectories", input.cases.len())?;
-    let Arena { width, height } = input.arena;
-    if !(width.is_finite() && height.is_finite() && width > 0.0 && height > 0.0) {
-        return Err(invalid(
-            "trajectories",
-            format!("the arena must have a positive finite size, got {width} x {height} m"),
-        ));
-    }
+    check_arena("trajectories", input.arena)?;
     for case in &input.cases {
         if case.xs.len() != case.ys.len() {
             return Err(invalid(
