@@ -2,7 +2,7 @@
 //! tracking files of `../shared/data` and on broken input.
 
 mod common;
-use common::{shared_data, Project, TINY_CONFIG};
+use common::{shared_data, Project, TINY_CONFIG, ZEF_READ_FLAGS};
 
 /// Frames and agents of a canonical trial CSV, and the range of its coordinates.
 fn canonical_shape(path: &std::path::Path) -> (usize, usize, f64, f64) {
@@ -32,14 +32,7 @@ fn import_converts_every_shared_format() {
     let cases: Vec<(Vec<String>, Vec<&str>, usize, usize)> = vec![
         (
             vec![d("3dzef20_cscan/3d_ZebraFish_07.csv")],
-            vec![
-                "--format",
-                "long-csv",
-                "--columns",
-                "frame=frame,id=id,x=3d_x,y=3d_y",
-                "--units",
-                "cm",
-            ],
+            ZEF_READ_FLAGS.to_vec(),
             900,
             5,
         ),
@@ -184,12 +177,12 @@ fn link_zebrafish(data: &std::path::Path, dir: &std::path::Path, ids: &[&str]) {
 }
 
 const ZEF_FLAGS: [&str; 8] = [
-    "--format",
-    "long-csv",
-    "--columns",
-    "frame=frame,id=id,x=3d_x,y=3d_y",
-    "--units",
-    "cm",
+    ZEF_READ_FLAGS[0],
+    ZEF_READ_FLAGS[1],
+    ZEF_READ_FLAGS[2],
+    ZEF_READ_FLAGS[3],
+    ZEF_READ_FLAGS[4],
+    ZEF_READ_FLAGS[5],
     "--fps",
     "60",
 ];

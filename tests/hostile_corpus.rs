@@ -377,14 +377,7 @@ fn bases(data: &Path) -> Vec<Base> {
             key: "3dzef-long-csv",
             files: vec![d("3dzef20_cscan/3d_ZebraFish_07.csv")],
             extras: vec![],
-            flags: vec![
-                "--format",
-                "long-csv",
-                "--columns",
-                "frame=frame,id=id,x=3d_x,y=3d_y",
-                "--units",
-                "cm",
-            ],
+            flags: common::ZEF_READ_FLAGS.to_vec(),
             target: 0,
         },
         Base {

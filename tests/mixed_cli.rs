@@ -2,7 +2,7 @@
 //! 5-fish recording and on the synthetic Control, and its clear errors on bad input.
 
 mod common;
-use common::{shared_data, Project, TINY_CONFIG};
+use common::{shared_data, Project, TINY_CONFIG, ZEF_READ_FLAGS};
 
 /// A genome of `len` weights in [-1, 1].
 fn write_genome(p: &Project, name: &str, len: usize) {
@@ -34,23 +34,10 @@ fn one_robot_among_the_3d_zef_five_fish() {
     let Some(data) = shared_data() else { return };
     let p = Project::with_config("");
     let zf = data.join("3dzef20_cscan/3d_ZebraFish_07.csv").to_string_lossy().to_string();
-    p.shoal(&[
-        "import",
-        &zf,
-        "--format",
-        "long-csv",
-        "--columns",
-        "frame=frame,id=id,x=3d_x,y=3d_y",
-        "--units",
-        "cm",
-        "--fps",
-        "60",
-        "--arena",
-        "0.3,0.3",
-        "--out",
-        "zf07.csv",
-    ])
-    .ok();
+    let mut args = vec!["import", zf.as_str()];
+    args.extend(ZEF_READ_FLAGS);
+    args.extend(["--fps", "60", "--arena", "0.3,0.3", "--out", "zf07.csv"]);
+    p.shoal(&args).ok();
     write_genome(&p, "best.json", 232);
     // The recording is its own Control here: the only 5-fish recording of that tank.
     let out = p

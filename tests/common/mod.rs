@@ -19,6 +19,11 @@ pub fn shared_data() -> Option<PathBuf> {
     None
 }
 
+/// The trial-reading flags of the 3D-ZeF recordings (`3dzef20_cscan/3d_ZebraFish_*.csv`: a long
+/// CSV with `frame,id,3d_x,3d_y,...` in centimetres).
+pub const ZEF_READ_FLAGS: [&str; 6] =
+    ["--format", "long-csv", "--columns", "frame=frame,id=id,x=3d_x,y=3d_y", "--units", "cm"];
+
 /// A temporary project folder in which the `shoal` binary runs.
 pub struct Project {
     /// The folder (deleted on drop).
