@@ -30,12 +30,7 @@ fn import_converts_every_shared_format() {
     let p = Project::with_config("[arena]\nwidth = 2.0\nheight = 2.0\n");
     let d = |rel: &str| data.join(rel).to_string_lossy().to_string();
     let cases: Vec<(Vec<String>, Vec<&str>, usize, usize)> = vec![
-        (
-            vec![d("3dzef20_cscan/3d_ZebraFish_07.csv")],
-            ZEF_READ_FLAGS.to_vec(),
-            900,
-            5,
-        ),
+        (vec![d("3dzef20_cscan/3d_ZebraFish_07.csv")], ZEF_READ_FLAGS.to_vec(), 900, 5),
         (
             (1..=5).map(|k| d(&format!("teelab_5fish/Clip0036_1C_4N_E4_4_bee{k}.csv"))).collect(),
             vec!["--format", "per-fish-csv", "--units", "cm", "--fps", "25"],

@@ -31,7 +31,7 @@ pub fn write_genome(p: &Project, name: &str, len: usize, seed: u64) -> Vec<f64> 
 }
 
 /// 1 000 random states of `n` agents in `arena`, every value already an f32 (so that C reads
-/// exactly what Rust simulates): positions anywhere in the arena, headings in (-3.14, 3.14),
+/// exactly what Rust simulates): positions anywhere in the arena, headings in (-pi, pi),
 /// speeds and angular speeds anywhere in their ranges.
 fn random_states(n: usize, arena: Arena, seed: u64) -> Vec<InitialState> {
     let mut rng = Lcg(seed);
@@ -48,7 +48,7 @@ fn random_states(n: usize, arena: Arena, seed: u64) -> Vec<InitialState> {
             for _ in 0..n {
                 s.x.push(f(0.0, arena.width));
                 s.y.push(f(0.0, arena.height));
-                s.heading.push(f(-3.14, 3.14));
+                s.heading.push(f(-std::f64::consts::PI, std::f64::consts::PI));
                 s.speed.push(f(0.0, 0.4));
                 s.angular_speed.push(f(-6.0, 6.0));
             }

@@ -96,7 +96,7 @@ fn onnx_export_passes_onnxruntime_on_the_inputs_of_1000_states() {
         for _ in 0..5 {
             s.x.push(rng.uniform(0.0, arena.width));
             s.y.push(rng.uniform(0.0, arena.height));
-            s.heading.push(rng.uniform(-3.14, 3.14));
+            s.heading.push(rng.uniform(-std::f64::consts::PI, std::f64::consts::PI));
             s.speed.push(rng.uniform(0.0, 0.4));
             s.angular_speed.push(rng.uniform(-6.0, 6.0));
         }

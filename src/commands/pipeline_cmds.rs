@@ -50,11 +50,11 @@ fn run_with(
             println!("would run {id:<28} {}", reasons.join("; "));
         }
         let ids: Vec<String> = summary.would_run.iter().map(|(id, _)| id.clone()).collect();
-        if ids.iter().any(|id| pipeline::estimate::agent_steps(&settings, id).is_some()) {
+        if ids.iter().any(|id| pipeline::estimate::agent_steps(settings, id).is_some()) {
             let rate = crate::parallel::install(global.jobs, || {
-                pipeline::estimate::measure_rate(&settings)
+                pipeline::estimate::measure_rate(settings)
             })?;
-            for (stage, seconds) in pipeline::estimate::stage_seconds(&settings, &ids, rate) {
+            for (stage, seconds) in pipeline::estimate::stage_seconds(settings, &ids, rate) {
                 println!(
                     "estimated {stage:<18} {} (at {rate:.3e} agent steps/s, measured now)",
                     pipeline::estimate::human_duration(seconds)

@@ -6,7 +6,6 @@
 //! `cosf`, `sqrtf` and `rintf`, which differ from the engine's own by a few ulp.
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::{f32_literal, input_table, Controller};

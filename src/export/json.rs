@@ -1,7 +1,6 @@
 //! The JSON form: the genome with its layout, the settings it was calibrated with and the input
 //! table, enough to re-implement the controller anywhere.
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::{input_table, Controller};

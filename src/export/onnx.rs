@@ -6,7 +6,6 @@
 //! of onnx/onnx.proto (ONNX 1.8, IR version 7), so no protoc runs at build time. Only the fields
 //! written here are declared: a reader skips none of what it needs.
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use prost::Message;

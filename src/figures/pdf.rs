@@ -137,7 +137,7 @@ pub(crate) fn pdf_document(content: &str, size: (u32, u32), dpi: u32) -> Vec<u8>
         let xref = out.len();
         let _ = write!(out, "xref\n0 {}\n0000000000 65535 f \n", objects.len() + 1);
         for o in offsets {
-            let _ = write!(out, "{o:010} 00000 n \n");
+            let _ = writeln!(out, "{o:010} 00000 n ");
         }
         let _ = write!(
             out,

@@ -20,17 +20,14 @@ impl HistogramSet {
                     first.agents, set.agents
                 )));
             }
-            for (key, (sum, add)) in ["D", "L", "P", "E", "A", "W"].iter().zip(
-                [
-                    (&mut pooled.d, &set.d),
-                    (&mut pooled.l, &set.l),
-                    (&mut pooled.p, &set.p),
-                    (&mut pooled.e, &set.e),
-                    (&mut pooled.a, &set.a),
-                    (&mut pooled.w, &set.w),
-                ]
-                .into_iter(),
-            ) {
+            for (key, (sum, add)) in ["D", "L", "P", "E", "A", "W"].iter().zip([
+                (&mut pooled.d, &set.d),
+                (&mut pooled.l, &set.l),
+                (&mut pooled.p, &set.p),
+                (&mut pooled.e, &set.e),
+                (&mut pooled.a, &set.a),
+                (&mut pooled.w, &set.w),
+            ]) {
                 if sum.x_bins() != add.x_bins() || sum.y_bins() != add.y_bins() {
                     return Err(Error::Other(format!(
                         "cannot pool histograms of {key} with different bins"

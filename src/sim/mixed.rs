@@ -170,6 +170,7 @@ struct Replay {
 }
 
 impl Replay {
+    #[allow(clippy::needless_range_loop)] // `i` indexes the recording, the steps and the headings
     fn new(recording: &Trial, s_min: f64) -> Replay {
         let n = recording.n_agents;
         let frames = recording.n_frames();
@@ -445,7 +446,8 @@ mod tests {
         let set = metrics::histograms(&rec, &metrics_settings).unwrap();
         let reference = Reference::from_sets(&[set]).unwrap();
         let copy = MixedGroup { trial: rec.clone(), robots: vec![0] };
-        let c = compare(&[rec.clone()], &[copy], &reference, &metrics_settings).unwrap();
+        let c =
+            compare(std::slice::from_ref(&rec), &[copy], &reference, &metrics_settings).unwrap();
         let (_, own, mixed) = &c.scores[0];
         assert_eq!(own, mixed);
         assert!((own.s - 1.0).abs() < 1e-12);

@@ -48,8 +48,7 @@ impl Evaluator {
     ) -> Vec<Option<HistogramSet>> {
         assert!(k >= 1, "at least one simulation per evaluation");
         assert_eq!(seeds.len(), genomes.len() * k, "k seeds per genome");
-        let lanes: Vec<&[f64]> =
-            genomes.iter().flat_map(|g| std::iter::repeat(*g).take(k)).collect();
+        let lanes: Vec<&[f64]> = genomes.iter().flat_map(|g| std::iter::repeat_n(*g, k)).collect();
         let sets = self.histograms_batch(&lanes, seeds);
         if k == 1 {
             return sets;

@@ -153,7 +153,7 @@ fn reevaluate<'a>(
         }
     }
     let genomes: Vec<Vec<f64>> =
-        listed.iter().flat_map(|(_, g, _)| std::iter::repeat(g.to_vec()).take(repeats)).collect();
+        listed.iter().flat_map(|(_, g, _)| std::iter::repeat_n(g.to_vec(), repeats)).collect();
     let scores = problem.evaluate_with_seeds(&genomes, |g, j| {
         reevaluation_seed(stream, listed[g / repeats].0, (g % repeats) as u64, j)
     });
