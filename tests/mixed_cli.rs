@@ -72,7 +72,7 @@ fn one_robot_among_the_3d_zef_five_fish() {
     let mixed = std::fs::read_to_string(p.path("mixed/mixed-zf07.csv")).unwrap();
     assert_eq!(mixed.lines().count(), 1 + 225 * 5);
     let report = std::fs::read_to_string(p.path("mixed/report.md")).unwrap();
-    assert!(report.contains("mixed_distributions.png") && report.contains("I_D"));
+    assert!(report.contains("mixed_distributions.png") && report.contains("I\\_D"), "{report}");
     assert!(p.path("mixed/mixed_distributions.svg").is_file());
     assert!(p.path("mixed/report.html").is_file());
 }
