@@ -714,21 +714,16 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
         metrics::score_controls(&control_sets, true)?
             .iter()
             .zip(&control_sets)
-            .map(|(s, h)| report::TrialRow {
-                name: h.name.clone(),
-                group: Some(report::CONTROL_GROUP.into()),
-                d: s.d,
-                l: s.l,
-                p: s.p,
-                e: s.e,
-                a: s.a,
-                w: s.w,
-                s: s.s,
-                agents: h.agents,
-                frames: h.frames,
-                fps: reference.fps,
-                flag: None,
-                excluded: false,
+            .map(|(s, h)| {
+                let group = Some(report::CONTROL_GROUP.into());
+                report::TrialRow::scored(
+                    h.name.clone(),
+                    group,
+                    s,
+                    h.agents,
+                    h.frames,
+                    reference.fps,
+                )
             })
             .collect()
     } else {
@@ -780,22 +775,16 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
                     }
                 );
             }
-            rows.push(report::TrialRow {
-                name: trial.name.clone(),
+            let row = report::TrialRow::scored(
+                trial.name.clone(),
                 group,
-                d: s.d,
-                l: s.l,
-                p: s.p,
-                e: s.e,
-                a: s.a,
-                w: s.w,
-                s: s.s,
-                agents: trial.n_agents,
-                frames: trial.n_frames(),
-                fps: trial.fps,
-                excluded: flag.is_some() && !options.allow_group_size,
-                flag,
-            });
+                &s,
+                trial.n_agents,
+                trial.n_frames(),
+                trial.fps,
+            );
+            let excluded = flag.is_some() && !options.allow_group_size;
+            rows.push(report::TrialRow { flag, excluded, ..row });
         }
     }
     if let Some(p) = groups {

@@ -89,6 +89,34 @@ pub const UNGROUPED: &str = "(no group)";
 pub const CONTROL_GROUP: &str = "Control (leave-one-out)";
 
 impl TrialRow {
+    /// The row of a trial scored `scores`, neither flagged nor excluded.
+    pub fn scored(
+        name: String,
+        group: Option<String>,
+        scores: &crate::metrics::Scores,
+        agents: usize,
+        frames: usize,
+        fps: f64,
+    ) -> TrialRow {
+        let crate::metrics::Scores { d, l, p, e, a, w, s } = *scores;
+        TrialRow {
+            name,
+            group,
+            d,
+            l,
+            p,
+            e,
+            a,
+            w,
+            s,
+            agents,
+            frames,
+            fps,
+            flag: None,
+            excluded: false,
+        }
+    }
+
     /// The scores in the order of [`BATCH_SCORES`].
     pub fn scores(&self) -> [f64; 7] {
         [self.d, self.l, self.p, self.e, self.a, self.w, self.s]
