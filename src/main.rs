@@ -126,10 +126,12 @@ shoal --profile paper slurm submit --dry-run\n  shoal slurm status"
 shoal export --genome best.json --format onnx --out robot/\n  shoal export --genome best.json --format json --out robot/"
     )]
     Export(ExportArgs),
-    /// Replace K fish of recorded trials by robots driven by a controller, and compare.
+    /// Stage: robots driven by each method's best controller among recorded fish ([mixed]); or,
+    /// given a genome and trials, K robots in place of K fish of those trials, compared.
     #[command(
         after_help = "Examples:\n  shoal mixed --genome best.json --trials derived/clean/synthetic-trial-00.csv --robots 1 --out reports/mixed\n  \
-shoal mixed --genome best.json --trials zf07.csv --control zf07.csv --arena 0.3,0.3 --robots 1"
+shoal mixed --genome best.json --trials zf07.csv --control zf07.csv --arena 0.3,0.3 --robots 1\n  \
+shoal mixed   (the stage)"
     )]
     Mixed(MixedArgs),
 }
@@ -149,23 +151,27 @@ struct ExportArgs {
 
 #[derive(Args)]
 struct MixedArgs {
-    /// Genome: a JSON array of numbers, or an object with a `genome` array (`best.json`).
-    #[arg(long)]
-    genome: PathBuf,
+    /// Genome: a JSON array of numbers, or an object with a `genome` array (`best.json`);
+    /// without it, the mixed stage runs (`[mixed]` in pipeline.toml).
+    #[arg(long, requires = "trials")]
+    genome: Option<PathBuf>,
     /// Recorded trials (canonical CSV or any supported format).
-    #[arg(long, required = true, num_args = 1.., value_name = "TRIAL")]
+    #[arg(long, num_args = 1.., value_name = "TRIAL", requires = "genome")]
     trials: Vec<PathBuf>,
     /// Robots K per trial (in place of fish 0 .. K-1; each trial needs at least K + 1 fish).
-    #[arg(long, default_value_t = 1)]
-    robots: usize,
+    /// Default 1; the stage reads `mixed.robots` instead.
+    #[arg(long, requires = "genome")]
+    robots: Option<usize>,
     /// Control trials to build the reference from (default: the pipeline's Control).
-    #[arg(long, num_args = 1.., value_name = "FILE")]
+    #[arg(long, num_args = 1.., value_name = "FILE", requires = "genome")]
     control: Vec<PathBuf>,
     /// Folder for the tables, figure, mixed trajectories and report.
-    #[arg(long, short = 'o', value_name = "DIR")]
+    #[arg(long, short = 'o', value_name = "DIR", requires = "genome")]
     out: Option<PathBuf>,
     #[command(flatten)]
     input: TrialArgs,
+    #[command(flatten)]
+    stage: StageArgs,
 }
 
 #[derive(Subcommand)]
@@ -560,17 +566,20 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
             &global,
             &commands::ExportOptions { genome: a.genome, format: a.format, out: a.out },
         ),
-        Command::Mixed(a) => commands::mixed_groups(
-            &global,
-            &commands::MixedOptions {
-                genome: a.genome,
-                trials: a.trials,
-                robots: a.robots,
-                input: a.input.into_input(),
-                control: a.control,
-                out: a.out,
-            },
-        ),
+        Command::Mixed(a) => match a.genome {
+            None => commands::run_pipeline(&global, &stage_options("mixed", &a.stage)),
+            Some(genome) => commands::mixed_groups(
+                &global,
+                &commands::MixedOptions {
+                    genome,
+                    trials: a.trials,
+                    robots: a.robots.unwrap_or(1),
+                    input: a.input.into_input(),
+                    control: a.control,
+                    out: a.out,
+                },
+            ),
+        },
     }
 }
 

@@ -70,6 +70,7 @@ fn report(figure: PathBuf) -> ReportData {
             heldout_s: Some(0.6),
         }],
         heldout_control: Some(0.65),
+        mixed: None,
         tests: vec![test_row("CMA-ES", "Random search", "S", 0.000_01)],
         correction: "Holm's step-down correction (family-wise error rate)".into(),
         figures: vec![ReportFigure { caption: "Scores \"best\"".into(), path: figure }],
@@ -268,4 +269,30 @@ fn batch_html_embeds_the_group_box_plots() {
     assert!(html.contains("<td>mutant &amp; co</td>"), "group escaped");
     assert!(html.contains("data:image/png;base64,"), "figure embedded");
     assert!(html.contains("<h2>Tests between groups and against the Control</h2>"));
+}
+
+#[test]
+fn the_mixed_section_comes_after_the_results_with_one_row_per_method() {
+    let mut data = report(PathBuf::from("figures/scores.png"));
+    let md = render_markdown(&data);
+    assert!(!md.contains("Robots among recorded fish"), "no section without the stage:\n{md}");
+    data.mixed = Some(shoal::report::MixedSection {
+        robots: 1,
+        recordings: "Control".into(),
+        quantities: vec!["linear speed (m/s)".into(), "angular speed (rad/s)".into()],
+        rows: vec![shoal::report::MixedRow {
+            method: "CMA-ES".into(),
+            run: 3,
+            trials: 10,
+            recording_s: 0.8125,
+            mixed_s: 0.7,
+            similarities: vec![0.91, 0.5],
+        }],
+    });
+    let md = render_markdown(&data);
+    assert!(in_order(&md, "## Held-out Control trials", "## Robots among recorded fish"), "{md}");
+    assert!(in_order(&md, "## Robots among recorded fish", "## Figures"), "{md}");
+    assert!(md.contains("1 robot(s) driven by each method's best controller"), "{md}");
+    assert!(md.contains("I robots vs fish: linear speed (m/s)"), "{md}");
+    assert!(md.contains("| CMA-ES | 3 | 10 | 0.812 | 0.700 | 0.910 | 0.500 |"), "{md}");
 }

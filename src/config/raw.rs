@@ -17,6 +17,7 @@ pub struct RawConfig {
     pub sim: RawSim,
     pub calibrate: RawCalibrate,
     pub evaluate: RawEvaluate,
+    pub mixed: RawMixed,
     pub stats: RawStats,
     pub figures: RawFigures,
     pub report: RawReport,
@@ -236,6 +237,16 @@ pub struct RawNsga3 {
 pub struct RawEvaluate {
     pub repeats: i64,
     pub seed: i64,
+}
+
+/// `[mixed]`: robots among recorded fish.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMixed {
+    pub robots: i64,
+    /// Recordings as `[[mixed.trials]]` tables (the keys of a Control source); empty: the
+    /// cleaned Control trials.
+    pub trials: Vec<RawSource>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -42,6 +42,7 @@ pub const LIMITS: &[(&str, i64)] = &[
     ("calibrate.nsga3.population", 10_000),
     ("calibrate.nsga3.divisions", 100),
     ("evaluate.repeats", 10_000),
+    ("mixed.robots", 99),
     ("figures.trajectory_agent", 99),
 ];
 
@@ -261,6 +262,24 @@ pub struct EvaluateSettings {
     pub seed: u64,
 }
 
+/// The `mixed` stage (`[mixed]`): each method's best controller drives `robots` robots in place
+/// of recorded fish.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MixedSettings {
+    /// Robots K per recording, in place of fish 0 .. K-1; 0: the stage is off.
+    pub robots: usize,
+    /// The recordings, as data sources read and cleaned like the Control's; empty: the cleaned
+    /// Control trials.
+    pub trials: Vec<ControlSource>,
+}
+
+impl MixedSettings {
+    /// Whether the `mixed` stage runs.
+    pub fn enabled(&self) -> bool {
+        self.robots > 0
+    }
+}
+
 /// Statistics settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StatsSettings {
@@ -352,6 +371,8 @@ pub struct Settings {
     pub calibrate: CalibrateSettings,
     /// Evaluation of the bests.
     pub evaluate: EvaluateSettings,
+    /// Robots among recorded fish.
+    pub mixed: MixedSettings,
     /// Statistics.
     pub stats: StatsSettings,
     /// Figures.
@@ -553,21 +574,9 @@ impl Validator<'_> {
             .sources
             .iter()
             .enumerate()
-            .map(|(i, s)| self.source(i, s))
+            .map(|(i, s)| self.source("control.sources", i, s))
             .collect::<Result<Vec<_>, _>>()?;
-        for (i, source) in control.iter().enumerate() {
-            if let Some(j) = control[..i].iter().position(|o| o.spec.name == source.spec.name) {
-                return Err(self.err(
-                    &format!("control.sources[{i}].name"),
-                    format!(
-                        "name \"{}\" is also the name of source {j}: trials are named after \
-                         their source, so two sources with one name would overwrite each \
-                         other's trials",
-                        source.spec.name
-                    ),
-                ));
-            }
-        }
+        self.unique_names("control.sources", &control)?;
 
         let s = &raw.synth;
         let m = &s.model;
@@ -727,6 +736,18 @@ impl Validator<'_> {
                 .positive("figures.trajectory_seconds", f.trajectory_seconds)?,
             trajectory_agent: self.count("figures.trajectory_agent", f.trajectory_agent, 0)?,
         };
+        let mixed = self.mixed(&raw.mixed)?;
+        if mixed.robots >= sim.agents {
+            return Err(self.err(
+                "mixed.robots",
+                format!(
+                    "expected at most sim.agents - 1 = {} robot(s): the controller sees {} agents, \
+                     and each mixed group keeps at least one recorded fish",
+                    sim.agents - 1,
+                    sim.agents
+                ),
+            ));
+        }
         if figures.trajectory_agent >= sim.agents {
             return Err(
                 self.err("figures.trajectory_agent", "expected an agent index < sim.agents")
@@ -751,6 +772,7 @@ impl Validator<'_> {
             sim,
             calibrate,
             evaluate,
+            mixed,
             stats,
             figures,
             report_title: raw.report.title.clone(),
@@ -832,8 +854,47 @@ impl Validator<'_> {
         })
     }
 
-    fn source(&self, i: usize, s: &RawSource) -> Result<ControlSource, ConfigError> {
-        let key = |name: &str| format!("control.sources[{i}].{name}");
+    /// Refuses two sources of `table` with one name.
+    fn unique_names(&self, table: &str, sources: &[ControlSource]) -> Result<(), ConfigError> {
+        for (i, source) in sources.iter().enumerate() {
+            if let Some(j) = sources[..i].iter().position(|o| o.spec.name == source.spec.name) {
+                return Err(self.err(
+                    &format!("{table}[{i}].name"),
+                    format!(
+                        "name \"{}\" is also the name of source {j}: trials are named after \
+                         their source, so two sources with one name would overwrite each \
+                         other's trials",
+                        source.spec.name
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn mixed(&self, raw: &super::raw::RawMixed) -> Result<MixedSettings, ConfigError> {
+        let robots = self.count("mixed.robots", raw.robots, 0)?;
+        let trials = raw
+            .trials
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                if s.synthetic {
+                    return Err(self.err(
+                        &format!("mixed.trials[{i}].synthetic"),
+                        "expected no synthetic source here: with `mixed.trials = []` the mixed \
+                         stage uses the Control trials, synthetic or not",
+                    ));
+                }
+                self.source("mixed.trials", i, s)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        self.unique_names("mixed.trials", &trials)?;
+        Ok(MixedSettings { robots, trials })
+    }
+
+    fn source(&self, table: &str, i: usize, s: &RawSource) -> Result<ControlSource, ConfigError> {
+        let key = |name: &str| format!("{table}[{i}].{name}");
         if s.name.trim().is_empty() {
             return Err(self.err(&key("name"), "expected a non-empty name"));
         }

@@ -31,6 +31,9 @@ pub struct ReportData {
     /// real group scores, the yardstick of the held-out column (`None` without held-out trials).
     #[serde(default)]
     pub heldout_control: Option<f64>,
+    /// Robots among recorded fish (the `mixed` stage), when it ran.
+    #[serde(default)]
+    pub mixed: Option<MixedSection>,
     /// Mann-Whitney U tests between methods (and against the Control).
     pub tests: Vec<TestRow>,
     /// The correction for multiple comparisons, as a phrase.
@@ -98,6 +101,37 @@ pub struct GapRow {
     pub fresh_s: f64,
     /// Mean S of the same fresh trials against the held-out Control trials (`control.holdout`).
     pub heldout_s: Option<f64>,
+}
+
+/// The mixed stage's results: robots driven by each method's best controller among recorded
+/// fish.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MixedSection {
+    /// Robots per recording (K), in place of fish 0 .. K-1.
+    pub robots: usize,
+    /// Where the recordings come from (`Control`, or source names).
+    pub recordings: String,
+    /// The quantities of the robots-versus-fish similarities, with units, in column order.
+    pub quantities: Vec<String>,
+    /// One row per method.
+    pub rows: Vec<MixedRow>,
+}
+
+/// One method's controller among recorded fish.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MixedRow {
+    /// Method name.
+    pub method: String,
+    /// The run whose best genome drove the robots.
+    pub run: u64,
+    /// Recordings.
+    pub trials: usize,
+    /// Median over the recordings of their own S against the Control reference.
+    pub recording_s: f64,
+    /// Median over the recordings of the mixed groups' S.
+    pub mixed_s: f64,
+    /// Robots-versus-fish similarity of each quantity of [`MixedSection::quantities`].
+    pub similarities: Vec<f64>,
 }
 
 /// One two-sided Mann-Whitney U test (MODEL.md section 8).
@@ -265,6 +299,9 @@ pub(crate) fn document(data: &ReportData) -> Document {
     }
 
     results_blocks(data, &mut blocks);
+    if let Some(mixed) = &data.mixed {
+        mixed_blocks(mixed, &mut blocks);
+    }
 
     if !data.figures.is_empty() {
         blocks.push(heading("Figures"));
@@ -449,6 +486,54 @@ fn results_blocks(data: &ReportData, blocks: &mut Vec<Block>) {
             });
         }
     }
+}
+
+/// The section of the mixed stage: per method, the mixed groups' S next to the recordings' and
+/// the robots' distributions against the fish's.
+fn mixed_blocks(mixed: &MixedSection, blocks: &mut Vec<Block>) {
+    blocks.push(heading("Robots among recorded fish"));
+    blocks.push(Block::Paragraph(format!(
+        "{} robot(s) driven by each method's best controller (the run with the highest median S \
+         on fresh seeds) replace {} of each recording ({}), starting where they were at the \
+         first frame; the other fish are replayed as recorded (an open loop: a \
+         recording cannot react). S: medians over the recordings, against the Control reference; \
+         a robot that blends in leaves the mixed group's S near the recording's own. Robots vs \
+         fish: Hellinger similarity I = 1 - H of the robots' distribution and the recorded \
+         fish's, over every recording (for a robot, the distance to the nearest recorded fish). \
+         The figures end with the robots' tracks over the fish's.",
+        mixed.robots,
+        if mixed.robots == 1 {
+            "fish 0".to_string()
+        } else {
+            format!("fish 0 .. {}", mixed.robots.saturating_sub(1))
+        },
+        mixed.recordings
+    )));
+    let right = |name: &str| (name.to_string(), Align::Right);
+    let mut columns = vec![
+        ("Method".to_string(), Align::Left),
+        right("Run"),
+        right("Recordings"),
+        right("S recorded"),
+        right("S mixed"),
+    ];
+    columns.extend(mixed.quantities.iter().map(|q| right(&format!("I robots vs fish: {q}"))));
+    let rows = mixed
+        .rows
+        .iter()
+        .map(|r| {
+            let mut row = vec![
+                r.method.clone(),
+                r.run.to_string(),
+                r.trials.to_string(),
+                fixed3(r.recording_s),
+                fixed3(r.mixed_s),
+            ];
+            row.extend(r.similarities.iter().map(|v| fixed3(*v)));
+            row
+        })
+        .collect();
+    blocks.push(Block::Table { columns, rows });
 }
 
 #[cfg(test)]

@@ -61,8 +61,8 @@ pub fn scores_text(c: &Comparison) -> String {
     out
 }
 
-/// Medians of a histogram from its bin centres (the bin holding the middle sample).
-fn median(h: &crate::metrics::Histogram) -> f64 {
+/// The median of a histogram's values, as the centre of the bin holding the middle sample.
+pub fn median(h: &crate::metrics::Histogram) -> f64 {
     let total = h.total();
     if total == 0 {
         return f64::NAN;
@@ -313,9 +313,9 @@ pub fn write(
     written.extend(scores_table(c).write_csv_and_parquet(dir, SCORES_TABLE)?);
     written.extend(distributions_table(c).write_csv_and_parquet(dir, DISTRIBUTIONS_TABLE)?);
     let figure = distributions_figure(dir, c)?;
-    written.extend([figure.png.clone(), figure.svg.clone()]);
+    written.extend([figure.png.clone(), figure.svg.clone(), figure.pdf.clone()]);
     let tracks = tracks_figure(dir, TRACKS_FIGURE, groups, |k| groups[k].trial.name.clone())?;
-    written.extend([tracks.png, tracks.svg]);
+    written.extend([tracks.png, tracks.svg, tracks.pdf]);
     for group in groups {
         let path = dir.join(format!("mixed-{}.csv", group.trial.name));
         write_atomic_with(&path, |w| crate::data::canonical::write_csv(&group.trial, w))?;

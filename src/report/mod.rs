@@ -19,7 +19,8 @@ pub use batch::{
     batch_scores_figure, groups, BatchReportData, TrialRow, BATCH_SCORES, CONTROL_GROUP, UNGROUPED,
 };
 pub use experiment::{
-    adjust_rows, GapRow, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow,
+    adjust_rows, GapRow, MethodRow, MixedRow, MixedSection, Protocol, Provenance, ReportData,
+    ReportFigure, TestRow,
 };
 
 use crate::Result;

@@ -149,6 +149,9 @@ fn run<R: Real>(
     let mut trial = Trial::new(recording.name.clone(), recording.fps, recording.arena, n);
     let (mut xs, mut ys) = (vec![0.0; n], vec![0.0; n]);
     engine.positions(0, &mut xs, &mut ys);
+    let (rx, ry) = recording.frame(0);
+    xs[robots..].copy_from_slice(&rx[robots..]);
+    ys[robots..].copy_from_slice(&ry[robots..]);
     trial.push_frame(&xs, &ys);
     for t in 1..settings.frames {
         // Everyone's inputs come from frame t - 1; the fish's own moves are then overwritten by
@@ -158,6 +161,10 @@ fn run<R: Real>(
             engine.set_agent_state(i, 0, replay.state(t, i));
         }
         engine.positions(0, &mut xs, &mut ys);
+        // The fish's recorded positions as they are, not as the engine's precision holds them.
+        let (rx, ry) = recording.frame(t);
+        xs[robots..].copy_from_slice(&rx[robots..]);
+        ys[robots..].copy_from_slice(&ry[robots..]);
         trial.push_frame(&xs, &ys);
     }
     trial

@@ -128,8 +128,17 @@ pub fn without_timings(rel: &str, bytes: &[u8]) -> Vec<u8> {
         return bytes.to_vec();
     }
     let text = String::from_utf8_lossy(bytes);
-    let stages =
-        ["synth", "clean", "metrics", "calibrate", "evaluate", "stats", "figures", "report"];
+    let stages = [
+        "synth",
+        "clean",
+        "metrics",
+        "calibrate",
+        "evaluate",
+        "mixed",
+        "stats",
+        "figures",
+        "report",
+    ];
     let kept: Vec<&str> = text
         .lines()
         .filter(|line| {

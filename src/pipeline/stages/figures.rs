@@ -6,6 +6,7 @@
 use super::calibrate::{read_best, run_dir};
 use super::evaluate::eval_dir;
 use super::metrics::{clean_trials, read_clean_trial, ControlScores};
+use super::mixed::{mixed_dir, read_group, MixedArtefact};
 use super::stats::{evaluated_runs, ScoreGetter, StatsArtefact, CONTROL};
 use crate::atomic::read_json;
 use crate::config::MethodName;
@@ -21,7 +22,7 @@ use std::path::{Path, PathBuf};
 pub struct Figures;
 
 /// Each figure's file stem and caption, in report order.
-pub const FIGURES: [(&str, &str); 7] = [
+pub const FIGURES: [(&str, &str); 8] = [
     ("fig1_trajectories", "One minute of one agent's trajectory: the Control and the best run of each method."),
     ("fig2_presence", "Presence density in the arena (shared colour scale)."),
     ("fig3_scores", "Similarity scores and biomimetism score S of the Control trials and of each method's evaluated best controllers; stars mark Mann-Whitney tests against the Control and between methods, on p adjusted for multiple comparisons."),
@@ -29,7 +30,11 @@ pub const FIGURES: [(&str, &str); 7] = [
     ("fig5_convergence", "Best S against evaluations: median and range over the runs of each method."),
     ("fig6_archive", "The CVT-MAP-Elites archive of the best run: elites' S in 2-D projections of the feature space."),
     ("fig7_generalisation", "The generalisation gap: each run's best S in calibration, re-evaluated on fresh seeds at the end of calibration (where on), on the evaluate stage's fresh seeds, and against the held-out Control trials (where any); median and quartiles over the runs of each method."),
+    (MIXED_TRACKS, "Robots among recorded fish (the mixed stage): the robots driven by each method's best controller (colour) over the replayed fish (grey), first minute of the first recording."),
 ];
+
+/// Stem of the mixed stage's figure (drawn only with `mixed.robots > 0`).
+pub const MIXED_TRACKS: &str = "fig8_mixed_tracks";
 
 /// The stages of the generalisation gap: summary kind of the stats artefact, and label.
 pub const GAP_STAGES: [(&str, &str); 4] = [
@@ -104,7 +109,7 @@ impl Stage for Figures {
     }
 
     fn upstream(&self) -> &'static [&'static str] {
-        &["clean", "metrics", "calibrate", "evaluate", "stats"]
+        &["clean", "metrics", "calibrate", "evaluate", "mixed", "stats"]
     }
 
     fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
@@ -123,6 +128,12 @@ impl Stage for Figures {
                 }
             }
         }
+        if ctx.settings.mixed.enabled() {
+            for &m in &c.methods {
+                inputs.push(MixedArtefact::path(ctx, m));
+                inputs.push(mixed_dir(ctx, m).join(format!("{}.parquet", super::mixed::GROUPS)));
+            }
+        }
         Ok(vec![Unit {
             id: "figures".into(),
             inputs,
@@ -132,6 +143,7 @@ impl Stage for Figures {
                 "arena",
                 "calibrate.methods",
                 "calibrate.runs",
+                "mixed.robots",
             ]),
         }])
     }
@@ -403,6 +415,24 @@ impl Stage for Figures {
                     .collect(),
             },
         )?);
+        // 8. Robots among recorded fish: the first minute of each method's first mixed group.
+        if s.mixed.enabled() {
+            let frames = (crate::report::mixed::TRACK_SECONDS * s.fps).round().max(2.0) as usize;
+            let mut groups = Vec::new();
+            let mut labels = Vec::new();
+            for &m in methods {
+                let artefact = MixedArtefact::read(&MixedArtefact::path(ctx, m))?;
+                let first = artefact.trials.first().ok_or_else(|| {
+                    Error::Other(format!("figures: the mixed stage of {m} has no recording"))
+                })?;
+                let path = mixed_dir(ctx, m).join(format!("{}.parquet", super::mixed::GROUPS));
+                groups.push(read_group(&path, 0, frames, &first.trial, s.arena, s.fps)?);
+                labels.push(format!("{m} (run {}): {}", artefact.run, first.trial));
+            }
+            files.push(crate::report::mixed::tracks_figure(&dir, MIXED_TRACKS, &groups, |k| {
+                labels[k].clone()
+            })?);
+        }
         if ctx.shows_progress() {
             eprintln!("figures: {} figures (PNG, SVG and PDF) -> {}", files.len(), dir.display());
         }

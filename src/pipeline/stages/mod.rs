@@ -1,12 +1,14 @@
 //! The stages of the pipeline, one file each, in order:
 //!
-//! `synth -> clean -> metrics -> calibrate -> evaluate -> stats -> figures -> report`.
+//! `synth -> clean -> metrics -> calibrate -> evaluate -> mixed -> stats -> figures -> report`
+//! (`synth` only for the synthetic Control, `mixed` only with `mixed.robots > 0`).
 
 pub mod calibrate;
 pub mod clean;
 pub mod evaluate;
 pub mod figures;
 pub mod metrics;
+pub mod mixed;
 pub mod report;
 pub mod stats;
 pub mod synth;
@@ -21,6 +23,7 @@ pub fn all() -> Vec<&'static dyn Stage> {
         &metrics::Metrics,
         &calibrate::Calibrate,
         &evaluate::Evaluate,
+        &mixed::Mixed,
         &stats::Stats,
         &figures::Figures,
         &report::Report,

@@ -1,13 +1,17 @@
 //! Stage `report`: `reports/report.md` and a self-contained `reports/report.html` with the
 //! protocol, a results table per method, the tests, the figures and the provenance.
 
-use super::figures::FIGURES;
+use super::figures::{FIGURES, MIXED_TRACKS};
+use super::mixed::MixedArtefact;
 use super::stats::StatsArtefact;
 use crate::config::{MethodName, Settings};
 use crate::error::Result;
 use crate::pipeline::lock::Lock;
 use crate::pipeline::{Context, Stage, Unit};
-use crate::report::{self, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow};
+use crate::report::{
+    self, MethodRow, MixedRow, MixedSection, Protocol, Provenance, ReportData, ReportFigure,
+    TestRow,
+};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -62,6 +66,32 @@ pub fn describe_control(settings: &Settings) -> (String, Vec<String>) {
         "tracking data (see the data sources)".to_string()
     };
     (text, sources)
+}
+
+/// The mixed stage's section: per method, medians over the recordings and the robots'
+/// similarities.
+fn mixed_section(ctx: &Context) -> Result<MixedSection> {
+    let s = ctx.settings;
+    let median =
+        |values: Vec<f64>| crate::stats::Summary::of(&values).map(|m| m.median).unwrap_or(f64::NAN);
+    let mut rows = Vec::new();
+    let mut quantities = Vec::new();
+    let mut recordings = String::new();
+    for &m in &s.calibrate.methods {
+        let a = MixedArtefact::read(&MixedArtefact::path(ctx, m))?;
+        quantities =
+            a.distributions.iter().map(|d| format!("{} ({})", d.quantity, d.unit)).collect();
+        recordings = a.recordings.clone();
+        rows.push(MixedRow {
+            method: m.to_string(),
+            run: a.run,
+            trials: a.trials.len(),
+            recording_s: median(a.trials.iter().map(|t| t.recording.s).collect()),
+            mixed_s: median(a.trials.iter().map(|t| t.mixed.s).collect()),
+            similarities: a.distributions.iter().map(|d| d.similarity).collect(),
+        });
+    }
+    Ok(MixedSection { robots: s.mixed.robots, recordings, quantities, rows })
 }
 
 fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
@@ -139,12 +169,14 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         .collect();
     let figures = FIGURES
         .iter()
+        .filter(|(stem, _)| *stem != MIXED_TRACKS || s.mixed.enabled())
         .filter(|(stem, _)| ctx.reports().join("figures").join(format!("{stem}.png")).is_file())
         .map(|(stem, caption)| ReportFigure {
             caption: caption.to_string(),
             path: PathBuf::from("figures").join(format!("{stem}.png")),
         })
         .collect();
+    let mixed = if s.mixed.enabled() { Some(mixed_section(ctx)?) } else { None };
     let (control, data_sources) = describe_control(s);
     let c = &s.calibrate;
     let mut budgets = vec![
@@ -238,6 +270,7 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         results,
         generalisation,
         heldout_control,
+        mixed,
         tests,
         correction: stats.correction.describe().to_string(),
         figures,
@@ -264,7 +297,7 @@ impl Stage for Report {
     }
 
     fn upstream(&self) -> &'static [&'static str] {
-        &["stats", "figures"]
+        &["stats", "mixed", "figures"]
     }
 
     fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
@@ -278,6 +311,11 @@ impl Stage for Report {
         if ctx.settings.holdout.enabled() {
             inputs.push(super::metrics::HeldOutArtefact::path(ctx));
         }
+        if ctx.settings.mixed.enabled() {
+            inputs.extend(
+                ctx.settings.calibrate.methods.iter().map(|&m| MixedArtefact::path(ctx, m)),
+            );
+        }
         Ok(vec![Unit {
             id: "report".into(),
             inputs,
@@ -290,6 +328,7 @@ impl Stage for Report {
                 "evaluate",
                 "stats",
                 "arena",
+                "mixed.robots",
             ]),
         }])
     }

@@ -1,0 +1,456 @@
+//! Stage `mixed` (optional, `[mixed]` in pipeline.toml): the best controller of each method
+//! drives `mixed.robots` robots among recorded fish, as `shoal mixed` does for one genome
+//! (see [`crate::sim::mixed`]).
+//!
+//! The recordings are the cleaned Control trials, or the `[[mixed.trials]]` sources read and
+//! cleaned as the Control is. A method's controller is the best genome of its run with the
+//! highest median S on the evaluate stage's fresh seeds (the lowest run on ties): the honest
+//! choice, where the highest calibration S would pick the luckiest draw. One unit per method
+//! writes, under `derived/mixed/<method>/`:
+//! - `comparison.json` ([`MixedArtefact`]): the scores of each mixed group and of its recording
+//!   against the Control reference, and the robots' distributions beside the fish's;
+//! - `mixed_scores.csv|parquet` and `robots_vs_fish.csv|parquet`, the same as tables;
+//! - `groups.parquet`: every mixed group's trajectory (`trial, frame, agent, x, y, robot`).
+//!
+//! The figures stage draws the robots' tracks over the fish's from `groups.parquet`
+//! (`fig8_mixed_tracks`) and the report stage has a section with the tables.
+
+use super::calibrate::{read_best, run_dir};
+use super::evaluate::{eval_dir, EvaluatedRun};
+use super::metrics::{clean_trials, read_clean_trial, ReferenceArtefact};
+use crate::atomic::{read_json, write_json};
+use crate::config::MethodName;
+use crate::data::{clean, import, Trial};
+use crate::error::{DataError, Error, Result};
+use crate::metrics::Scores;
+use crate::pipeline::lock::Lock;
+use crate::pipeline::table::{ColumnData, Table};
+use crate::pipeline::{Context, Stage, Unit};
+use crate::sim::mixed::{self, Comparison, MixedGroup};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The mixed stage.
+pub struct Mixed;
+
+/// What the stage reads of the configuration.
+const PARAMS: &[&str] = &["mixed", "sim", "arena", "clean", "metrics.s_min", "evaluate"];
+
+/// `derived/mixed/<method>`.
+pub fn mixed_dir(ctx: &Context, method: MethodName) -> PathBuf {
+    ctx.stage_dir("mixed").join(method.as_str())
+}
+
+/// Stem of the trajectories of every mixed group of a method.
+pub const GROUPS: &str = "groups";
+
+/// One recording and its mixed group, scored against the Control reference.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MixedTrialScores {
+    /// The recording.
+    pub trial: String,
+    /// The recording's own scores.
+    pub recording: Scores,
+    /// The mixed group's scores.
+    pub mixed: Scores,
+}
+
+/// One of the robots' distributions beside the fish's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotDistribution {
+    /// The quantity (distance to the nearest fish, wall distance, linear or angular speed).
+    pub quantity: String,
+    /// Its unit.
+    pub unit: String,
+    /// Hellinger similarity `1 - H` of the robots' and the fish's frequencies.
+    pub similarity: f64,
+    /// Median of the fish's values (bin centre).
+    pub median_fish: f64,
+    /// Median of the robots' values (bin centre).
+    pub median_robots: f64,
+    /// Values of the fish.
+    pub samples_fish: u64,
+    /// Values of the robots.
+    pub samples_robots: u64,
+}
+
+/// `derived/mixed/<method>/comparison.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MixedArtefact {
+    /// The method.
+    pub method: MethodName,
+    /// The run whose best genome drove the robots.
+    pub run: u64,
+    /// Its median S on the evaluate stage's fresh seeds (why it was chosen).
+    pub fresh_median_s: f64,
+    /// Robots per group (K), in place of fish 0 .. K-1.
+    pub robots: usize,
+    /// Where the recordings come from: `Control` or the `mixed.trials` source names.
+    pub recordings: String,
+    /// Per recording.
+    pub trials: Vec<MixedTrialScores>,
+    /// The robots' distributions beside the fish's, over every recording.
+    pub distributions: Vec<RobotDistribution>,
+}
+
+impl MixedArtefact {
+    /// Path of the artefact of `method`.
+    pub fn path(ctx: &Context, method: MethodName) -> PathBuf {
+        mixed_dir(ctx, method).join("comparison.json")
+    }
+
+    /// Reads the artefact.
+    pub fn read(path: &Path) -> Result<MixedArtefact> {
+        read_json(path)
+    }
+
+    fn new(
+        method: MethodName,
+        run: u64,
+        fresh_median_s: f64,
+        robots: usize,
+        recordings: String,
+        c: &Comparison,
+    ) -> MixedArtefact {
+        MixedArtefact {
+            method,
+            run,
+            fresh_median_s,
+            robots,
+            recordings,
+            trials: c
+                .scores
+                .iter()
+                .map(|(trial, recording, mixed)| MixedTrialScores {
+                    trial: trial.clone(),
+                    recording: *recording,
+                    mixed: *mixed,
+                })
+                .collect(),
+            distributions: c
+                .distributions
+                .iter()
+                .map(|d| RobotDistribution {
+                    quantity: d.quantity.to_string(),
+                    unit: d.unit.to_string(),
+                    similarity: d.similarity,
+                    median_fish: crate::report::mixed::median(&d.fish),
+                    median_robots: crate::report::mixed::median(&d.robots),
+                    samples_fish: d.fish.total(),
+                    samples_robots: d.robots.total(),
+                })
+                .collect(),
+        }
+    }
+}
+
+/// The run of `method` whose best genome has the highest median S over the evaluate stage's
+/// fresh seeds (the lowest run on ties), with that median.
+pub fn best_fresh_run(ctx: &Context, method: MethodName) -> Result<(u64, f64)> {
+    let mut best = (0, f64::NEG_INFINITY);
+    for run in 0..ctx.settings.calibrate.runs {
+        let evaluated = EvaluatedRun::read(&eval_dir(ctx, method, run).join("scores.json"))?;
+        let median = crate::stats::Summary::of(&evaluated.fresh_s())
+            .map(|s| s.median)
+            .unwrap_or(f64::NEG_INFINITY);
+        if median > best.1 {
+            best = (run, median);
+        }
+    }
+    Ok(best)
+}
+
+/// The recordings the robots join: the cleaned Control trials, or the `mixed.trials` sources
+/// read and cleaned as the Control is, in order.
+fn recordings(ctx: &Context, lock: &Lock) -> Result<Vec<Trial>> {
+    let s = ctx.settings;
+    if s.mixed.trials.is_empty() {
+        return clean_trials(ctx, lock).iter().map(|p| read_clean_trial(ctx, p)).collect();
+    }
+    let mut trials = Vec::new();
+    for source in &s.mixed.trials {
+        let spec = source.resolve(&ctx.root)?;
+        for (raw, source_fps) in import::load_source(&spec, s.arena, s.fps)? {
+            let outcome = clean::clean_trial(&raw, source_fps, s.fps, &s.clean)?;
+            if outcome.trials.is_empty() {
+                return Err(Error::Data(DataError::file(
+                    &raw.name,
+                    format!(
+                        "no part of this `mixed.trials` recording survived cleaning:\n{}",
+                        outcome.report.summary().trim_end()
+                    ),
+                )));
+            }
+            trials.extend(outcome.trials);
+        }
+    }
+    Ok(trials)
+}
+
+/// The files of the `mixed.trials` sources (with a source's `attributes.json`), or an error
+/// naming a source whose globs match nothing.
+fn source_files(ctx: &Context) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for source in &ctx.settings.mixed.trials {
+        let spec = source.resolve(&ctx.root)?;
+        if spec.files.is_empty() {
+            return Err(Error::Usage(format!(
+                "mixed.trials source `{}`: no file matches {:?} (relative to {})",
+                spec.name,
+                source.patterns,
+                ctx.root.display()
+            )));
+        }
+        for f in spec.files {
+            if let Some(attributes) = f.parent().map(|d| d.join("attributes.json")) {
+                if attributes.is_file() && !files.contains(&attributes) {
+                    files.push(attributes);
+                }
+            }
+            files.push(f);
+        }
+    }
+    Ok(files)
+}
+
+/// Every mixed group's trajectory as one table: `trial` (its index in the artefact's list),
+/// `frame`, `agent`, `x`, `y`, `robot` (1 for a robot, 0 for a replayed fish).
+fn groups_table(groups: &[MixedGroup]) -> Table {
+    let (mut trial, mut frame, mut agent, mut robot) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    for (k, g) in groups.iter().enumerate() {
+        let n = g.trial.n_agents;
+        for i in 0..g.trial.x.len() {
+            trial.push(k as u64);
+            frame.push((i / n) as u64);
+            agent.push((i % n) as u64);
+            robot.push(u64::from(g.robots.contains(&(i % n))));
+        }
+        xs.extend_from_slice(&g.trial.x);
+        ys.extend_from_slice(&g.trial.y);
+    }
+    Table::new()
+        .with("trial", ColumnData::U64(trial))
+        .with("frame", ColumnData::U64(frame))
+        .with("agent", ColumnData::U64(agent))
+        .with("x", ColumnData::F64(xs))
+        .with("y", ColumnData::F64(ys))
+        .with("robot", ColumnData::U64(robot))
+}
+
+/// The first `frames` frames of mixed group `index` of `groups.parquet` (written by this stage),
+/// named `name`, in `arena` at `fps`.
+pub fn read_group(
+    path: &Path,
+    index: u64,
+    frames: usize,
+    name: &str,
+    arena: crate::data::Arena,
+    fps: f64,
+) -> Result<MixedGroup> {
+    let table = Table::read_parquet(path)?;
+    let bad = |what: &str| Error::Data(DataError::file(path, what.to_string()));
+    let (
+        Some(ColumnData::U64(trial)),
+        Some(ColumnData::U64(frame)),
+        Some(ColumnData::U64(agent)),
+        Some(ColumnData::F64(x)),
+        Some(ColumnData::F64(y)),
+        Some(ColumnData::U64(robot)),
+    ) = (
+        table.column("trial"),
+        table.column("frame"),
+        table.column("agent"),
+        table.column("x"),
+        table.column("y"),
+        table.column("robot"),
+    )
+    else {
+        return Err(bad(
+            "expected the columns trial, frame, agent, x, y, robot of the mixed stage",
+        ));
+    };
+    let rows: Vec<usize> =
+        (0..trial.len()).filter(|&r| trial[r] == index && (frame[r] as usize) < frames).collect();
+    let n =
+        rows.iter().map(|&r| agent[r] as usize + 1).max().ok_or_else(|| bad("no such group"))?;
+    if rows.len() % n != 0 {
+        return Err(bad("a mixed group with a frame missing agents"));
+    }
+    let mut t = Trial::new(name, fps, arena, n);
+    t.x = rows.iter().map(|&r| x[r]).collect();
+    t.y = rows.iter().map(|&r| y[r]).collect();
+    let mut robots: Vec<usize> =
+        rows.iter().filter(|&&r| robot[r] == 1).map(|&r| agent[r] as usize).collect();
+    robots.sort_unstable();
+    robots.dedup();
+    Ok(MixedGroup { trial: t, robots })
+}
+
+fn scores_table(a: &MixedArtefact) -> Table {
+    let mut trials = Vec::new();
+    let mut groups = Vec::new();
+    let mut rows: Vec<&Scores> = Vec::new();
+    for t in &a.trials {
+        for (group, s) in [("recording", &t.recording), ("mixed", &t.mixed)] {
+            trials.push(t.trial.clone());
+            groups.push(group.to_string());
+            rows.push(s);
+        }
+    }
+    let col = |f: fn(&Scores) -> f64| ColumnData::F64(rows.iter().map(|s| f(s)).collect());
+    Table::new()
+        .with("trial", ColumnData::Str(trials))
+        .with("group", ColumnData::Str(groups))
+        .with("I_D", col(|s| s.d))
+        .with("I_L", col(|s| s.l))
+        .with("I_P", col(|s| s.p))
+        .with("I_E", col(|s| s.e))
+        .with("I_A", col(|s| s.a))
+        .with("I_W", col(|s| s.w))
+        .with("S", col(|s| s.s))
+}
+
+fn distributions_table(a: &MixedArtefact) -> Table {
+    let d = &a.distributions;
+    let f = |g: fn(&RobotDistribution) -> f64| ColumnData::F64(d.iter().map(g).collect());
+    let u = |g: fn(&RobotDistribution) -> u64| ColumnData::U64(d.iter().map(g).collect());
+    Table::new()
+        .with("quantity", ColumnData::Str(d.iter().map(|d| d.quantity.clone()).collect()))
+        .with("unit", ColumnData::Str(d.iter().map(|d| d.unit.clone()).collect()))
+        .with("similarity", f(|d| d.similarity))
+        .with("median_fish", f(|d| d.median_fish))
+        .with("median_robots", f(|d| d.median_robots))
+        .with("samples_fish", u(|d| d.samples_fish))
+        .with("samples_robots", u(|d| d.samples_robots))
+}
+
+impl Stage for Mixed {
+    fn name(&self) -> &'static str {
+        "mixed"
+    }
+
+    fn about(&self) -> &'static str {
+        "robots driven by each method's best controller among recorded fish ([mixed])"
+    }
+
+    fn version(&self) -> u32 {
+        1
+    }
+
+    fn upstream(&self) -> &'static [&'static str] {
+        &["clean", "metrics", "calibrate", "evaluate"]
+    }
+
+    fn enabled(&self, settings: &crate::config::Settings) -> bool {
+        settings.mixed.enabled()
+    }
+
+    fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
+        let c = &ctx.settings.calibrate;
+        let mut shared = vec![ReferenceArtefact::path(ctx)];
+        if ctx.settings.mixed.trials.is_empty() {
+            shared.extend(clean_trials(ctx, lock));
+        } else {
+            shared.extend(source_files(ctx)?);
+        }
+        let mut units = Vec::new();
+        for &method in &c.methods {
+            let mut inputs = shared.clone();
+            for run in 0..c.runs {
+                inputs.push(eval_dir(ctx, method, run).join("scores.json"));
+                inputs.push(run_dir(ctx, method, run).join("best.json"));
+            }
+            let mut params = ctx.params(PARAMS);
+            params.insert("calibrate.runs".into(), serde_json::json!(c.runs));
+            params.insert("run.method".into(), serde_json::json!(method));
+            units.push(Unit { id: format!("mixed/{method}"), inputs, params });
+        }
+        Ok(units)
+    }
+
+    fn run(&self, ctx: &Context, unit: &Unit, lock: &Lock) -> Result<Vec<PathBuf>> {
+        let s = ctx.settings;
+        let method = unit
+            .params
+            .get("run.method")
+            .and_then(|v| serde_json::from_value::<MethodName>(v.clone()).ok())
+            .ok_or_else(|| Error::Other(format!("{}: no method in the unit", unit.id)))?;
+        let reference = ReferenceArtefact::read(&ReferenceArtefact::path(ctx))?;
+        let (run, fresh_median_s) = best_fresh_run(ctx, method)?;
+        let best = read_best(&run_dir(ctx, method, run).join("best.json"))?;
+        let recordings = recordings(ctx, lock)?;
+        if recordings.is_empty() {
+            return Err(Error::Other(format!("{}: no recording to mix robots into", unit.id)));
+        }
+        let robots = s.mixed.robots;
+        if let Some(r) = recordings.iter().find(|r| r.n_agents != s.sim.agents) {
+            return Err(Error::Data(DataError::file(
+                &r.name,
+                format!(
+                    "has {} fish; the controllers were calibrated for groups of sim.agents = {} \
+                     (give `mixed.trials` recordings of {} fish)",
+                    r.n_agents, s.sim.agents, s.sim.agents
+                ),
+            )));
+        }
+        let groups = crate::parallel::install(ctx.jobs, || {
+            use rayon::prelude::*;
+            recordings
+                .par_iter()
+                .map(|recording| {
+                    mixed::mixed_group(
+                        &best.genome,
+                        recording,
+                        robots,
+                        &s.sim,
+                        reference.metrics.s_min,
+                    )
+                })
+                .collect::<Result<Vec<_>>>()
+        })?;
+        let comparison =
+            mixed::compare(&recordings, &groups, &reference.reference, &reference.metrics)?;
+        let source_names = if s.mixed.trials.is_empty() {
+            "Control".to_string()
+        } else {
+            s.mixed.trials.iter().map(|t| t.spec.name.as_str()).collect::<Vec<_>>().join(", ")
+        };
+        let artefact =
+            MixedArtefact::new(method, run, fresh_median_s, robots, source_names, &comparison);
+        let dir = mixed_dir(ctx, method);
+        let mut outputs = Vec::new();
+        outputs.extend(
+            scores_table(&artefact)
+                .write_csv_and_parquet(&dir, crate::report::mixed::SCORES_TABLE)?,
+        );
+        outputs.extend(
+            distributions_table(&artefact)
+                .write_csv_and_parquet(&dir, crate::report::mixed::DISTRIBUTIONS_TABLE)?,
+        );
+        let groups_path = dir.join(format!("{GROUPS}.parquet"));
+        groups_table(&groups).write_parquet(&groups_path)?;
+        outputs.push(groups_path);
+        let json = MixedArtefact::path(ctx, method);
+        write_json(&json, &artefact)?;
+        outputs.push(json);
+        if ctx.shows_progress() {
+            let median = |pick: fn(&MixedTrialScores) -> f64| {
+                crate::stats::Summary::of(&artefact.trials.iter().map(pick).collect::<Vec<_>>())
+                    .map(|m| m.median)
+                    .unwrap_or(f64::NAN)
+            };
+            eprintln!(
+                "{}: {robots} robot(s) of run {run} in {} recording(s): median S {:.4} mixed, \
+                 {:.4} recorded -> {}",
+                unit.id,
+                artefact.trials.len(),
+                median(|t| t.mixed.s),
+                median(|t| t.recording.s),
+                dir.display()
+            );
+        }
+        Ok(outputs)
+    }
+}
