@@ -138,13 +138,27 @@ fn mixed_trials_from_another_source_are_read_cleaned_and_checked() {
                   files = [\"raw/lab/*.csv\"]\nunits = \"m\"\nfps = 15.0\n\
                   columns = { frame = \"t\", id = \"fish\", x = \"x\", y = \"y\" }\n";
     std::fs::write(p.path("pipeline.toml"), format!("{TINY_CONFIG}\n{source}")).unwrap();
-    p.shoal(&["run"]).ok().says(&["mixed/random: 1 robot(s) of run 0 in 1 recording(s)"]);
+    let rerun =
+        p.shoal(&["run"]).ok().says(&["mixed/random: 1 robot(s) of run 0 in 1 recording(s)"]);
+    // Only the mixed stage and what reads it re-ran.
+    for stage in ["clean", "metrics", "calibrate/", "evaluate/", "stats "] {
+        assert!(
+            !rerun.stderr.lines().any(|l| l.starts_with(stage) && l.contains("running")),
+            "{stage} re-ran:\n{}",
+            rerun.stderr
+        );
+    }
+    for unit in ["mixed/cma-es", "figures", "report"] {
+        assert!(
+            rerun.stderr.lines().any(|l| l.starts_with(unit) && l.contains("running")),
+            "{unit} did not re-run:\n{}",
+            rerun.stderr
+        );
+    }
     let a = json(&p.path("derived/mixed/cma-es/comparison.json"));
     assert_eq!(a["recordings"], "lab");
     assert_eq!(a["trials"].as_array().unwrap().len(), 1);
     assert!(a["trials"][0]["trial"].as_str().unwrap().contains("tank-a"), "{a}");
-    // Only the mixed stage and what reads it re-ran.
-    p.shoal(&["status"]).ok();
     // A recording of three fish does not fit a controller of five.
     let three: String = std::fs::read_to_string(p.path("raw/lab/tank-a.csv"))
         .unwrap()

@@ -185,7 +185,8 @@ fn capitalised(text: &str) -> String {
     }
 }
 
-fn scores_table(c: &Comparison) -> Table {
+/// The scores table: per trial, the recording's row and the mixed group's.
+pub fn scores_table(c: &Comparison) -> Table {
     let mut trials = Vec::new();
     let mut groups = Vec::new();
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); SCORE_NAMES.len()];
@@ -206,7 +207,8 @@ fn scores_table(c: &Comparison) -> Table {
     table
 }
 
-fn distributions_table(c: &Comparison) -> Table {
+/// The robots-versus-fish table: one row per quantity.
+pub fn distributions_table(c: &Comparison) -> Table {
     let d = &c.distributions;
     Table::new()
         .with("quantity", ColumnData::Str(d.iter().map(|d| d.quantity.to_string()).collect()))

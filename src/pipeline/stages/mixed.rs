@@ -288,44 +288,6 @@ pub fn read_group(
     Ok(MixedGroup { trial: t, robots })
 }
 
-fn scores_table(a: &MixedArtefact) -> Table {
-    let mut trials = Vec::new();
-    let mut groups = Vec::new();
-    let mut rows: Vec<&Scores> = Vec::new();
-    for t in &a.trials {
-        for (group, s) in [("recording", &t.recording), ("mixed", &t.mixed)] {
-            trials.push(t.trial.clone());
-            groups.push(group.to_string());
-            rows.push(s);
-        }
-    }
-    let col = |f: fn(&Scores) -> f64| ColumnData::F64(rows.iter().map(|s| f(s)).collect());
-    Table::new()
-        .with("trial", ColumnData::Str(trials))
-        .with("group", ColumnData::Str(groups))
-        .with("I_D", col(|s| s.d))
-        .with("I_L", col(|s| s.l))
-        .with("I_P", col(|s| s.p))
-        .with("I_E", col(|s| s.e))
-        .with("I_A", col(|s| s.a))
-        .with("I_W", col(|s| s.w))
-        .with("S", col(|s| s.s))
-}
-
-fn distributions_table(a: &MixedArtefact) -> Table {
-    let d = &a.distributions;
-    let f = |g: fn(&RobotDistribution) -> f64| ColumnData::F64(d.iter().map(g).collect());
-    let u = |g: fn(&RobotDistribution) -> u64| ColumnData::U64(d.iter().map(g).collect());
-    Table::new()
-        .with("quantity", ColumnData::Str(d.iter().map(|d| d.quantity.clone()).collect()))
-        .with("unit", ColumnData::Str(d.iter().map(|d| d.unit.clone()).collect()))
-        .with("similarity", f(|d| d.similarity))
-        .with("median_fish", f(|d| d.median_fish))
-        .with("median_robots", f(|d| d.median_robots))
-        .with("samples_fish", u(|d| d.samples_fish))
-        .with("samples_robots", u(|d| d.samples_robots))
-}
-
 impl Stage for Mixed {
     fn name(&self) -> &'static str {
         "mixed"
@@ -421,13 +383,13 @@ impl Stage for Mixed {
             MixedArtefact::new(method, run, fresh_median_s, robots, source_names, &comparison);
         let dir = mixed_dir(ctx, method);
         let mut outputs = Vec::new();
+        use crate::report::mixed as tables;
         outputs.extend(
-            scores_table(&artefact)
-                .write_csv_and_parquet(&dir, crate::report::mixed::SCORES_TABLE)?,
+            tables::scores_table(&comparison).write_csv_and_parquet(&dir, tables::SCORES_TABLE)?,
         );
         outputs.extend(
-            distributions_table(&artefact)
-                .write_csv_and_parquet(&dir, crate::report::mixed::DISTRIBUTIONS_TABLE)?,
+            tables::distributions_table(&comparison)
+                .write_csv_and_parquet(&dir, tables::DISTRIBUTIONS_TABLE)?,
         );
         let groups_path = dir.join(format!("{GROUPS}.parquet"));
         groups_table(&groups).write_parquet(&groups_path)?;
