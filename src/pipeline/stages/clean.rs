@@ -13,6 +13,37 @@ use std::path::PathBuf;
 /// The clean stage.
 pub struct Clean;
 
+/// The files of `sources` (`what` names them in errors: `Control source`), each followed by the
+/// `attributes.json` beside it where there is one, or an error naming a source whose globs
+/// match nothing.
+pub fn source_inputs(
+    ctx: &Context,
+    sources: &[crate::config::ControlSource],
+    what: &str,
+) -> Result<Vec<PathBuf>> {
+    let mut inputs = Vec::new();
+    for source in sources {
+        let spec = source.resolve(&ctx.root)?;
+        if spec.files.is_empty() {
+            return Err(Error::Usage(format!(
+                "{what} `{}`: no file matches {:?} (relative to {})",
+                spec.name,
+                source.patterns,
+                ctx.root.display()
+            )));
+        }
+        for f in &spec.files {
+            inputs.push(f.clone());
+            if let Some(attributes) = f.parent().map(|d| d.join("attributes.json")) {
+                if attributes.is_file() && !inputs.contains(&attributes) {
+                    inputs.push(attributes);
+                }
+            }
+        }
+    }
+    Ok(inputs)
+}
+
 /// Keys the clean stage reads.
 pub const PARAMS: &[&str] = &["arena", "control.sources", "clean"];
 
@@ -34,27 +65,7 @@ impl Stage for Clean {
     }
 
     fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
-        let mut inputs = Vec::new();
-        for source in &ctx.settings.control {
-            let spec = source.resolve(&ctx.root)?;
-            if spec.files.is_empty() {
-                return Err(Error::Usage(format!(
-                    "Control source `{}`: no file matches {:?} (relative to {})",
-                    spec.name,
-                    source.patterns,
-                    ctx.root.display()
-                )));
-            }
-            for f in &spec.files {
-                inputs.push(f.clone());
-                // idtracker.ai keeps the frame rate beside the trajectories.
-                if let Some(attributes) = f.parent().map(|d| d.join("attributes.json")) {
-                    if attributes.is_file() && !inputs.contains(&attributes) {
-                        inputs.push(attributes);
-                    }
-                }
-            }
-        }
+        let inputs = source_inputs(ctx, &ctx.settings.control, "Control source")?;
         Ok(vec![Unit { id: "clean".into(), inputs, params: ctx.params(PARAMS) }])
     }
 

@@ -187,32 +187,6 @@ fn recordings(ctx: &Context, lock: &Lock) -> Result<Vec<Trial>> {
     Ok(trials)
 }
 
-/// The files of the `mixed.trials` sources (with a source's `attributes.json`), or an error
-/// naming a source whose globs match nothing.
-fn source_files(ctx: &Context) -> Result<Vec<PathBuf>> {
-    let mut files = Vec::new();
-    for source in &ctx.settings.mixed.trials {
-        let spec = source.resolve(&ctx.root)?;
-        if spec.files.is_empty() {
-            return Err(Error::Usage(format!(
-                "mixed.trials source `{}`: no file matches {:?} (relative to {})",
-                spec.name,
-                source.patterns,
-                ctx.root.display()
-            )));
-        }
-        for f in spec.files {
-            if let Some(attributes) = f.parent().map(|d| d.join("attributes.json")) {
-                if attributes.is_file() && !files.contains(&attributes) {
-                    files.push(attributes);
-                }
-            }
-            files.push(f);
-        }
-    }
-    Ok(files)
-}
-
 /// Every mixed group's trajectory as one table: `trial` (its index in the artefact's list),
 /// `frame`, `agent`, `x`, `y`, `robot` (1 for a robot, 0 for a replayed fish).
 fn groups_table(groups: &[MixedGroup]) -> Table {
@@ -315,7 +289,11 @@ impl Stage for Mixed {
         if ctx.settings.mixed.trials.is_empty() {
             shared.extend(clean_trials(ctx, lock));
         } else {
-            shared.extend(source_files(ctx)?);
+            shared.extend(super::clean::source_inputs(
+                ctx,
+                &ctx.settings.mixed.trials,
+                "mixed.trials source",
+            )?);
         }
         let mut units = Vec::new();
         for &method in &c.methods {
