@@ -38,24 +38,7 @@ print("onnxruntime", ort.__version__, "onnx", onnx.__version__, "rows", len(y))
 
 /// Whether python3 with onnxruntime and onnx is available; panics under CI when it is not.
 fn runtime_available() -> bool {
-    let ok = std::process::Command::new("python3")
-        .args(["-c", "import onnxruntime, onnx, numpy"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !ok {
-        if std::env::var("CI").as_deref() == Ok("true") {
-            panic!(
-                "CI=true but python3 with onnxruntime and onnx is missing \
-                 (python3 -m pip install onnxruntime onnx)"
-            );
-        }
-        eprintln!(
-            "skipping: python3 with onnxruntime and onnx not found \
-             (python3 -m pip install onnxruntime onnx)"
-        );
-    }
-    ok
+    common::python_with("onnxruntime, onnx, numpy", "python3 -m pip install onnxruntime onnx")
 }
 
 struct Lcg(u64);

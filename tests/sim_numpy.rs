@@ -7,21 +7,6 @@
 mod common;
 use common::{Project, TINY_CONFIG};
 
-fn numpy_available() -> bool {
-    let ok = std::process::Command::new("python3")
-        .args(["-c", "import numpy"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !ok {
-        if std::env::var("CI").as_deref() == Ok("true") {
-            panic!("CI=true but python3 with numpy is missing (python3 -m pip install numpy)");
-        }
-        eprintln!("skipping: python3 with numpy not found (python3 -m pip install numpy)");
-    }
-    ok
-}
-
 /// `(frame, agent) -> (x, y)` rows of a canonical CSV text.
 fn positions(text: &str) -> Vec<(f64, f64)> {
     text.lines()
@@ -44,7 +29,7 @@ impl Lcg {
 
 #[test]
 fn the_engine_follows_an_independent_numpy_implementation_over_30_steps() {
-    if !numpy_available() {
+    if !common::python_with("numpy", "python3 -m pip install numpy") {
         return;
     }
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/numpy_engine.py");

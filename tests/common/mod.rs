@@ -180,3 +180,20 @@ pub fn artefacts(dir: &std::path::Path) -> std::collections::BTreeMap<String, Ve
     }
     out
 }
+
+/// Whether `python3` can import `modules` (comma-separated, as in `import a, b`); panics under
+/// `CI=true` when it cannot, else prints why the caller skips. `install` is the command to give.
+pub fn python_with(modules: &str, install: &str) -> bool {
+    let ok = std::process::Command::new("python3")
+        .args(["-c", &format!("import {modules}")])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !ok {
+        if std::env::var("CI").as_deref() == Ok("true") {
+            panic!("CI=true but python3 with {modules} is missing ({install})");
+        }
+        eprintln!("skipping: python3 with {modules} not found ({install})");
+    }
+    ok
+}
