@@ -254,7 +254,7 @@ impl<R: Real, const L: usize> Engine<R, L> {
                 for l in 0..L {
                     let dx = xj[l] - xi[l];
                     let dy = yj[l] - yi[l];
-                    distance[l] = (dx * dx + dy * dy).sqrt();
+                    distance[l] = dx.mul_add(dx, dy * dy).sqrt();
                     let (forward, backward) = real::atan2_pair(dy, dx);
                     bearing_ij[l] = real::wrap_difference(forward - hi[l]);
                     bearing_ji[l] = real::wrap_difference(backward - hj[l]);
@@ -285,20 +285,21 @@ impl<R: Real, const L: usize> Engine<R, L> {
             };
         }
         // The rank of a neighbour is how many others come before it by (distance, index); its
-        // inputs then go to that slot. Counting with 0/1 and picking with a select per
-        // neighbour (exactly one has each rank) vectorises without any shuffle.
+        // inputs then go to that slot. Counting with masked ones and picking with a mask per
+        // neighbour (exactly one has each rank, the others give +0 to an OR) vectorises without
+        // any shuffle.
         for m in 0..others {
             let mut rank = [R::ZERO; L];
             let own = self.neighbours[m].distance;
             // A lower index comes first at equal distance.
             for lower in &self.neighbours[..m] {
                 for l in 0..L {
-                    rank[l] = rank[l] + if lower.distance[l] <= own[l] { R::ONE } else { R::ZERO };
+                    rank[l] = rank[l] + R::ONE.masked(lower.distance[l] <= own[l]);
                 }
             }
             for higher in &self.neighbours[m + 1..] {
                 for l in 0..L {
-                    rank[l] = rank[l] + if higher.distance[l] < own[l] { R::ONE } else { R::ZERO };
+                    rank[l] = rank[l] + R::ONE.masked(higher.distance[l] < own[l]);
                 }
             }
             self.neighbours[m].rank = rank;
@@ -314,11 +315,11 @@ impl<R: Real, const L: usize> Engine<R, L> {
             for neighbour in &self.neighbours {
                 for l in 0..L {
                     let pick = neighbour.rank[l] == slot_rank;
-                    let keep = |kept: R, value: R| if pick { value } else { kept };
-                    sorted[0][l] = keep(sorted[0][l], neighbour.distance[l]);
-                    sorted[1][l] = keep(sorted[1][l], neighbour.bearing[l]);
-                    sorted[2][l] = keep(sorted[2][l], neighbour.alignment[l]);
-                    sorted[3][l] = keep(sorted[3][l], neighbour.speed_difference[l]);
+                    let add = |sorted: R, value: R| sorted.or_bits(value.masked(pick));
+                    sorted[0][l] = add(sorted[0][l], neighbour.distance[l]);
+                    sorted[1][l] = add(sorted[1][l], neighbour.bearing[l]);
+                    sorted[2][l] = add(sorted[2][l], neighbour.alignment[l]);
+                    sorted[3][l] = add(sorted[3][l], neighbour.speed_difference[l]);
                 }
             }
             let [distance, bearing, alignment, speed_difference] = sorted;
@@ -378,7 +379,7 @@ impl<R: Real, const L: usize> Engine<R, L> {
                 let mut sum = self.b2[o];
                 for (w, h) in weights.iter().zip(&self.hidden_units) {
                     for l in 0..L {
-                        sum[l] = sum[l] + w[l] * h[l];
+                        sum[l] = w[l].mul_add(h[l], sum[l]);
                     }
                 }
                 self.output[2 * a + o] = map1(&sum, R::tanh);
@@ -401,7 +402,7 @@ impl<R: Real, const L: usize> Engine<R, L> {
             let weights: &[Lanes<R, L>; B] = row[k..k + B].try_into().expect("k + B <= hidden");
             for (sum, w) in sums.iter_mut().zip(weights) {
                 for l in 0..L {
-                    sum[l] = sum[l] + w[l] * xi[l];
+                    sum[l] = w[l].mul_add(xi[l], sum[l]);
                 }
             }
         }
@@ -421,14 +422,14 @@ impl<R: Real, const L: usize> Engine<R, L> {
             let heading = &mut self.heading[i];
             let (x, y) = (&mut self.x[i], &mut self.y[i]);
             for l in 0..L {
-                let v = real::clamp(speed[l] + y1[l] * c.dv_max, R::ZERO, c.v_max);
-                let omega =
-                    real::clamp(angular_speed[l] + y2[l] * c.domega_max, -c.omega_max, c.omega_max);
-                let theta = real::wrap(heading[l] + omega * c.dt);
+                let v = real::clamp(y1[l].mul_add(c.dv_max, speed[l]), R::ZERO, c.v_max);
+                let omega = y2[l].mul_add(c.domega_max, angular_speed[l]);
+                let omega = real::clamp(omega, -c.omega_max, c.omega_max);
+                let theta = real::wrap(omega.mul_add(c.dt, heading[l]));
                 let (sin, cos) = real::sin_cos(theta);
                 let travel = v * c.dt;
-                x[l] = real::clamp(x[l] + travel * cos, R::ZERO, c.width);
-                y[l] = real::clamp(y[l] + travel * sin, R::ZERO, c.height);
+                x[l] = real::clamp(travel.mul_add(cos, x[l]), R::ZERO, c.width);
+                y[l] = real::clamp(travel.mul_add(sin, y[l]), R::ZERO, c.height);
                 speed[l] = v;
                 angular_speed[l] = omega;
                 heading[l] = theta;
@@ -488,12 +489,12 @@ fn run_frames<R: Real, const L: usize>(
     }
 }
 
-/// [`run_frames`] compiled for AVX2 (8 f32 or 4 f64 per instruction).
+/// [`run_frames`] compiled for AVX2 and FMA (8 f32 or 4 f64 per instruction).
 ///
 /// # Safety
-/// The CPU must support AVX2.
+/// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn run_frames_avx2<R: Real, const L: usize>(
     engine: &mut Engine<R, L>,
     frames: usize,
@@ -506,9 +507,9 @@ unsafe fn run_frames_avx2<R: Real, const L: usize>(
 /// is one register).
 ///
 /// # Safety
-/// The CPU must support AVX-512F.
+/// The CPU must support AVX-512F (which implies FMA).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,fma")]
 unsafe fn run_frames_avx512<R: Real, const L: usize>(
     engine: &mut Engine<R, L>,
     frames: usize,
@@ -522,9 +523,10 @@ unsafe fn run_frames_avx512<R: Real, const L: usize>(
 pub(crate) enum InstructionSet {
     /// AVX-512F (x86-64).
     Avx512,
-    /// AVX2 (x86-64).
+    /// AVX2 with FMA (x86-64).
     Avx2,
-    /// Whatever the build targets (SSE2 on x86-64).
+    /// Whatever the build targets (SSE2 on x86-64, where each fused multiply-add is a
+    /// correctly rounded library call: the same bits, many times slower).
     Baseline,
 }
 
@@ -539,10 +541,11 @@ impl InstructionSet {
         }
         #[cfg(target_arch = "x86_64")]
         {
-            if cap != "avx2" && std::arch::is_x86_feature_detected!("avx512f") {
+            let fma = std::arch::is_x86_feature_detected!("fma");
+            if cap != "avx2" && fma && std::arch::is_x86_feature_detected!("avx512f") {
                 return InstructionSet::Avx512;
             }
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if fma && std::arch::is_x86_feature_detected!("avx2") {
                 return InstructionSet::Avx2;
             }
         }
@@ -555,10 +558,11 @@ impl InstructionSet {
         let mut sets = Vec::new();
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            let fma = std::arch::is_x86_feature_detected!("fma");
+            if fma && std::arch::is_x86_feature_detected!("avx512f") {
                 sets.push(InstructionSet::Avx512);
             }
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if fma && std::arch::is_x86_feature_detected!("avx2") {
                 sets.push(InstructionSet::Avx2);
             }
         }
@@ -569,8 +573,9 @@ impl InstructionSet {
 
 /// Runs `frames` frames of every lane, calling `record` on frame 0 and after every step, with
 /// the widest instruction set this CPU offers. The instruction set changes speed only: the code
-/// uses no fused multiply-add and only correctly rounded operations, so every path gives
-/// bit-identical results.
+/// uses only correctly rounded operations, its multiply-adds are always fused ([`Real::mul_add`]:
+/// an FMA instruction, or a correctly rounded library call on a CPU without one), so every path
+/// gives bit-identical results.
 pub(crate) fn simulate_frames<R: Real, const L: usize>(
     engine: &mut Engine<R, L>,
     frames: usize,
@@ -588,7 +593,7 @@ fn simulate_frames_with<R: Real, const L: usize>(
 ) {
     match isa {
         // SAFETY: `isa` comes from `InstructionSet::detect` (or a test that checked it), so the
-        // CPU supports AVX2.
+        // CPU supports AVX2 and FMA.
         #[cfg(target_arch = "x86_64")]
         InstructionSet::Avx2 => unsafe { run_frames_avx2(engine, frames, &mut record) },
         // SAFETY: as above, for AVX-512F.

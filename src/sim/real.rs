@@ -1,7 +1,8 @@
 //! The floating-point type of the fast engine (MODEL.md section 5 in f32 or f64) and the
 //! elementary functions it needs, written so that a loop over lanes vectorises: no branches (only
-//! selects), no library calls, no fused multiply-add (so the SIMD and the scalar code give
-//! bit-identical results on every x86-64 CPU).
+//! selects), no library calls, and every multiply-add fused ([`Real::mul_add`]), so that the SIMD
+//! and the scalar code give bit-identical results on every CPU (one rounding per multiply-add,
+//! whether an FMA instruction or, on an x86-64 CPU without FMA, libm's `fmaf`/`fma` computes it).
 //!
 //! Accuracy (measured by the tests below against the f64 standard library over dense grids):
 //!
@@ -62,6 +63,15 @@ pub trait Real:
     fn to_f64(self) -> f64;
     /// Correctly rounded square root (one instruction).
     fn sqrt(self) -> Self;
+    /// `self * a + b` with one rounding (IEEE fused multiply-add): one instruction where the CPU
+    /// has FMA, a correctly rounded library call where it does not, so the same bits either way.
+    fn mul_add(self, a: Self, b: Self) -> Self;
+    /// `self` where `keep`, else +0, by a bit mask: exact, and a form that the loop vectoriser
+    /// keeps as a vector AND (a plain `if` on two arrays' values can become a per-lane branch or
+    /// a load through a selected pointer, which does not vectorise).
+    fn masked(self, keep: bool) -> Self;
+    /// The bitwise OR of two values: with [`Real::masked`], picks the one unmasked value of several.
+    fn or_bits(self, other: Self) -> Self;
     /// Hyperbolic tangent, accurate to the type (see the module table).
     fn tanh(self) -> Self;
     /// Arctangent of `t` for `-(1 - split) / (1 + split) <= t <= split`: the reduced argument.
@@ -221,6 +231,18 @@ impl Real for f32 {
     fn sqrt(self) -> f32 {
         f32::sqrt(self)
     }
+    #[inline(always)]
+    fn mul_add(self, a: f32, b: f32) -> f32 {
+        f32::mul_add(self, a, b)
+    }
+    #[inline(always)]
+    fn masked(self, keep: bool) -> f32 {
+        f32::from_bits(self.to_bits() & (keep as u32).wrapping_neg())
+    }
+    #[inline(always)]
+    fn or_bits(self, other: f32) -> f32 {
+        f32::from_bits(self.to_bits() | other.to_bits())
+    }
 
     /// Rational approximation of degree 13/6 on [-7.9, 7.9] (the one of Eigen's
     /// `generic_fast_tanh_float`); beyond, its value at +-7.9 (within 3e-7 of +-1).
@@ -229,16 +251,16 @@ impl Real for f32 {
         const CLAMP: f32 = 7.905_311;
         let x = clamp(self, -CLAMP, CLAMP);
         let x2 = x * x;
-        let p = x2 * -2.760_768_5e-16 + 2.000_188e-13;
-        let p = x2 * p + -8.604_672e-11;
-        let p = x2 * p + 5.122_297e-8;
-        let p = x2 * p + 1.485_722_4e-5;
-        let p = x2 * p + 6.372_619_3e-4;
-        let p = x2 * p + 4.893_524_6e-3;
+        let p = x2.mul_add(-2.760_768_5e-16, 2.000_188e-13);
+        let p = x2.mul_add(p, -8.604_672e-11);
+        let p = x2.mul_add(p, 5.122_297e-8);
+        let p = x2.mul_add(p, 1.485_722_4e-5);
+        let p = x2.mul_add(p, 6.372_619_3e-4);
+        let p = x2.mul_add(p, 4.893_524_6e-3);
         let p = x * p;
-        let q = x2 * 1.198_258_4e-6 + 1.185_347_1e-4;
-        let q = x2 * q + 2.268_434_6e-3;
-        let q = x2 * q + 4.893_525e-3;
+        let q = x2.mul_add(1.198_258_4e-6, 1.185_347_1e-4);
+        let q = x2.mul_add(q, 2.268_434_6e-3);
+        let q = x2.mul_add(q, 4.893_525e-3);
         p / q
     }
 
@@ -246,9 +268,9 @@ impl Real for f32 {
     #[inline(always)]
     fn atan_reduced(t: f32) -> f32 {
         let z = t * t;
-        let p = z * 8.053_744_5e-2 - 1.387_768_6e-1;
-        let p = z * p + 1.997_771_1e-1;
-        let p = z * p - 3.333_295e-1;
+        let p = z.mul_add(8.053_744_5e-2, -1.387_768_6e-1);
+        let p = z.mul_add(p, 1.997_771_1e-1);
+        let p = z.mul_add(p, -3.333_295e-1);
         t + t * z * p
     }
 
@@ -256,11 +278,11 @@ impl Real for f32 {
     #[inline(always)]
     fn sin_cos_reduced(r: f32) -> (f32, f32) {
         let z = r * r;
-        let s = z * -1.951_529_6e-4 + 8.332_161e-3;
-        let s = z * s - 1.666_665_5e-1;
+        let s = z.mul_add(-1.951_529_6e-4, 8.332_161e-3);
+        let s = z.mul_add(s, -1.666_665_5e-1);
         let sin = r + r * z * s;
-        let c = z * 2.443_315_7e-5 - 1.388_731_6e-3;
-        let c = z * c + 4.166_664_6e-2;
+        let c = z.mul_add(2.443_315_7e-5, -1.388_731_6e-3);
+        let c = z.mul_add(c, 4.166_664_6e-2);
         let cos = (z * z * c - 0.5 * z) + 1.0;
         (sin, cos)
     }
@@ -294,6 +316,18 @@ impl Real for f64 {
     fn sqrt(self) -> f64 {
         f64::sqrt(self)
     }
+    #[inline(always)]
+    fn mul_add(self, a: f64, b: f64) -> f64 {
+        f64::mul_add(self, a, b)
+    }
+    #[inline(always)]
+    fn masked(self, keep: bool) -> f64 {
+        f64::from_bits(self.to_bits() & (keep as u64).wrapping_neg())
+    }
+    #[inline(always)]
+    fn or_bits(self, other: f64) -> f64 {
+        f64::from_bits(self.to_bits() | other.to_bits())
+    }
 
     /// `sign(x) (1 - e) / (1 + e)` with `e = exp(-2|x|)`; the absolute error stays at a few ulp
     /// of 1 also near 0, which is what the engine needs (it sums tanh values).
@@ -314,15 +348,15 @@ impl Real for f64 {
     #[inline(always)]
     fn atan_reduced(t: f64) -> f64 {
         let z = t * t;
-        let p = z * -8.750_608_600_031_904e-1 - 1.615_753_718_733_365e1;
-        let p = z * p - 7.500_855_792_314_705e1;
-        let p = z * p - 1.228_866_684_490_136_2e2;
-        let p = z * p - 6.485_021_904_942_025e1;
+        let p = z.mul_add(-8.750_608_600_031_904e-1, -1.615_753_718_733_365e1);
+        let p = z.mul_add(p, -7.500_855_792_314_705e1);
+        let p = z.mul_add(p, -1.228_866_684_490_136_2e2);
+        let p = z.mul_add(p, -6.485_021_904_942_025e1);
         let q = z + 2.485_846_490_142_306_3e1;
-        let q = z * q + 1.650_270_098_316_988_6e2;
-        let q = z * q + 4.328_810_604_912_903e2;
-        let q = z * q + 4.853_903_996_359_137e2;
-        let q = z * q + 1.945_506_571_482_614e2;
+        let q = z.mul_add(q, 1.650_270_098_316_988_6e2);
+        let q = z.mul_add(q, 4.328_810_604_912_903e2);
+        let q = z.mul_add(q, 4.853_903_996_359_137e2);
+        let q = z.mul_add(q, 1.945_506_571_482_614e2);
         t + t * (z * p / q)
     }
 
@@ -330,17 +364,17 @@ impl Real for f64 {
     #[inline(always)]
     fn sin_cos_reduced(r: f64) -> (f64, f64) {
         let z = r * r;
-        let s = z * 1.589_623_015_765_465_7e-10 - 2.505_074_776_285_780_7e-8;
-        let s = z * s + 2.755_731_362_138_572_5e-6;
-        let s = z * s - 1.984_126_982_958_954e-4;
-        let s = z * s + 8.333_333_333_322_118e-3;
-        let s = z * s - 1.666_666_666_666_663e-1;
+        let s = z.mul_add(1.589_623_015_765_465_7e-10, -2.505_074_776_285_780_7e-8);
+        let s = z.mul_add(s, 2.755_731_362_138_572_5e-6);
+        let s = z.mul_add(s, -1.984_126_982_958_954e-4);
+        let s = z.mul_add(s, 8.333_333_333_322_118e-3);
+        let s = z.mul_add(s, -1.666_666_666_666_663e-1);
         let sin = r + r * (z * s);
-        let c = z * -1.135_853_652_138_768_2e-11 + 2.087_570_084_197_473e-9;
-        let c = z * c - 2.755_731_417_929_674e-7;
-        let c = z * c + 2.480_158_728_885_170_5e-5;
-        let c = z * c - 1.388_888_888_887_305_6e-3;
-        let c = z * c + 4.166_666_666_666_659e-2;
+        let c = z.mul_add(-1.135_853_652_138_768_2e-11, 2.087_570_084_197_473e-9);
+        let c = z.mul_add(c, -2.755_731_417_929_674e-7);
+        let c = z.mul_add(c, 2.480_158_728_885_170_5e-5);
+        let c = z.mul_add(c, -1.388_888_888_887_305_6e-3);
+        let c = z.mul_add(c, 4.166_666_666_666_659e-2);
         let cos = (1.0 - 0.5 * z) + z * (z * c);
         (sin, cos)
     }
@@ -353,16 +387,16 @@ fn exp_non_positive(a: f64) -> f64 {
     const LOG2E: f64 = std::f64::consts::LOG2_E;
     const LN2_HIGH: f64 = 6.931_457_519_531_25e-1;
     const LN2_LOW: f64 = 1.428_606_820_309_417_2e-6;
-    let shifted = a * LOG2E + f64::ROUNDING_MAGIC;
+    let shifted = a.mul_add(LOG2E, f64::ROUNDING_MAGIC);
     let n = shifted - f64::ROUNDING_MAGIC;
     let r = (a - n * LN2_HIGH) - n * LN2_LOW;
     let rr = r * r;
-    let p = rr * 1.261_771_930_748_106e-4 + 3.029_944_077_074_419_6e-2;
-    let p = rr * p + 1.0; // 9.99999999999999999910E-1 in Cephes, 1 in f64
+    let p = rr.mul_add(1.261_771_930_748_106e-4, 3.029_944_077_074_419_6e-2);
+    let p = rr.mul_add(p, 1.0); // 9.99999999999999999910E-1 in Cephes, 1 in f64
     let px = r * p;
-    let q = rr * 3.001_985_051_386_644_5e-6 + 2.524_483_403_496_841e-3;
-    let q = rr * q + 2.272_655_482_081_550_3e-1;
-    let q = rr * q + 2.0;
+    let q = rr.mul_add(3.001_985_051_386_644_5e-6, 2.524_483_403_496_841e-3);
+    let q = rr.mul_add(q, 2.272_655_482_081_550_3e-1);
+    let q = rr.mul_add(q, 2.0);
     let exp_r = 1.0 + 2.0 * px / (q - px);
     // The low bits of `shifted` hold n (two's complement); rebuild 2^n as exponent bits.
     let n_bits = shifted.to_bits().wrapping_sub(f64::ROUNDING_MAGIC.to_bits());
