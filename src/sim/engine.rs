@@ -334,19 +334,11 @@ impl<R: Real, const L: usize> Engine<R, L> {
         let mut wall_direction = [R::ZERO; L];
         for l in 0..L {
             // Nearest wall; on a tie the first of left, right, bottom, top wins (strict <).
-            let (mut nearest, mut alpha) = (x[l], R::PI);
+            let (nearest, alpha) = (x[l], R::PI);
             let right = c.width - x[l];
-            if right < nearest {
-                (nearest, alpha) = (right, R::ZERO);
-            }
-            let bottom = y[l];
-            if bottom < nearest {
-                (nearest, alpha) = (bottom, -R::HALF_PI);
-            }
-            let top = c.height - y[l];
-            if top < nearest {
-                (nearest, alpha) = (top, R::HALF_PI);
-            }
+            let (nearest, alpha) = pick_nearer(right, R::ZERO, nearest, alpha);
+            let (nearest, alpha) = pick_nearer(y[l], -R::HALF_PI, nearest, alpha);
+            let (nearest, alpha) = pick_nearer(c.height - y[l], R::HALF_PI, nearest, alpha);
             wall_distance[l] = nearest * c.inv_half_min_side;
             wall_direction[l] = real::wrap_difference(alpha - heading[l]) * c.inv_pi;
         }
@@ -436,6 +428,14 @@ impl<R: Real, const L: usize> Engine<R, L> {
             }
         }
     }
+}
+
+/// `(distance, alpha)` if `distance < nearest`, else `(nearest, nearest_alpha)`: a wall that
+/// only wins when strictly nearer.
+#[inline(always)]
+fn pick_nearer<R: Real>(distance: R, alpha: R, nearest: R, nearest_alpha: R) -> (R, R) {
+    let nearer = distance < nearest;
+    (real::select(nearer, distance, nearest), real::select(nearer, alpha, nearest_alpha))
 }
 
 /// `[f(a_l)]` over the lanes.

@@ -135,16 +135,19 @@ pub fn wrap<R: Real>(a: R) -> R {
     }
 }
 
-/// `wrap(a)` for `a` in (-2 pi, 2 pi], the difference of two wrapped angles: one correction.
+/// `if pick { a } else { b }` by bit masks (exact), a form that always vectorises.
+#[inline(always)]
+pub fn select<R: Real>(pick: bool, a: R, b: R) -> R {
+    a.masked(pick).or_bits(b.masked(!pick))
+}
+
+/// `wrap(a)` for `a` in (-2 pi, 2 pi], the difference of two wrapped angles: one correction
+/// (at most one of the two applies). By [`select`]: as plain `if`s, in a short loop over lanes,
+/// LLVM made it a per-lane branch.
 #[inline(always)]
 pub fn wrap_difference<R: Real>(a: R) -> R {
-    if a > R::PI {
-        a - R::TWO_PI
-    } else if a <= -R::PI {
-        a + R::TWO_PI
-    } else {
-        a
-    }
+    let a = select(a > R::PI, a - R::TWO_PI, a);
+    select(a <= -R::PI, a + R::TWO_PI, a)
 }
 
 /// `atan2(dy, dx)` and `atan2(-dy, -dx)` (the bearing from i to j and from j to i) with one
