@@ -15,12 +15,17 @@ pub struct SymmetricEigen {
 /// Eigendecomposition of the symmetric `n x n` row-major matrix `a` (only needs to be symmetric;
 /// both triangles are read). `a = sum_j values[j] * v_j v_j^T`.
 ///
-/// Runs with AVX2 where the CPU has it (about twice as fast at n = 232); the code has no fused
-/// multiply-add and sums in a fixed order, so the result is the same bits either way.
+/// Runs with AVX-512 or AVX2 where the CPU has it (AVX2 about twice as fast as SSE2 at n = 232);
+/// the code has no fused multiply-add and sums in a fixed order, so the result is the same bits
+/// either way.
 pub fn symmetric_eigen(a: &[f64], n: usize) -> SymmetricEigen {
     assert_eq!(a.len(), n * n, "symmetric_eigen: matrix must be n x n");
     #[cfg(target_arch = "x86_64")]
     {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (just checked).
+            return unsafe { symmetric_eigen_avx512(a, n) };
+        }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (just checked).
             return unsafe { symmetric_eigen_avx2(a, n) };
@@ -36,6 +41,16 @@ pub fn symmetric_eigen(a: &[f64], n: usize) -> SymmetricEigen {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn symmetric_eigen_avx2(a: &[f64], n: usize) -> SymmetricEigen {
+    eigen(a, n)
+}
+
+/// [`eigen`] compiled for AVX-512.
+///
+/// # Safety
+/// The CPU must support AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn symmetric_eigen_avx512(a: &[f64], n: usize) -> SymmetricEigen {
     eigen(a, n)
 }
 
@@ -179,6 +194,24 @@ fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
     e[0] = 0.0;
 }
 
+/// `sqrt(a^2 + b^2)` without overflow or underflow: the plain formula where the squares are
+/// safely inside the normal range, else scaled by the larger magnitude. libm's `hypot`, which is
+/// correctly rounded in every case, took 10 % of CMA-ES's time in the QL sweeps' serial
+/// recurrence; this is within an ulp or two, which the iteration does not notice.
+#[inline(always)]
+fn hypot(a: f64, b: f64) -> f64 {
+    let (a, b) = (a.abs(), b.abs());
+    let (big, small) = if a > b { (a, b) } else { (b, a) };
+    if big < 1e150 && small > 1e-150 {
+        (a * a + b * b).sqrt()
+    } else if big == 0.0 || big.is_infinite() {
+        big
+    } else {
+        let r = small / big;
+        big * (1.0 + r * r).sqrt()
+    }
+}
+
 /// `tql2` on the transposed storage: each rotation mixes two contiguous rows of `u`.
 #[inline(always)]
 fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
@@ -202,7 +235,7 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
                 iterations += 1;
                 let mut g = d[l];
                 let mut p = (d[l + 1] - g) / (2.0 * e[l]);
-                let mut r = p.hypot(1.0);
+                let mut r = hypot(p, 1.0);
                 if p < 0.0 {
                     r = -r;
                 }
@@ -225,7 +258,7 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
                     s2 = s;
                     g = c * e[i];
                     h = c * p;
-                    r = p.hypot(e[i]);
+                    r = hypot(p, e[i]);
                     e[i + 1] = s * r;
                     s = e[i] / r;
                     c = p / r;
@@ -251,31 +284,74 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
 
 /// Applies one QL sweep's Givens rotations to the rows of `u`: `rotations[k]` mixes rows
 /// `i = m - 1 - k` and `i + 1` as `(row_i, row_i+1) <- (c row_i - s row_i+1, s row_i + c row_i+1)`,
-/// in that order (rows are contiguous, so each rotation is one vectorised pass).
+/// in that order.
+///
+/// Row `i + 1` is final after rotation `k` and row `i` only feeds rotation `k + 1`, so the sweep
+/// runs strip by strip of columns with the carried row in registers: one load and one store per
+/// element and rotation instead of two of each (each element sees the same operations in the
+/// same order as rotation after rotation over whole rows, so the same bits).
 #[inline(always)]
 fn rotate_rows(u: &mut [f64], n: usize, m: usize, rotations: &[(f64, f64)]) {
-    for (k, &(c, s)) in rotations.iter().enumerate() {
-        let i = m - 1 - k;
-        let (low, high) = u.split_at_mut((i + 1) * n);
-        for (a, b) in low[i * n..].iter_mut().zip(high[..n].iter_mut()) {
-            let h = *b;
-            *b = s * *a + c * h;
-            *a = c * *a - s * h;
-        }
+    const STRIP: usize = 32;
+    let mut start = 0;
+    while start + STRIP <= n {
+        rotate_strip::<STRIP>(u, n, m, rotations, start);
+        start += STRIP;
+    }
+    while start + 4 <= n {
+        rotate_strip::<4>(u, n, m, rotations, start);
+        start += 4;
+    }
+    while start < n {
+        rotate_strip::<1>(u, n, m, rotations, start);
+        start += 1;
     }
 }
 
-/// Runs `$body` (an expression of the given arguments) compiled for AVX2 where the CPU has it,
-/// else as built: `$name` is a safe function, `$imp` its body inlined into each version.
-macro_rules! with_avx2 {
+/// [`rotate_rows`] on columns `start .. start + W`.
+#[inline(always)]
+fn rotate_strip<const W: usize>(
+    u: &mut [f64],
+    n: usize,
+    m: usize,
+    rotations: &[(f64, f64)],
+    start: usize,
+) {
+    let strip = |row: usize| row * n + start..row * n + start + W;
+    let mut carried = [0.0; W];
+    carried.copy_from_slice(&u[strip(m)]);
+    for (k, &(c, s)) in rotations.iter().enumerate() {
+        let i = m - 1 - k;
+        let mut done = [0.0; W];
+        for ((d, h), a) in done.iter_mut().zip(carried.iter_mut()).zip(&u[strip(i)]) {
+            let b = *h;
+            *d = s * *a + c * b;
+            *h = c * *a - s * b;
+        }
+        u[strip(i + 1)].copy_from_slice(&done);
+    }
+    u[strip(m - rotations.len())].copy_from_slice(&carried);
+}
+
+/// Runs `$imp` compiled for AVX-512 or AVX2 where the CPU has it, else as built: `$name` is a
+/// safe function, `$imp` its body inlined into each version.
+macro_rules! with_simd {
     ($(#[$doc:meta])* fn $name:ident($($arg:ident: $ty:ty),*) $(-> $ret:ty)? = $imp:ident) => {
         $(#[$doc])*
         pub(crate) fn $name($($arg: $ty),*) $(-> $ret)? {
             #[cfg(target_arch = "x86_64")]
             {
+                #[target_feature(enable = "avx512f")]
+                unsafe fn avx512($($arg: $ty),*) $(-> $ret)? {
+                    $imp($($arg),*)
+                }
                 #[target_feature(enable = "avx2")]
                 unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
                     $imp($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the CPU supports AVX-512F (just checked).
+                    return unsafe { avx512($($arg),*) };
                 }
                 if std::arch::is_x86_feature_detected!("avx2") {
                     // SAFETY: the CPU supports AVX2 (just checked).
@@ -287,10 +363,11 @@ macro_rules! with_avx2 {
     };
 }
 
-with_avx2! {
+with_simd! {
     /// `y_k = sum_j scales[j] z_k[j] axis_j` for every `z_k` of `zs` (`y = B D z`, the axes being
     /// the rows of `axes`), four samples at a time so that each axis is read once per block.
-    /// Runs with AVX2 where the CPU has it, with the same bits (no fused multiply-add).
+    /// Runs with AVX-512 or AVX2 where the CPU has it, with the same bits (no fused
+    /// multiply-add).
     fn scale_and_rotate(axes: &[f64], scales: &[f64], zs: &[Vec<f64>], n: usize) -> Vec<Vec<f64>>
         = scale_and_rotate_impl
 }
@@ -314,10 +391,11 @@ fn scale_and_rotate_impl(axes: &[f64], scales: &[f64], zs: &[Vec<f64>], n: usize
     out
 }
 
-with_avx2! {
+with_simd! {
     /// The upper triangle of `C <- decay C + c1 pc pc^T + cmu sum_k w_k y_k y_k^T` (row-major
     /// `n x n`), each row updated by the rank-one term then by the ranked samples in order.
-    /// Runs with AVX2 where the CPU has it, with the same bits (no fused multiply-add).
+    /// Runs with AVX-512 or AVX2 where the CPU has it, with the same bits (no fused
+    /// multiply-add).
     fn update_covariance(
         covariance: &mut [f64],
         n: usize,
@@ -415,6 +493,61 @@ mod tests {
             }
             check_decomposition(&a, n, 1e-11);
         }
+    }
+
+    fn random_symmetric(n: usize, seed: u64) -> Vec<f64> {
+        let mut rng = Rng::seed_from_u64(seed);
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..=i {
+                let x: f64 = rng.gen_range(-1.0..1.0);
+                a[i * n + j] = x;
+                a[j * n + i] = x;
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn every_instruction_set_gives_the_same_eigen_bits() {
+        // `eigen` as built (SSE2 on x86-64) against the dispatched AVX-512 or AVX2 build; n = 70
+        // exercises the 32-, 4- and 1-column strips of the rotations.
+        for n in [3, 9, 70] {
+            let a = random_symmetric(n, n as u64);
+            assert!(symmetric_eigen(&a, n) == eigen(&a, n), "n = {n}");
+        }
+    }
+
+    #[test]
+    fn strip_rotations_equal_rotations_of_whole_rows() {
+        let (n, m) = (37, 9);
+        let u = random_symmetric(n, 5);
+        let rotations: Vec<(f64, f64)> =
+            (0..6).map(|k| (0.1 * k as f64).sin_cos()).map(|(s, c)| (c, s)).collect();
+        let mut expected = u.clone();
+        for (k, &(c, s)) in rotations.iter().enumerate() {
+            let i = m - 1 - k;
+            for col in 0..n {
+                let (a, h) = (expected[i * n + col], expected[(i + 1) * n + col]);
+                expected[(i + 1) * n + col] = s * a + c * h;
+                expected[i * n + col] = c * a - s * h;
+            }
+        }
+        let mut actual = u;
+        rotate_rows(&mut actual, n, m, &rotations);
+        assert!(actual == expected);
+    }
+
+    #[test]
+    fn hypot_is_within_two_ulp_and_safe_at_the_extremes() {
+        for (a, b) in [(3.0, 4.0), (1e-3, 7.0), (-2.5, 1e-9), (0.1, 0.7)] {
+            let (ours, libm) = (hypot(a, b), f64::hypot(a, b));
+            assert!((ours - libm).abs() <= 2.0 * f64::EPSILON * libm, "{a} {b}");
+        }
+        assert!((hypot(3e200, 4e200) / 5e200 - 1.0).abs() < 1e-15);
+        assert!((hypot(3e-200, 4e-200) / 5e-200 - 1.0).abs() < 1e-15);
+        assert_eq!(hypot(0.0, 0.0), 0.0);
+        assert_eq!(hypot(-0.0, 2.0), 2.0);
     }
 
     #[test]
