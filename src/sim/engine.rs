@@ -31,6 +31,9 @@ use crate::sim::real::{self, Real};
 use crate::sim::state::InitialState;
 use crate::sim::SimSettings;
 
+/// Agents of the paper's groups, which get a build of the input construction of their own.
+const PAPER_AGENTS: usize = 5;
+
 /// One value per lane.
 pub(crate) type Lanes<R, const L: usize> = [R; L];
 
@@ -236,8 +239,16 @@ impl<R: Real, const L: usize> Engine<R, L> {
     #[inline(always)]
     pub(crate) fn build_inputs(&mut self) {
         self.pair_geometry();
+        // The paper's group (N = 5) gets a build with a constant neighbour count, whose loops
+        // over neighbours unroll so that the sorted slots stay in registers (they made a chain
+        // of loads and stores through the stack, 17 % of the engine's time in perf).
+        let fixed = self.agents == PAPER_AGENTS;
         for i in 0..self.agents {
-            self.agent_inputs(i);
+            if fixed {
+                self.agent_inputs::<{ PAPER_AGENTS - 1 }>(i);
+            } else {
+                self.agent_inputs::<0>(i);
+            }
         }
     }
 
@@ -267,11 +278,14 @@ impl<R: Real, const L: usize> Engine<R, L> {
         }
     }
 
+    /// The inputs of agent `i`; `OTHERS` is the number of neighbours when known at compile time
+    /// (`N - 1`), 0 otherwise. The results do not depend on it.
     #[inline(always)]
-    fn agent_inputs(&mut self, i: usize) {
+    fn agent_inputs<const OTHERS: usize>(&mut self, i: usize) {
         let n = self.agents;
         let c = self.constants;
-        let others = n - 1;
+        let others = if OTHERS > 0 { OTHERS } else { n - 1 };
+        debug_assert_eq!(others, n - 1);
         for m in 0..others {
             let j = if m < i { m } else { m + 1 };
             self.neighbours[m] = Neighbour {
@@ -312,14 +326,42 @@ impl<R: Real, const L: usize> Engine<R, L> {
         for slot in 0..others {
             let slot_rank = R::from_f64(slot as f64);
             let mut sorted = [[R::ZERO; L]; 4];
-            for neighbour in &self.neighbours {
+            let neighbours = &self.neighbours[..others];
+            let pick = |picked: &mut [R; 4], neighbour: &Neighbour<R, L>, l: usize| {
+                let keep = neighbour.rank[l] == slot_rank;
+                let fields = [
+                    neighbour.distance[l],
+                    neighbour.bearing[l],
+                    neighbour.alignment[l],
+                    neighbour.speed_difference[l],
+                ];
+                for (p, value) in picked.iter_mut().zip(fields) {
+                    *p = p.or_bits(value.masked(keep));
+                }
+            };
+            if OTHERS > 0 {
+                // A constant count: the neighbour loop unrolls inside the lane loop, and the
+                // picks stay in registers.
                 for l in 0..L {
-                    let pick = neighbour.rank[l] == slot_rank;
-                    let add = |sorted: R, value: R| sorted.or_bits(value.masked(pick));
-                    sorted[0][l] = add(sorted[0][l], neighbour.distance[l]);
-                    sorted[1][l] = add(sorted[1][l], neighbour.bearing[l]);
-                    sorted[2][l] = add(sorted[2][l], neighbour.alignment[l]);
-                    sorted[3][l] = add(sorted[3][l], neighbour.speed_difference[l]);
+                    let mut picked = [R::ZERO; 4];
+                    for neighbour in neighbours {
+                        pick(&mut picked, neighbour, l);
+                    }
+                    for (field, value) in sorted.iter_mut().zip(picked) {
+                        field[l] = value;
+                    }
+                }
+            } else {
+                // Neighbours outside, so that the lane loop (the one the vectoriser takes) is
+                // innermost; the picks go through memory.
+                for neighbour in neighbours {
+                    for l in 0..L {
+                        let mut picked = [sorted[0][l], sorted[1][l], sorted[2][l], sorted[3][l]];
+                        pick(&mut picked, neighbour, l);
+                        for (field, value) in sorted.iter_mut().zip(picked) {
+                            field[l] = value;
+                        }
+                    }
                 }
             }
             let [distance, bearing, alignment, speed_difference] = sorted;
@@ -717,6 +759,32 @@ mod tests {
         assert_close(&input[2..6], &[0.25 / SQRT_2, 0.25 / SQRT_2, 0.25 / SQRT_2, 0.375 / SQRT_2]);
         assert_close(&input[6..10], &[-0.5, 0.0, 1.0, 0.5]);
         assert_close(&input[14..18], &[0.02 / 0.4, 0.03 / 0.4, 0.04 / 0.4, 0.01 / 0.4]);
+    }
+
+    #[test]
+    fn the_paper_group_build_of_the_inputs_equals_the_generic_one() {
+        let settings = paper_settings();
+        assert_eq!(settings.agents, PAPER_AGENTS);
+        let genome = vec![0.0; settings.genome_len()];
+        for seed in 0..20 {
+            let mut init = InitialState::random(&settings, SQUARE, seed);
+            init.speed = (0..5).map(|i| 0.05 * i as f64).collect();
+            let mut engine = engine_with(&settings, &genome, &init, SQUARE);
+            engine.pair_geometry();
+            let mut inputs = |fixed: bool| -> Vec<Vec<f64>> {
+                (0..5)
+                    .map(|i| {
+                        if fixed {
+                            engine.agent_inputs::<{ PAPER_AGENTS - 1 }>(i);
+                        } else {
+                            engine.agent_inputs::<0>(i);
+                        }
+                        engine.input_vector(i, 0)
+                    })
+                    .collect()
+            };
+            assert_eq!(inputs(true), inputs(false), "seed {seed}");
+        }
     }
 
     #[test]
