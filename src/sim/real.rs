@@ -1,8 +1,9 @@
 //! The floating-point type of the fast engine (MODEL.md section 5 in f32 or f64) and the
 //! elementary functions it needs, written so that a loop over lanes vectorises: no branches (only
-//! selects), no library calls, and every multiply-add fused ([`Real::mul_add`]), so that the SIMD
-//! and the scalar code give bit-identical results on every CPU (one rounding per multiply-add,
-//! whether an FMA instruction or, on an x86-64 CPU without FMA, libm's `fmaf`/`fma` computes it).
+//! selects) and every multiply-add fused ([`Real::mul_add`]), so that the SIMD and the scalar code
+//! give bit-identical results on every CPU: one rounding per multiply-add, whether an FMA
+//! instruction computes it or, on an x86-64 CPU without FMA (the only library call left, and a
+//! slow one), libm's `fmaf`/`fma`.
 //!
 //! Accuracy (measured by the tests below against the f64 standard library over dense grids):
 //!
