@@ -16,10 +16,13 @@
 //! Inputs of all agents are built (1-3) before any agent moves (4): the update is synchronous.
 //!
 //! The code relies on LLVM's auto-vectoriser, which is particular: a lane loop vectorises when it
-//! reads the engine's arrays and writes a local array (or one array it alone touches); selects
-//! must stay simple (`if c { a } else { b }` on values), which is why the neighbour order uses
-//! ranks and 0/1 factors rather than swaps. Measure (callgrind instruction counts per
-//! agent-step) after every change here: a small rewrite can silently fall back to scalar code.
+//! reads the engine's arrays and writes a local array (or one array it alone touches). Even a
+//! simple `if c { a } else { b }` on values became a per-lane branch or a load through a selected
+//! pointer in some loops, so selects go through bit masks ([`real::select`], [`Real::masked`]),
+//! and the neighbour order uses ranks and masked picks rather than swaps. Measure after every
+//! change here (`perf annotate` of `run_frames_avx512`: scalar `ss` instructions or stack
+//! round trips in a lane loop; callgrind instruction counts per agent-step for the AVX2 build):
+//! a small rewrite can silently fall back to scalar code.
 
 // Lane loops index several arrays in lockstep by the lane number; that is the form that
 // vectorises, and iterator chains would hide it.
