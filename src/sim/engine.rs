@@ -16,10 +16,13 @@
 //! Inputs of all agents are built (1-3) before any agent moves (4): the update is synchronous.
 //!
 //! The code relies on LLVM's auto-vectoriser, which is particular: a lane loop vectorises when it
-//! reads the engine's arrays and writes a local array (or one array it alone touches); selects
-//! must stay simple (`if c { a } else { b }` on values), which is why the neighbour order uses
-//! ranks and 0/1 factors rather than swaps. Measure (callgrind instruction counts per
-//! agent-step) after every change here: a small rewrite can silently fall back to scalar code.
+//! reads the engine's arrays and writes a local array (or one array it alone touches). Even a
+//! simple `if c { a } else { b }` on values became a per-lane branch or a load through a selected
+//! pointer in some loops, so selects go through bit masks ([`real::select`], [`Real::masked`]),
+//! and the neighbour order uses ranks and masked picks rather than swaps. Measure after every
+//! change here (`perf annotate` of `run_frames_avx512`: scalar `ss` instructions or stack
+//! round trips in a lane loop; callgrind instruction counts per agent-step for the AVX2 build):
+//! a small rewrite can silently fall back to scalar code.
 
 // Lane loops index several arrays in lockstep by the lane number; that is the form that
 // vectorises, and iterator chains would hide it.
@@ -30,6 +33,9 @@ use crate::sim::mlp::Mlp;
 use crate::sim::real::{self, Real};
 use crate::sim::state::InitialState;
 use crate::sim::SimSettings;
+
+/// Agents of the paper's groups, which get a build of the input construction of their own.
+const PAPER_AGENTS: usize = 5;
 
 /// One value per lane.
 pub(crate) type Lanes<R, const L: usize> = [R; L];
@@ -236,8 +242,16 @@ impl<R: Real, const L: usize> Engine<R, L> {
     #[inline(always)]
     pub(crate) fn build_inputs(&mut self) {
         self.pair_geometry();
+        // The paper's group (N = 5) gets a build with a constant neighbour count, whose loops
+        // over neighbours unroll so that the sorted slots stay in registers (they made a chain
+        // of loads and stores through the stack, 17 % of the engine's time in perf).
+        let fixed = self.agents == PAPER_AGENTS;
         for i in 0..self.agents {
-            self.agent_inputs(i);
+            if fixed {
+                self.agent_inputs::<{ PAPER_AGENTS - 1 }>(i);
+            } else {
+                self.agent_inputs::<0>(i);
+            }
         }
     }
 
@@ -254,7 +268,7 @@ impl<R: Real, const L: usize> Engine<R, L> {
                 for l in 0..L {
                     let dx = xj[l] - xi[l];
                     let dy = yj[l] - yi[l];
-                    distance[l] = (dx * dx + dy * dy).sqrt();
+                    distance[l] = dx.mul_add(dx, dy * dy).sqrt();
                     let (forward, backward) = real::atan2_pair(dy, dx);
                     bearing_ij[l] = real::wrap_difference(forward - hi[l]);
                     bearing_ji[l] = real::wrap_difference(backward - hj[l]);
@@ -267,11 +281,14 @@ impl<R: Real, const L: usize> Engine<R, L> {
         }
     }
 
+    /// The inputs of agent `i`; `OTHERS` is the number of neighbours when known at compile time
+    /// (`N - 1`), 0 otherwise. The results do not depend on it.
     #[inline(always)]
-    fn agent_inputs(&mut self, i: usize) {
+    fn agent_inputs<const OTHERS: usize>(&mut self, i: usize) {
         let n = self.agents;
         let c = self.constants;
-        let others = n - 1;
+        let others = if OTHERS > 0 { OTHERS } else { n - 1 };
+        debug_assert_eq!(others, n - 1);
         for m in 0..others {
             let j = if m < i { m } else { m + 1 };
             self.neighbours[m] = Neighbour {
@@ -285,20 +302,21 @@ impl<R: Real, const L: usize> Engine<R, L> {
             };
         }
         // The rank of a neighbour is how many others come before it by (distance, index); its
-        // inputs then go to that slot. Counting with 0/1 and picking with a select per
-        // neighbour (exactly one has each rank) vectorises without any shuffle.
+        // inputs then go to that slot. Counting with masked ones and picking with a mask per
+        // neighbour (exactly one has each rank, the others give +0 to an OR) vectorises without
+        // any shuffle.
         for m in 0..others {
             let mut rank = [R::ZERO; L];
             let own = self.neighbours[m].distance;
             // A lower index comes first at equal distance.
             for lower in &self.neighbours[..m] {
                 for l in 0..L {
-                    rank[l] = rank[l] + if lower.distance[l] <= own[l] { R::ONE } else { R::ZERO };
+                    rank[l] = rank[l] + R::ONE.masked(lower.distance[l] <= own[l]);
                 }
             }
             for higher in &self.neighbours[m + 1..] {
                 for l in 0..L {
-                    rank[l] = rank[l] + if higher.distance[l] < own[l] { R::ONE } else { R::ZERO };
+                    rank[l] = rank[l] + R::ONE.masked(higher.distance[l] < own[l]);
                 }
             }
             self.neighbours[m].rank = rank;
@@ -311,14 +329,42 @@ impl<R: Real, const L: usize> Engine<R, L> {
         for slot in 0..others {
             let slot_rank = R::from_f64(slot as f64);
             let mut sorted = [[R::ZERO; L]; 4];
-            for neighbour in &self.neighbours {
+            let neighbours = &self.neighbours[..others];
+            let pick = |picked: &mut [R; 4], neighbour: &Neighbour<R, L>, l: usize| {
+                let keep = neighbour.rank[l] == slot_rank;
+                let fields = [
+                    neighbour.distance[l],
+                    neighbour.bearing[l],
+                    neighbour.alignment[l],
+                    neighbour.speed_difference[l],
+                ];
+                for (p, value) in picked.iter_mut().zip(fields) {
+                    *p = p.or_bits(value.masked(keep));
+                }
+            };
+            if OTHERS > 0 {
+                // A constant count: the neighbour loop unrolls inside the lane loop, and the
+                // picks stay in registers.
                 for l in 0..L {
-                    let pick = neighbour.rank[l] == slot_rank;
-                    let keep = |kept: R, value: R| if pick { value } else { kept };
-                    sorted[0][l] = keep(sorted[0][l], neighbour.distance[l]);
-                    sorted[1][l] = keep(sorted[1][l], neighbour.bearing[l]);
-                    sorted[2][l] = keep(sorted[2][l], neighbour.alignment[l]);
-                    sorted[3][l] = keep(sorted[3][l], neighbour.speed_difference[l]);
+                    let mut picked = [R::ZERO; 4];
+                    for neighbour in neighbours {
+                        pick(&mut picked, neighbour, l);
+                    }
+                    for (field, value) in sorted.iter_mut().zip(picked) {
+                        field[l] = value;
+                    }
+                }
+            } else {
+                // Neighbours outside, so that the lane loop (the one the vectoriser takes) is
+                // innermost; the picks go through memory.
+                for neighbour in neighbours {
+                    for l in 0..L {
+                        let mut picked = [sorted[0][l], sorted[1][l], sorted[2][l], sorted[3][l]];
+                        pick(&mut picked, neighbour, l);
+                        for (field, value) in sorted.iter_mut().zip(picked) {
+                            field[l] = value;
+                        }
+                    }
                 }
             }
             let [distance, bearing, alignment, speed_difference] = sorted;
@@ -333,19 +379,11 @@ impl<R: Real, const L: usize> Engine<R, L> {
         let mut wall_direction = [R::ZERO; L];
         for l in 0..L {
             // Nearest wall; on a tie the first of left, right, bottom, top wins (strict <).
-            let (mut nearest, mut alpha) = (x[l], R::PI);
+            let (nearest, alpha) = (x[l], R::PI);
             let right = c.width - x[l];
-            if right < nearest {
-                (nearest, alpha) = (right, R::ZERO);
-            }
-            let bottom = y[l];
-            if bottom < nearest {
-                (nearest, alpha) = (bottom, -R::HALF_PI);
-            }
-            let top = c.height - y[l];
-            if top < nearest {
-                (nearest, alpha) = (top, R::HALF_PI);
-            }
+            let (nearest, alpha) = pick_nearer(right, R::ZERO, nearest, alpha);
+            let (nearest, alpha) = pick_nearer(y[l], -R::HALF_PI, nearest, alpha);
+            let (nearest, alpha) = pick_nearer(c.height - y[l], R::HALF_PI, nearest, alpha);
             wall_distance[l] = nearest * c.inv_half_min_side;
             wall_direction[l] = real::wrap_difference(alpha - heading[l]) * c.inv_pi;
         }
@@ -378,7 +416,7 @@ impl<R: Real, const L: usize> Engine<R, L> {
                 let mut sum = self.b2[o];
                 for (w, h) in weights.iter().zip(&self.hidden_units) {
                     for l in 0..L {
-                        sum[l] = sum[l] + w[l] * h[l];
+                        sum[l] = w[l].mul_add(h[l], sum[l]);
                     }
                 }
                 self.output[2 * a + o] = map1(&sum, R::tanh);
@@ -401,7 +439,7 @@ impl<R: Real, const L: usize> Engine<R, L> {
             let weights: &[Lanes<R, L>; B] = row[k..k + B].try_into().expect("k + B <= hidden");
             for (sum, w) in sums.iter_mut().zip(weights) {
                 for l in 0..L {
-                    sum[l] = sum[l] + w[l] * xi[l];
+                    sum[l] = w[l].mul_add(xi[l], sum[l]);
                 }
             }
         }
@@ -421,20 +459,28 @@ impl<R: Real, const L: usize> Engine<R, L> {
             let heading = &mut self.heading[i];
             let (x, y) = (&mut self.x[i], &mut self.y[i]);
             for l in 0..L {
-                let v = real::clamp(speed[l] + y1[l] * c.dv_max, R::ZERO, c.v_max);
-                let omega =
-                    real::clamp(angular_speed[l] + y2[l] * c.domega_max, -c.omega_max, c.omega_max);
-                let theta = real::wrap(heading[l] + omega * c.dt);
+                let v = real::clamp(y1[l].mul_add(c.dv_max, speed[l]), R::ZERO, c.v_max);
+                let omega = y2[l].mul_add(c.domega_max, angular_speed[l]);
+                let omega = real::clamp(omega, -c.omega_max, c.omega_max);
+                let theta = real::wrap(omega.mul_add(c.dt, heading[l]));
                 let (sin, cos) = real::sin_cos(theta);
                 let travel = v * c.dt;
-                x[l] = real::clamp(x[l] + travel * cos, R::ZERO, c.width);
-                y[l] = real::clamp(y[l] + travel * sin, R::ZERO, c.height);
+                x[l] = real::clamp(travel.mul_add(cos, x[l]), R::ZERO, c.width);
+                y[l] = real::clamp(travel.mul_add(sin, y[l]), R::ZERO, c.height);
                 speed[l] = v;
                 angular_speed[l] = omega;
                 heading[l] = theta;
             }
         }
     }
+}
+
+/// `(distance, alpha)` if `distance < nearest`, else `(nearest, nearest_alpha)`: a wall that
+/// only wins when strictly nearer.
+#[inline(always)]
+fn pick_nearer<R: Real>(distance: R, alpha: R, nearest: R, nearest_alpha: R) -> (R, R) {
+    let nearer = distance < nearest;
+    (real::select(nearer, distance, nearest), real::select(nearer, alpha, nearest_alpha))
 }
 
 /// `[f(a_l)]` over the lanes.
@@ -488,12 +534,12 @@ fn run_frames<R: Real, const L: usize>(
     }
 }
 
-/// [`run_frames`] compiled for AVX2 (8 f32 or 4 f64 per instruction).
+/// [`run_frames`] compiled for AVX2 and FMA (8 f32 or 4 f64 per instruction).
 ///
 /// # Safety
-/// The CPU must support AVX2.
+/// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn run_frames_avx2<R: Real, const L: usize>(
     engine: &mut Engine<R, L>,
     frames: usize,
@@ -506,9 +552,9 @@ unsafe fn run_frames_avx2<R: Real, const L: usize>(
 /// is one register).
 ///
 /// # Safety
-/// The CPU must support AVX-512F.
+/// The CPU must support AVX-512F (which implies FMA).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,fma")]
 unsafe fn run_frames_avx512<R: Real, const L: usize>(
     engine: &mut Engine<R, L>,
     frames: usize,
@@ -522,9 +568,10 @@ unsafe fn run_frames_avx512<R: Real, const L: usize>(
 pub(crate) enum InstructionSet {
     /// AVX-512F (x86-64).
     Avx512,
-    /// AVX2 (x86-64).
+    /// AVX2 with FMA (x86-64).
     Avx2,
-    /// Whatever the build targets (SSE2 on x86-64).
+    /// Whatever the build targets (SSE2 on x86-64, where each fused multiply-add is a
+    /// correctly rounded library call: the same bits, many times slower).
     Baseline,
 }
 
@@ -539,10 +586,11 @@ impl InstructionSet {
         }
         #[cfg(target_arch = "x86_64")]
         {
-            if cap != "avx2" && std::arch::is_x86_feature_detected!("avx512f") {
+            let fma = std::arch::is_x86_feature_detected!("fma");
+            if cap != "avx2" && fma && std::arch::is_x86_feature_detected!("avx512f") {
                 return InstructionSet::Avx512;
             }
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if fma && std::arch::is_x86_feature_detected!("avx2") {
                 return InstructionSet::Avx2;
             }
         }
@@ -555,10 +603,11 @@ impl InstructionSet {
         let mut sets = Vec::new();
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            let fma = std::arch::is_x86_feature_detected!("fma");
+            if fma && std::arch::is_x86_feature_detected!("avx512f") {
                 sets.push(InstructionSet::Avx512);
             }
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if fma && std::arch::is_x86_feature_detected!("avx2") {
                 sets.push(InstructionSet::Avx2);
             }
         }
@@ -569,8 +618,9 @@ impl InstructionSet {
 
 /// Runs `frames` frames of every lane, calling `record` on frame 0 and after every step, with
 /// the widest instruction set this CPU offers. The instruction set changes speed only: the code
-/// uses no fused multiply-add and only correctly rounded operations, so every path gives
-/// bit-identical results.
+/// uses only correctly rounded operations, its multiply-adds are always fused ([`Real::mul_add`]:
+/// an FMA instruction, or a correctly rounded library call on a CPU without one), so every path
+/// gives bit-identical results.
 pub(crate) fn simulate_frames<R: Real, const L: usize>(
     engine: &mut Engine<R, L>,
     frames: usize,
@@ -588,7 +638,7 @@ fn simulate_frames_with<R: Real, const L: usize>(
 ) {
     match isa {
         // SAFETY: `isa` comes from `InstructionSet::detect` (or a test that checked it), so the
-        // CPU supports AVX2.
+        // CPU supports AVX2 and FMA.
         #[cfg(target_arch = "x86_64")]
         InstructionSet::Avx2 => unsafe { run_frames_avx2(engine, frames, &mut record) },
         // SAFETY: as above, for AVX-512F.
@@ -712,6 +762,32 @@ mod tests {
         assert_close(&input[2..6], &[0.25 / SQRT_2, 0.25 / SQRT_2, 0.25 / SQRT_2, 0.375 / SQRT_2]);
         assert_close(&input[6..10], &[-0.5, 0.0, 1.0, 0.5]);
         assert_close(&input[14..18], &[0.02 / 0.4, 0.03 / 0.4, 0.04 / 0.4, 0.01 / 0.4]);
+    }
+
+    #[test]
+    fn the_paper_group_build_of_the_inputs_equals_the_generic_one() {
+        let settings = paper_settings();
+        assert_eq!(settings.agents, PAPER_AGENTS);
+        let genome = vec![0.0; settings.genome_len()];
+        for seed in 0..20 {
+            let mut init = InitialState::random(&settings, SQUARE, seed);
+            init.speed = (0..5).map(|i| 0.05 * i as f64).collect();
+            let mut engine = engine_with(&settings, &genome, &init, SQUARE);
+            engine.pair_geometry();
+            let mut inputs = |fixed: bool| -> Vec<Vec<f64>> {
+                (0..5)
+                    .map(|i| {
+                        if fixed {
+                            engine.agent_inputs::<{ PAPER_AGENTS - 1 }>(i);
+                        } else {
+                            engine.agent_inputs::<0>(i);
+                        }
+                        engine.input_vector(i, 0)
+                    })
+                    .collect()
+            };
+            assert_eq!(inputs(true), inputs(false), "seed {seed}");
+        }
     }
 
     #[test]
