@@ -24,7 +24,7 @@ impl Problem for NoisyProblem {
         }
         let objective = -x.iter().map(|v| (v - 0.3).powi(2)).sum::<f64>() + noise;
         let features = vec![(x[0] + 1.0) / 2.0, (x[1] * x[2] + 1.0) / 2.0];
-        Evaluation { objective, features, extra: vec![noise] }
+        Evaluation::new(objective, features)
     }
 }
 

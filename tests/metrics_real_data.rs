@@ -8,7 +8,7 @@ use std::path::Path;
 
 use shoal::data::trial::{Arena, Trial};
 use shoal::metrics::quantities::speeds;
-use shoal::metrics::{histograms, score_controls, BinSpec, HistogramSet, MetricsSettings};
+use shoal::metrics::{histograms, score_controls, BinSpec, HistogramSet, Metric, MetricsSettings};
 
 /// Section 3's defaults (the embedded pipeline.toml), with the wall range fitted to `arena`.
 fn settings_for(arena: Arena) -> MetricsSettings {
@@ -86,28 +86,28 @@ fn check_plausible(trial: &Trial, set: &HistogramSet, speed_range: std::ops::Ran
     let t = trial.n_frames();
     assert!(trial.x.iter().zip(&trial.y).all(|(x, y)| trial.arena.contains(*x, *y)));
     assert_eq!((set.frames, set.agents), (t, n));
-    assert_eq!(set.d.total() as usize, t * n * (n - 1) / 2);
-    assert_eq!(set.l.total() as usize, (t - 1) * n);
-    assert_eq!(set.e.total() as usize, t * n);
-    assert_eq!(set.w.total() as usize, t * n);
-    assert!(set.p.total() > 0 && set.a.total() > 0);
-    for (key, h) in set.keyed() {
+    assert_eq!(set[Metric::D].total() as usize, t * n * (n - 1) / 2);
+    assert_eq!(set[Metric::L].total() as usize, (t - 1) * n);
+    assert_eq!(set[Metric::E].total() as usize, t * n);
+    assert_eq!(set[Metric::W].total() as usize, t * n);
+    assert!(set[Metric::P].total() > 0 && set[Metric::A].total() > 0);
+    for (key, h) in set.histograms.iter() {
         let f = h.frequencies().unwrap_or_else(|| panic!("{key} empty"));
         assert!(f.iter().all(|v| v.is_finite() && *v >= 0.0), "{key}");
         assert!((f.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{key}");
     }
     // A 1.5 m distance range holds every pair of a small tank: nothing in the last bin.
-    assert_eq!(set.d.counts().last(), Some(&0));
+    assert_eq!(set[Metric::D].counts().last(), Some(&0));
     let med = median(speeds(trial));
     assert!(speed_range.contains(&med), "{}: median speed {med} m/s", trial.name);
     // Few frames at the speed histogram's upper end (0.3 m/s).
-    let fast = *set.l.counts().last().unwrap_or(&0) as f64 / set.l.total() as f64;
+    let fast = *set[Metric::L].counts().last().unwrap_or(&0) as f64 / set[Metric::L].total() as f64;
     assert!(fast < 0.05, "{}: {fast} of speeds >= 0.3 m/s", trial.name);
     eprintln!(
         "{}: {t} frames x {n} fish, median speed {med:.4} m/s, P samples {}, A samples {}",
         trial.name,
-        set.p.total(),
-        set.a.total()
+        set[Metric::P].total(),
+        set[Metric::A].total()
     );
 }
 

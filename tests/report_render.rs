@@ -6,6 +6,8 @@
 
 use std::path::{Path, PathBuf};
 
+use shoal::metrics::{PerMetric, ScoreName, Scores};
+
 use shoal::report::{
     batch_scores_figure, render_batch_html, render_batch_markdown, render_html, render_markdown,
     BatchReportData, GapRow, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow,
@@ -56,11 +58,7 @@ fn report(figure: PathBuf) -> ReportData {
             best_s_median: 0.81234,
             best_s_q1: 0.8,
             best_s_q3: 0.83,
-            median_d: 0.9,
-            median_l: 0.85,
-            median_p: 0.7,
-            median_e: 0.8,
-            median_s: 0.81,
+            medians: ScoreName::SHOWN.into_iter().zip([0.9, 0.85, 0.7, 0.8, 0.81]).collect(),
         }],
         generalisation: vec![GapRow {
             method: "CMA-ES".into(),
@@ -177,13 +175,10 @@ fn trial(name: &str, group: Option<&str>, s: f64) -> TrialRow {
     TrialRow {
         name: name.into(),
         group: group.map(Into::into),
-        d: s + 0.05,
-        l: s - 0.05,
-        p: s,
-        e: s + 0.01,
-        a: 0.5,
-        w: 0.6,
-        s,
+        scores: Scores {
+            similarity: PerMetric::new([s + 0.05, s - 0.05, s, s + 0.01, 0.5, 0.6]),
+            s,
+        },
         agents: 5,
         frames: 900,
         fps: 60.0,

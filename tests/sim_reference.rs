@@ -6,7 +6,7 @@
 
 use shoal::config::Settings;
 use shoal::data::trial::{Arena, Trial};
-use shoal::metrics::{histograms, similarity, Histogram, MetricsSettings};
+use shoal::metrics::{histograms, similarity, Histogram, Metric, MetricsSettings};
 use shoal::seed::rng_for;
 use shoal::sim::{simulate, InitialState, Precision, SimSettings};
 
@@ -223,10 +223,8 @@ fn mean_similarities(
     for k in 0..cases {
         let (left, right) = pair(&random_genome(s, 500 + k), k);
         let (a, b) = (histograms(&left, &metrics).unwrap(), histograms(&right, &metrics).unwrap());
-        for (sum, (x, y)) in
-            sums.iter_mut().zip([(&a.d, &b.d), (&a.l, &b.l), (&a.p, &b.p), (&a.e, &b.e)])
-        {
-            *sum += histogram_similarity(x, y);
+        for (sum, metric) in sums.iter_mut().zip(Metric::FEATURES) {
+            *sum += histogram_similarity(&a[metric], &b[metric]);
         }
     }
     sums.map(|sum| sum / cases as f64)

@@ -5,6 +5,7 @@
 use super::exact;
 use super::problem::{Bounds, Evaluation};
 use crate::atomic::{read_json, write_json as write_json_atomically};
+use crate::metrics::Scores;
 use crate::seed::{rng_for, Rng};
 use crate::Error;
 use rand::Rng as _;
@@ -213,6 +214,11 @@ pub struct EliteRow {
     pub evaluation: Evaluation,
 }
 
+/// One elite's scores, checkpointed bit-exactly.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+struct ExactScores(#[serde(with = "exact::scores")] Option<Scores>);
+
 /// A CVT archive: one elite per Voronoi cell, replaced by a strictly better offspring.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CvtArchive {
@@ -229,8 +235,8 @@ pub struct CvtArchive {
     /// Elite features, `n_features` numbers per cell.
     #[serde(with = "exact::floats")]
     features: Vec<f64>,
-    #[serde(with = "exact::float_rows")]
-    extras: Vec<Vec<f64>>,
+    /// Elite scores (where the problem gives them).
+    scores: Vec<ExactScores>,
     indices: Vec<u64>,
     /// Filled cells in the order they were first filled (uniform elite sampling).
     filled: Vec<usize>,
@@ -252,7 +258,7 @@ impl CvtArchive {
             genomes: vec![0.0; k * solution_dim],
             objectives: vec![f64::NAN; k],
             features: vec![f64::NAN; k * nf],
-            extras: vec![Vec::new(); k],
+            scores: vec![ExactScores(None); k],
             indices: vec![0; k],
             filled: Vec::new(),
             offered: 0,
@@ -296,7 +302,7 @@ impl CvtArchive {
         self.genomes[cell * dim..(cell + 1) * dim].copy_from_slice(genome);
         self.objectives[cell] = evaluation.objective;
         self.features[cell * nf..(cell + 1) * nf].copy_from_slice(&evaluation.features);
-        self.extras[cell] = evaluation.extra.clone();
+        self.scores[cell] = ExactScores(evaluation.scores);
         self.indices[cell] = index;
         outcome
     }
@@ -328,7 +334,7 @@ impl CvtArchive {
             evaluation: Evaluation {
                 objective: self.objectives[cell],
                 features: self.features[cell * nf..(cell + 1) * nf].to_vec(),
-                extra: self.extras[cell].clone(),
+                scores: self.scores[cell].0,
             },
         })
     }

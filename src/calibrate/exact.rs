@@ -103,25 +103,27 @@ pub mod floats {
     }
 }
 
+/// A row of floats written as [`floats`] writes it.
+struct Row<'a>(&'a [f64]);
+
+impl serde::Serialize for Row<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        floats::serialize(self.0, s)
+    }
+}
+
+/// A row of floats read as [`floats`] reads it.
+struct OwnedRow(Vec<f64>);
+
+impl<'de> serde::Deserialize<'de> for OwnedRow {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        floats::deserialize(d).map(OwnedRow)
+    }
+}
+
 /// A `Vec<Vec<f64>>` (`#[serde(with = "exact::float_rows")]`).
 pub mod float_rows {
     use super::*;
-
-    struct Row<'a>(&'a [f64]);
-
-    impl serde::Serialize for Row<'_> {
-        fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-            floats::serialize(self.0, s)
-        }
-    }
-
-    struct OwnedRow(Vec<f64>);
-
-    impl<'de> serde::Deserialize<'de> for OwnedRow {
-        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-            floats::deserialize(d).map(OwnedRow)
-        }
-    }
 
     /// Writes every row as a list of decimal strings.
     pub fn serialize<S: Serializer>(rows: &[Vec<f64>], s: S) -> Result<S::Ok, S::Error> {
@@ -155,6 +157,38 @@ pub mod optional_float {
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
         let v: Option<ExactFloat> = serde::Deserialize::deserialize(d)?;
         Ok(v.map(|e| e.0))
+    }
+}
+
+/// The scores of an evaluation, `Option<Scores>` (`#[serde(with = "exact::scores")]`): `null`, or
+/// the seven scores in [`ScoreName::ALL`] order as decimal strings.
+pub mod scores {
+    use super::*;
+    use crate::metrics::{ScoreName, Scores};
+
+    /// Writes `null` or the seven scores.
+    pub fn serialize<S: Serializer>(scores: &Option<Scores>, s: S) -> Result<S::Ok, S::Error> {
+        let values: Option<Vec<f64>> =
+            scores.map(|sc| ScoreName::ALL.iter().map(|&n| sc.get(n)).collect());
+        match values {
+            None => s.serialize_none(),
+            Some(v) => s.serialize_some(&Row(&v)),
+        }
+    }
+
+    /// Reads what [`serialize`] wrote.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Scores>, D::Error> {
+        let row: Option<OwnedRow> = serde::Deserialize::deserialize(d)?;
+        row.map(|OwnedRow(v)| {
+            if v.len() != ScoreName::ALL.len() {
+                return Err(de::Error::invalid_length(v.len(), &"the seven scores"));
+            }
+            let mut scores = Scores::ZERO;
+            scores.similarity = crate::metrics::PerMetric::from_fn(|m| v[m.index()]);
+            scores.s = v[ScoreName::ALL.len() - 1];
+            Ok(scores)
+        })
+        .transpose()
     }
 }
 
@@ -212,5 +246,27 @@ mod tests {
         assert_eq!(back.many, vec![0.5, 1.5]);
         assert_eq!(back.rows, vec![vec![1.0]]);
         assert_eq!(back.maybe, Some(3.0));
+    }
+
+    #[test]
+    fn exact_scores_round_trip_bit_for_bit_and_keep_none() {
+        use crate::metrics::{PerMetric, Scores};
+
+        #[derive(Serialize, Deserialize, PartialEq, Debug)]
+        struct WithScores {
+            #[serde(with = "super::scores")]
+            scores: Option<Scores>,
+        }
+        let similarity = PerMetric::new([0.1 + 0.2, 1.0 / 3.0, 0.5, 1.0, f64::NAN, 0.0]);
+        let some = WithScores { scores: Some(Scores::from_similarities(similarity)) };
+        let back: WithScores =
+            serde_json::from_str(&serde_json::to_string(&some).unwrap()).unwrap();
+        let (a, b) = (back.scores.unwrap(), some.scores.unwrap());
+        let bits = |s: &Scores| s.iter().map(|(_, v)| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a), bits(&b));
+        let none = WithScores { scores: None };
+        let back: WithScores =
+            serde_json::from_str(&serde_json::to_string(&none).unwrap()).unwrap();
+        assert_eq!(back, none);
     }
 }

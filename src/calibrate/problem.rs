@@ -2,6 +2,7 @@
 //! [`Bounds`] of the genome domain (MODEL.md section 7: *default* `[-1, 1]` for every weight).
 
 use super::exact;
+use crate::metrics::Scores;
 use crate::seed::Rng;
 use crate::Error;
 use rand::Rng as _;
@@ -18,15 +19,16 @@ pub struct Evaluation {
     /// `(I_D, I_L, I_P, I_E)`. NSGA-III maximises them as its objective vector.
     #[serde(with = "exact::floats")]
     pub features: Vec<f64>,
-    /// Anything else worth keeping with the genome (e.g. all six similarities).
-    #[serde(with = "exact::floats")]
-    pub extra: Vec<f64>,
+    /// The genome's scores, where the problem is shoal's simulation (all six similarities
+    /// and S); `None` for other problems.
+    #[serde(default, with = "exact::scores")]
+    pub scores: Option<Scores>,
 }
 
 impl Evaluation {
-    /// An evaluation with an objective and features and no extra values.
+    /// An evaluation with an objective and features and no scores.
     pub fn new(objective: f64, features: Vec<f64>) -> Self {
-        Evaluation { objective, features, extra: Vec::new() }
+        Evaluation { objective, features, scores: None }
     }
 
     /// Whether the objective and every feature are numbers (not NaN). Invalid evaluations are

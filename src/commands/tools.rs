@@ -7,7 +7,7 @@ use crate::atomic::write_atomic_with;
 use crate::config::Settings;
 use crate::data::{clean, Arena, Trial};
 use crate::error::{DataError, Error, Result};
-use crate::metrics;
+use crate::metrics::{self, ScoreName};
 use crate::pipeline::stages::metrics::ReferenceArtefact;
 use crate::pipeline::{RunOptions, Verbosity};
 use crate::report;
@@ -125,8 +125,8 @@ pub fn metrics_of_files(
             out.push(value);
         } else {
             println!("{}: {} frames x {} agents", trial.name, set.frames, set.agents);
-            for (key, h) in set.keyed() {
-                println!("  {}", histogram_summary(key, h));
+            for (key, h) in set.histograms.iter() {
+                println!("  {}", histogram_summary(key.letter(), h));
             }
         }
     }
@@ -209,10 +209,11 @@ pub fn score_files(
         let value: Vec<serde_json::Value> = rows
             .iter()
             .map(|(t, s)| {
-                serde_json::json!({
-                    "trial": t.name, "frames": t.n_frames(), "agents": t.n_agents,
-                    "I_D": s.d, "I_L": s.l, "I_P": s.p, "I_E": s.e, "I_A": s.a, "I_W": s.w, "S": s.s,
-                })
+                let mut row = s.by_name();
+                row.insert("trial".into(), t.name.clone().into());
+                row.insert("frames".into(), t.n_frames().into());
+                row.insert("agents".into(), t.n_agents.into());
+                serde_json::Value::Object(row)
             })
             .collect();
         let doc = serde_json::json!({
@@ -222,15 +223,11 @@ pub fn score_files(
         println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
     } else {
         println!("scored against {} control trial(s){synthetic}", reference.trials.len());
-        println!(
-            "{:<32} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}",
-            "trial", "I_D", "I_L", "I_P", "I_E", "I_A", "I_W", "S"
-        );
+        let names: String = ScoreName::ALL.iter().map(|n| format!(" {:>6}", n.name())).collect();
+        println!("{:<32}{names}", "trial");
         for (t, s) in &rows {
-            println!(
-                "{:<32} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3}",
-                t.name, s.d, s.l, s.p, s.e, s.a, s.w, s.s
-            );
+            let values: String = s.iter().map(|(_, v)| format!(" {v:>6.3}")).collect();
+            println!("{:<32}{values}", t.name);
         }
     }
     Ok(())
@@ -388,10 +385,14 @@ pub fn simulate(global: &Global, options: &SimulateOptions) -> Result<()> {
             let set = metrics::histograms(&trial, &reference.metrics)?;
             let s = metrics::score(&set, &reference.reference);
             let synthetic = if reference.synthetic { " (SYNTHETIC Control)" } else { "" };
-            println!(
-                "scores against the Control{synthetic}: I_D {:.3}  I_L {:.3}  I_P {:.3}  I_E {:.3}  I_A {:.3}  I_W {:.3}  S {:.4}",
-                s.d, s.l, s.p, s.e, s.a, s.w, s.s
-            );
+            let values: Vec<String> = s
+                .iter()
+                .map(|(name, v)| match name {
+                    ScoreName::S => format!("{name} {v:.4}"),
+                    ScoreName::Similarity(_) => format!("{name} {v:.3}"),
+                })
+                .collect();
+            println!("scores against the Control{synthetic}: {}", values.join("  "));
         }
     } else if options.out.is_none() {
         println!(
@@ -719,7 +720,7 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
                 report::TrialRow::scored(
                     h.name.clone(),
                     group,
-                    s,
+                    *s,
                     h.agents,
                     h.frames,
                     reference.fps,
@@ -778,7 +779,7 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
             let row = report::TrialRow::scored(
                 trial.name.clone(),
                 group,
-                &s,
+                s,
                 trial.n_agents,
                 trial.n_frames(),
                 trial.fps,
@@ -803,15 +804,15 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
     let everyone: Vec<report::TrialRow> = control.iter().chain(&rows).cloned().collect();
     let tested = report::groups(&everyone);
     if tested.len() >= 2 {
-        for (k, key) in report::BATCH_SCORES.iter().enumerate() {
+        for name in ScoreName::ALL {
             let groups: Vec<(String, Vec<f64>)> = tested
                 .iter()
                 .map(|(g, members)| {
-                    (g.to_string(), members.iter().map(|r| r.scores()[k]).collect())
+                    (g.to_string(), members.iter().map(|r| r.scores.get(name)).collect())
                 })
                 .collect();
             for cmp in stats::compare_groups(&groups, alternative, method)? {
-                tests.push(report::TestRow::from_comparison(key, &cmp));
+                tests.push(report::TestRow::from_comparison(name.name(), &cmp));
             }
         }
     }
@@ -844,11 +845,7 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
     let html = out_dir.join("batch_report.html");
     crate::atomic::write_atomic(&html, report::render_batch_html(&data, &out_dir)?.as_bytes())?;
     let names: Vec<String> = data.trials.iter().map(|t| t.name.clone()).collect();
-    let scores: Vec<metrics::Scores> = data
-        .trials
-        .iter()
-        .map(|t| metrics::Scores { d: t.d, l: t.l, p: t.p, e: t.e, a: t.a, w: t.w, s: t.s })
-        .collect();
+    let scores: Vec<metrics::Scores> = data.trials.iter().map(|t| t.scores).collect();
     use crate::pipeline::table::ColumnData;
     let t = &data.trials;
     let table = crate::pipeline::stages::metrics::scores_table(&names, &scores)

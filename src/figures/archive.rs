@@ -12,10 +12,8 @@ use super::style::{
     draw_colour_bar, padded_range, render, text, titled, viridis, DrawResult, Figure, FigureFiles,
     HEADER_H, LABEL_PX, THIN_PX, TICK_MARK_PX, TICK_PX,
 };
+use crate::metrics::Metric;
 use crate::Result;
-
-/// Names of the four features, in the order of [`Elite::features`].
-pub const FEATURE_NAMES: [&str; 4] = ["I_D", "I_L", "I_P", "I_E"];
 
 /// The six pairs of features, one panel each.
 const PAIRS: [(usize, usize); 6] = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
@@ -23,7 +21,7 @@ const PAIRS: [(usize, usize); 6] = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 
 /// One elite of the archive.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Elite {
-    /// Its features `(I_D, I_L, I_P, I_E)`, each in [0, 1].
+    /// Its features, the similarities of [`Metric::FEATURES`], each in [0, 1].
     pub features: [f64; 4],
     /// Its biomimetism score S.
     pub s: f64,
@@ -92,8 +90,8 @@ impl ArchiveFigure<'_> {
             .axis_desc_style(text(LABEL_PX))
             .bold_line_style(RGBColor(225, 225, 225).stroke_width(1))
             .light_line_style(TRANSPARENT)
-            .x_desc(FEATURE_NAMES[fx])
-            .y_desc(FEATURE_NAMES[fy])
+            .x_desc(Metric::FEATURES[fx].score_name())
+            .y_desc(Metric::FEATURES[fy].score_name())
             .draw()?;
         let (lo, hi) = self.scale;
         for elite in &self.elites {

@@ -20,7 +20,7 @@ mod scores;
 mod style;
 mod trajectories;
 
-pub use archive::{archive, ArchiveInput, Elite, FEATURE_NAMES};
+pub use archive::{archive, ArchiveInput, Elite};
 pub use convergence::{convergence, ConvergenceInput, ConvergenceMethod};
 pub use generalisation::{generalisation, GapMethod, GapPoint, GeneralisationInput};
 pub use histograms::{histograms, HistogramCase, HistogramPanel, HistogramsInput, Spread};

@@ -7,11 +7,14 @@
 //! the angular speed is binned through a pseudo-angle of the turn (see `TurnCounter`) rather than
 //! an `atan2`; both give the bins of the definitions up to the last ulp.
 
+use std::ops::Index;
+
 use serde::{Deserialize, Serialize};
 
 use super::histogram::{
     correct_bin, guess_index, slots, BinCounter, Histogram, Slot, ROUNDING_MAGIC,
 };
+use super::metric::{Metric, PerMetric};
 use super::{BinSpec, MetricsSettings};
 use crate::data::trial::{Arena, Trial};
 use crate::error::{DataError, Error, Result};
@@ -21,18 +24,9 @@ use crate::error::{DataError, Error, Result};
 pub struct HistogramSet {
     /// The trial's name, for messages (empty for an unnamed simulation).
     pub name: String,
-    /// `D`: inter-individual distances.
-    pub d: Histogram,
-    /// `L`: linear speeds.
-    pub l: Histogram,
-    /// `P`: polarisation.
-    pub p: Histogram,
-    /// `E`: presence grid, row-major (y rows, x columns).
-    pub e: Histogram,
-    /// `A`: angular speeds (informative).
-    pub a: Histogram,
-    /// `W`: distances to the nearest wall (informative).
-    pub w: Histogram,
+    /// The histogram of each metric; `E` is the presence grid, row-major (y rows, x columns).
+    #[serde(flatten)]
+    pub histograms: PerMetric<Histogram>,
     /// Frames T counted.
     pub frames: usize,
     /// Agents N.
@@ -45,17 +39,13 @@ impl HistogramSet {
         self.name = name.into();
         self
     }
+}
 
-    /// The histograms with their keys, in the order D, L, P, E, A, W.
-    pub fn keyed(&self) -> [(&'static str, &Histogram); 6] {
-        [
-            ("D", &self.d),
-            ("L", &self.l),
-            ("P", &self.p),
-            ("E", &self.e),
-            ("A", &self.a),
-            ("W", &self.w),
-        ]
+impl Index<Metric> for HistogramSet {
+    type Output = Histogram;
+
+    fn index(&self, metric: Metric) -> &Histogram {
+        &self.histograms[metric]
     }
 }
 
@@ -542,17 +532,15 @@ impl<const L: usize> LaneAccumulator<L> {
         };
         let ex = presence_bins(b.presence_x.len(), self.arena.width);
         let ey = presence_bins(b.presence_y.len(), self.arena.height);
-        HistogramSet {
-            name: String::new(),
-            d: hist(s.distance, &c.distance),
-            l: hist(s.speed, &c.speed),
-            p: hist(s.polarisation, &c.polarisation),
-            e: Histogram::from_parts(ex, Some(ey), c.presence.of_lane(lane)),
-            a: hist(s.angular_speed, &c.turn),
-            w: hist(s.wall, &c.wall),
-            frames: self.frames,
-            agents: self.agents,
-        }
+        let histograms = PerMetric::new([
+            hist(s.distance, &c.distance),
+            hist(s.speed, &c.speed),
+            hist(s.polarisation, &c.polarisation),
+            Histogram::from_parts(ex, Some(ey), c.presence.of_lane(lane)),
+            hist(s.angular_speed, &c.turn),
+            hist(s.wall, &c.wall),
+        ]);
+        HistogramSet { name: String::new(), histograms, frames: self.frames, agents: self.agents }
     }
 }
 
@@ -665,7 +653,7 @@ pub(crate) mod tests {
     }
 
     fn counts_of(set: &HistogramSet) -> [Vec<u64>; 6] {
-        set.keyed().map(|(_, h)| h.counts().to_vec())
+        set.histograms.each_ref().map(|_, h| h.counts().to_vec()).into_array()
     }
 
     fn trial_from(n: usize, fps: f64, xy: &[(f64, f64)]) -> Trial {
@@ -725,27 +713,27 @@ pub(crate) mod tests {
         let set = histograms(&t, &test_settings()).unwrap();
         assert_eq!((set.frames, set.agents), (3, 2));
         // D: 0.5 (on an edge: upper bin), 0.485, 0.47 in bins of 0.25.
-        assert_eq!(set.d.counts(), &[0, 2, 1, 0, 0, 0]);
+        assert_eq!(set[Metric::D].counts(), &[0, 2, 1, 0, 0, 0]);
         // L: two samples of 0.15 m/s (bin [0.1, 0.2)) and two of 0 (agent 1).
-        assert_eq!(set.l.counts(), &[2, 2, 0, 0, 0]);
+        assert_eq!(set[Metric::L].counts(), &[2, 2, 0, 0, 0]);
         // P: agent 1 never has a direction.
-        assert_eq!(set.p.total(), 0);
+        assert_eq!(set[Metric::P].total(), 0);
         // A: one turn of agent 0, exactly 0 rad/s, on the middle edge -> upper bin.
-        assert_eq!(set.a.counts(), &[0, 0, 0, 0, 1, 0, 0, 0]);
+        assert_eq!(set[Metric::A].counts(), &[0, 0, 0, 0, 1, 0, 0, 0]);
         // W: 0.15 m for both agents at every frame.
-        assert_eq!(set.w.counts(), &[0, 6, 0, 0, 0]);
+        assert_eq!(set[Metric::W].counts(), &[0, 6, 0, 0, 0]);
         // E: 3 x 2 grid; y = 0.15 -> row 0; agent 0 in column 0, agent 1 in column 2.
-        assert_eq!(set.e.counts(), &[3, 0, 3, 0, 0, 0]);
+        assert_eq!(set[Metric::E].counts(), &[3, 0, 3, 0, 0, 0]);
     }
 
     #[test]
     fn aligned_agents_count_polarisation_in_the_last_bin_and_opposite_in_the_first() {
         let aligned = trial_from(2, 10.0, &[(0.2, 0.2), (0.5, 0.5), (0.21, 0.21), (0.51, 0.51)]);
         let set = histograms(&aligned, &test_settings()).unwrap();
-        assert_eq!(set.p.counts(), &[0, 0, 0, 1]);
+        assert_eq!(set[Metric::P].counts(), &[0, 0, 0, 1]);
         let opposite = trial_from(2, 10.0, &[(0.2, 0.2), (0.5, 0.5), (0.21, 0.21), (0.49, 0.49)]);
         let set = histograms(&opposite, &test_settings()).unwrap();
-        assert_eq!(set.p.counts(), &[1, 0, 0, 0]);
+        assert_eq!(set[Metric::P].counts(), &[1, 0, 0, 0]);
     }
 
     #[test]
@@ -754,17 +742,17 @@ pub(crate) mod tests {
         let t =
             trial_from(1, 10.0, &[(0.5, 0.5), (0.5, 0.51), (0.5, 0.51), (0.5, 0.51), (0.5, 0.52)]);
         let set = histograms(&t, &test_settings()).unwrap();
-        assert_eq!(set.a.counts(), &[0, 0, 0, 0, 3, 0, 0, 0]);
+        assert_eq!(set[Metric::A].counts(), &[0, 0, 0, 0, 3, 0, 0, 0]);
         // N = 1: the polarisation is 1 wherever the agent has a direction (all 4 velocity frames).
-        assert_eq!(set.p.counts(), &[0, 0, 0, 4]);
+        assert_eq!(set[Metric::P].counts(), &[0, 0, 0, 4]);
     }
 
     #[test]
     fn no_direction_before_the_first_move() {
         let t = trial_from(1, 10.0, &[(0.5, 0.5), (0.5, 0.5), (0.5, 0.5), (0.6, 0.5)]);
         let set = histograms(&t, &test_settings()).unwrap();
-        assert_eq!(set.p.total(), 1);
-        assert_eq!(set.a.total(), 0);
+        assert_eq!(set[Metric::P].total(), 1);
+        assert_eq!(set[Metric::A].total(), 0);
     }
 
     #[test]
@@ -775,10 +763,10 @@ pub(crate) mod tests {
         let p2 = (p1.0 + 0.1 * b.cos(), p1.1 + 0.1 * b.sin());
         let t = trial_from(1, 1.0, &[(0.5, 0.5), p1, p2]);
         let set = histograms(&t, &test_settings()).unwrap();
-        assert_eq!(set.a.counts(), &[0, 0, 0, 0, 1, 0, 0, 0]);
+        assert_eq!(set[Metric::A].counts(), &[0, 0, 0, 0, 1, 0, 0, 0]);
         let back = trial_from(1, 1.0, &[p2, p1, (0.5, 0.5)]);
         assert_eq!(
-            histograms(&back, &test_settings()).unwrap().a.counts(),
+            histograms(&back, &test_settings()).unwrap()[Metric::A].counts(),
             &[0, 0, 0, 1, 0, 0, 0, 0]
         );
     }
@@ -791,7 +779,7 @@ pub(crate) mod tests {
         let left = trial_from(1, 1.0, &[(0.5, 0.5), (0.5, 0.6), (0.3, 0.6)]);
         for (t, bin) in [(right, 3), (left, 5)] {
             let set = histograms(&t, &test_settings()).unwrap();
-            assert_eq!(set.a.counts()[bin], 1, "{:?}", set.a.counts());
+            assert_eq!(set[Metric::A].counts()[bin], 1, "{:?}", set[Metric::A].counts());
             assert_eq!(counts_of(&set), plain_counts(&t, &test_settings()));
         }
     }
@@ -799,7 +787,7 @@ pub(crate) mod tests {
     #[test]
     fn out_of_range_speeds_count_in_the_last_bin() {
         let t = trial_from(1, 10.0, &[(0.0, 0.5), (1.0, 0.5)]);
-        assert_eq!(histograms(&t, &test_settings()).unwrap().l.counts(), &[0, 0, 0, 0, 1]);
+        assert_eq!(histograms(&t, &test_settings()).unwrap()[Metric::L].counts(), &[0, 0, 0, 0, 1]);
     }
 
     #[test]
@@ -954,10 +942,10 @@ pub(crate) mod tests {
             shifted.y.iter_mut().for_each(|y| *y += grid(dy));
             let s = test_settings();
             let (a, b) = (histograms(&small, &s).unwrap(), histograms(&shifted, &s).unwrap());
-            prop_assert_eq!(a.d.counts(), b.d.counts());
-            prop_assert_eq!(a.l.counts(), b.l.counts());
-            prop_assert_eq!(a.p.counts(), b.p.counts());
-            prop_assert_eq!(a.a.counts(), b.a.counts());
+            prop_assert_eq!(a[Metric::D].counts(), b[Metric::D].counts());
+            prop_assert_eq!(a[Metric::L].counts(), b[Metric::L].counts());
+            prop_assert_eq!(a[Metric::P].counts(), b[Metric::P].counts());
+            prop_assert_eq!(a[Metric::A].counts(), b[Metric::A].counts());
         }
     }
 }

@@ -9,9 +9,9 @@ use super::accumulator::HistogramSet;
 /// `"edges": {"x": [...], "y": [...]}`; `"freq"` is `null` for an empty histogram.
 pub fn histograms_json(set: &HistogramSet) -> Value {
     let mut out = Map::new();
-    for (key, hist) in set.keyed() {
+    for (key, hist) in set.histograms.iter() {
         out.insert(
-            key.to_string(),
+            key.letter().to_string(),
             json!({ "edges": hist.edges(), "counts": hist.counts(), "freq": hist.frequencies() }),
         );
     }

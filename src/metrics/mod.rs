@@ -3,6 +3,8 @@
 //!
 //! - [`quantities`]: the per-frame quantities of section 2, computed plainly (figures, tests);
 //! - [`histogram`]: the one histogram type and its bins (section 3);
+//! - [`metric`]: the score vocabulary, [`Metric`] D, L, P, E, A, W, [`PerMetric`] and the
+//!   score names;
 //! - [`accumulator`]: the one implementation of a trial's six histograms, incremental so that the
 //!   simulator feeds it frame by frame without storing a trajectory;
 //! - [`score`](mod@score): Hellinger distance, similarity, the Control reference and `S` (section 4);
@@ -11,6 +13,7 @@
 pub mod accumulator;
 pub mod histogram;
 pub mod json;
+pub mod metric;
 mod pool;
 pub mod quantities;
 pub mod score;
@@ -18,6 +21,7 @@ pub mod score;
 pub use accumulator::{histograms, HistogramAccumulator, HistogramSet};
 pub use histogram::{Edges, Histogram};
 pub use json::histograms_json;
+pub use metric::{Metric, PerMetric, ScoreName};
 pub use score::{
     biomimetism_score, hellinger, score, score_controls, similarity, Reference, Scores,
 };

@@ -20,14 +20,8 @@ impl HistogramSet {
                     first.agents, set.agents
                 )));
             }
-            for (key, (sum, add)) in ["D", "L", "P", "E", "A", "W"].iter().zip([
-                (&mut pooled.d, &set.d),
-                (&mut pooled.l, &set.l),
-                (&mut pooled.p, &set.p),
-                (&mut pooled.e, &set.e),
-                (&mut pooled.a, &set.a),
-                (&mut pooled.w, &set.w),
-            ]) {
+            for (key, sum) in pooled.histograms.iter_mut() {
+                let add = &set[key];
                 if sum.x_bins() != add.x_bins() || sum.y_bins() != add.y_bins() {
                     return Err(Error::Other(format!(
                         "cannot pool histograms of {key} with different bins"
@@ -63,7 +57,8 @@ mod tests {
         let a = histograms(&trial(0.0), &settings).unwrap();
         let b = histograms(&trial(0.3), &settings).unwrap();
         let pooled = HistogramSet::pooled(&[a.clone(), b.clone()]).unwrap();
-        for (((_, p), (_, x)), (_, y)) in pooled.keyed().iter().zip(a.keyed()).zip(b.keyed()) {
+        for (key, p) in pooled.histograms.iter() {
+            let (x, y) = (&a[key], &b[key]);
             let sum: Vec<u64> = x.counts().iter().zip(y.counts()).map(|(u, v)| u + v).collect();
             assert_eq!(p.counts(), sum.as_slice());
         }

@@ -1,10 +1,16 @@
 //! Scores (MODEL.md section 4): Hellinger distance, similarity, the Control reference and the
 //! biomimetism score.
 
-use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::ops::Index;
+
+use serde::de::{self, MapAccess, Visitor};
+use serde::ser::SerializeMap;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use super::accumulator::HistogramSet;
 use super::histogram::Histogram;
+use super::metric::{Metric, PerMetric, ScoreName};
 use crate::error::{DataError, Error, Result};
 
 /// Hellinger distance `sqrt(sum_k (sqrt(x_k) - sqrt(y_k))^2) / sqrt(2)` between two frequency
@@ -27,18 +33,9 @@ pub fn similarity(x: &[f64], y: &[f64]) -> f64 {
 /// vectors, each trial weighted equally.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Reference {
-    /// Mean frequencies of `D`.
-    pub d: Vec<f64>,
-    /// Mean frequencies of `L`.
-    pub l: Vec<f64>,
-    /// Mean frequencies of `P`.
-    pub p: Vec<f64>,
-    /// Mean frequencies of `E` (row-major, y rows then x columns).
-    pub e: Vec<f64>,
-    /// Mean frequencies of `A`.
-    pub a: Vec<f64>,
-    /// Mean frequencies of `W`.
-    pub w: Vec<f64>,
+    /// Mean frequencies of each metric's histogram (`E` row-major, y rows then x columns).
+    #[serde(flatten)]
+    pub frequencies: PerMetric<Vec<f64>>,
     /// Number of control trials averaged.
     pub trials: usize,
 }
@@ -70,12 +67,12 @@ impl Reference {
             .peek()
             .ok_or_else(|| Error::Other("no control trial to build the reference from".into()))?;
         let zeros = |h: &Histogram| vec![0.0; h.counts().len()];
-        let mut sums: [Vec<f64>; 6] = first.1.keyed().map(|(_, h)| zeros(h));
+        let mut sums: PerMetric<Vec<f64>> = first.1.histograms.each_ref().map(|_, h| zeros(h));
         let mut trials = 0usize;
         for (index, set) in sets {
             trials += 1;
             let name = display_name(set, index);
-            for ((key, hist), sum) in set.keyed().iter().zip(sums.iter_mut()) {
+            for ((key, hist), (_, sum)) in set.histograms.iter().zip(sums.iter_mut()) {
                 if hist.counts().len() != sum.len() {
                     return Err(DataError::at(
                         &name,
@@ -102,46 +99,111 @@ impl Reference {
             }
         }
         let count = trials as f64;
-        let [d, l, p, e, a, w] = sums.map(|v| v.into_iter().map(|s| s / count).collect());
-        Ok(Reference { d, l, p, e, a, w, trials })
-    }
-
-    /// The mean frequencies with their keys, in the order D, L, P, E, A, W.
-    pub fn keyed(&self) -> [(&'static str, &[f64]); 6] {
-        [
-            ("D", &self.d),
-            ("L", &self.l),
-            ("P", &self.p),
-            ("E", &self.e),
-            ("A", &self.a),
-            ("W", &self.w),
-        ]
+        let frequencies = sums.map(|_, v| v.into_iter().map(|s| s / count).collect());
+        Ok(Reference { frequencies, trials })
     }
 }
 
 /// The similarity scores of one trial against the reference, and its biomimetism score.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+///
+/// Serialised as one object keyed by [`ScoreName::key`]: `{"d": .., ..., "w": .., "s": ..}`.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Scores {
-    /// `I_D`: inter-individual distances.
-    pub d: f64,
-    /// `I_L`: linear speeds.
-    pub l: f64,
-    /// `I_P`: polarisation.
-    pub p: f64,
-    /// `I_E`: presence.
-    pub e: f64,
-    /// `I_A`: angular speeds (informative, not in `s`).
-    pub a: f64,
-    /// `I_W`: wall distances (informative, not in `s`).
-    pub w: f64,
+    /// `I_X` of every metric (`I_A` and `I_W` informative, not in `s`).
+    pub similarity: PerMetric<f64>,
     /// Biomimetism score `S = (I_D * I_L * I_P * I_E)^(1/4)`.
     pub s: f64,
 }
 
 impl Scores {
+    /// Every score 0: a genome that could not be simulated.
+    pub const ZERO: Scores = Scores { similarity: PerMetric::new([0.0; 6]), s: 0.0 };
+
+    /// The scores of these similarities, with `S` computed from the four features.
+    pub fn from_similarities(similarity: PerMetric<f64>) -> Scores {
+        Scores { similarity, s: biomimetism_score(similarity.features()) }
+    }
+
     /// The calibration features `(I_D, I_L, I_P, I_E)`.
     pub fn features(&self) -> [f64; 4] {
-        [self.d, self.l, self.p, self.e]
+        self.similarity.features()
+    }
+
+    /// The score called `name`.
+    pub fn get(&self, name: ScoreName) -> f64 {
+        match name {
+            ScoreName::Similarity(metric) => self.similarity[metric],
+            ScoreName::S => self.s,
+        }
+    }
+
+    /// Every score with its name, in column order ([`ScoreName::ALL`]).
+    pub fn iter(&self) -> impl Iterator<Item = (ScoreName, f64)> + '_ {
+        ScoreName::ALL.into_iter().map(|name| (name, self.get(name)))
+    }
+
+    /// The scores keyed by their names (`I_D` ... `S`), as the command line prints them.
+    pub fn by_name(&self) -> serde_json::Map<String, serde_json::Value> {
+        self.iter().map(|(name, v)| (name.name().to_string(), v.into())).collect()
+    }
+}
+
+impl Index<Metric> for Scores {
+    type Output = f64;
+
+    fn index(&self, metric: Metric) -> &f64 {
+        &self.similarity[metric]
+    }
+}
+
+impl Serialize for Scores {
+    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        let mut map = s.serialize_map(Some(ScoreName::ALL.len()))?;
+        for (name, value) in self.iter() {
+            map.serialize_entry(name.key(), &value)?;
+        }
+        map.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for Scores {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct ScoresVisitor;
+
+        impl<'de> Visitor<'de> for ScoresVisitor {
+            type Value = Scores;
+
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("an object with the keys d, l, p, e, a, w, s")
+            }
+
+            fn visit_map<A: MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> std::result::Result<Scores, A::Error> {
+                let mut values = [None::<f64>; 7];
+                while let Some(key) = map.next_key::<String>()? {
+                    let position = ScoreName::ALL.iter().position(|n| n.key() == key);
+                    let slot = position.map(|k| &mut values[k]).ok_or_else(|| {
+                        de::Error::unknown_field(&key, &["d", "l", "p", "e", "a", "w", "s"])
+                    })?;
+                    if slot.replace(map.next_value()?).is_some() {
+                        return Err(de::Error::custom(format!("duplicate field `{key}`")));
+                    }
+                }
+                let mut scores = Scores::ZERO;
+                for (name, value) in ScoreName::ALL.into_iter().zip(values) {
+                    let value = value.ok_or_else(|| de::Error::missing_field(name.key()))?;
+                    match name {
+                        ScoreName::Similarity(metric) => scores.similarity[metric] = value,
+                        ScoreName::S => scores.s = value,
+                    }
+                }
+                Ok(scores)
+            }
+        }
+
+        d.deserialize_map(ScoresVisitor)
     }
 }
 
@@ -174,13 +236,9 @@ fn histogram_similarity(hist: &Histogram, reference: &[f64]) -> f64 {
 /// The set and the reference must come from the same [`MetricsSettings`](super::MetricsSettings)
 /// (same bins).
 pub fn score(set: &HistogramSet, reference: &Reference) -> Scores {
-    let d = histogram_similarity(&set.d, &reference.d);
-    let l = histogram_similarity(&set.l, &reference.l);
-    let p = histogram_similarity(&set.p, &reference.p);
-    let e = histogram_similarity(&set.e, &reference.e);
-    let a = histogram_similarity(&set.a, &reference.a);
-    let w = histogram_similarity(&set.w, &reference.w);
-    Scores { d, l, p, e, a, w, s: biomimetism_score([d, l, p, e]) }
+    Scores::from_similarities(PerMetric::from_fn(|m| {
+        histogram_similarity(&set.histograms[m], &reference.frequencies[m])
+    }))
 }
 
 /// Scores of each control trial against the reference of all of them, or with `leave_one_out`
@@ -219,17 +277,9 @@ mod tests {
         let one_d = Histogram::with_counts(spec, None, counts.to_vec()).unwrap();
         let row = BinSpec { bins: 1, lo: 0.0, hi: 1.0 };
         let e = Histogram::with_counts(spec, Some(row), counts.to_vec()).unwrap();
-        HistogramSet {
-            name: name.into(),
-            d: one_d.clone(),
-            l: one_d.clone(),
-            p: one_d.clone(),
-            e,
-            a: one_d.clone(),
-            w: one_d,
-            frames: 10,
-            agents: 2,
-        }
+        let mut histograms = PerMetric::from_fn(|_| one_d.clone());
+        histograms[Metric::E] = e;
+        HistogramSet { name: name.into(), histograms, frames: 10, agents: 2 }
     }
 
     fn frequency_vector() -> impl Strategy<Value = Vec<f64>> {
@@ -261,15 +311,15 @@ mod tests {
     fn reference_is_the_mean_of_frequencies_each_trial_weighted_equally() {
         // 1 sample and 3 samples: equal weights despite the different totals.
         let r = Reference::from_sets(&[set_with("a", &[1, 0]), set_with("b", &[0, 3])]).unwrap();
-        assert_eq!(r.d, vec![0.5, 0.5]);
-        assert_eq!(r.e, vec![0.5, 0.5]);
+        assert_eq!(r.frequencies[Metric::D], vec![0.5, 0.5]);
+        assert_eq!(r.frequencies[Metric::E], vec![0.5, 0.5]);
         assert_eq!(r.trials, 2);
     }
 
     #[test]
     fn empty_control_histogram_is_an_error_naming_the_trial_and_key() {
         let mut empty = set_with("trial-03", &[1, 1]);
-        empty.p = Histogram::new(BinSpec { bins: 2, lo: 0.0, hi: 1.0 });
+        empty.histograms[Metric::P] = Histogram::new(BinSpec { bins: 2, lo: 0.0, hi: 1.0 });
         let err = Reference::from_sets(&[set_with("trial-01", &[1, 0]), empty]).unwrap_err();
         let msg = err.to_string();
         assert!(
@@ -289,22 +339,36 @@ mod tests {
     fn empty_histogram_scores_zero_and_makes_s_zero() {
         let reference = Reference::from_sets(&[set_with("c", &[1, 1])]).unwrap();
         let mut sim = set_with("", &[1, 1]);
-        sim.p = Histogram::new(BinSpec { bins: 2, lo: 0.0, hi: 1.0 });
+        sim.histograms[Metric::P] = Histogram::new(BinSpec { bins: 2, lo: 0.0, hi: 1.0 });
         let s = score(&sim, &reference);
-        assert_eq!((s.p, s.d, s.s), (0.0, 1.0, 0.0));
+        assert_eq!((s[Metric::P], s[Metric::D], s.s), (0.0, 1.0, 0.0));
         // An empty informative histogram does not touch S.
         let mut sim = set_with("", &[1, 1]);
-        sim.a = Histogram::new(BinSpec { bins: 2, lo: 0.0, hi: 1.0 });
+        sim.histograms[Metric::A] = Histogram::new(BinSpec { bins: 2, lo: 0.0, hi: 1.0 });
         let s = score(&sim, &reference);
-        assert_eq!((s.a, s.s), (0.0, 1.0));
+        assert_eq!((s[Metric::A], s.s), (0.0, 1.0));
     }
 
     #[test]
     fn biomimetism_score_is_the_geometric_mean_of_the_four_features() {
         let s = biomimetism_score([1.0, 0.5, 0.5, 1.0]);
         assert!((s - 0.5f64.sqrt()).abs() < 1e-15);
-        let scores = Scores { d: 0.1, l: 0.2, p: 0.3, e: 0.4, a: 0.5, w: 0.6, s: 0.0 };
-        assert_eq!(scores.features(), [0.1, 0.2, 0.3, 0.4]);
+        let scores = Scores::from_similarities(PerMetric::new([1.0, 0.5, 0.5, 1.0, 0.1, 0.2]));
+        assert_eq!(scores.features(), [1.0, 0.5, 0.5, 1.0]);
+        assert_eq!(scores.s, s);
+    }
+
+    #[test]
+    fn scores_serialise_as_one_object_with_s_last_and_read_back() {
+        let scores = Scores::from_similarities(PerMetric::new([1.0, 0.5, 0.5, 1.0, 0.25, 0.0]));
+        let json = serde_json::to_string(&scores).unwrap();
+        assert_eq!(
+            json,
+            format!(r#"{{"d":1.0,"l":0.5,"p":0.5,"e":1.0,"a":0.25,"w":0.0,"s":{:?}}}"#, scores.s)
+        );
+        assert_eq!(serde_json::from_str::<Scores>(&json).unwrap(), scores);
+        let missing = serde_json::from_str::<Scores>(r#"{"d":1,"l":1,"p":1,"e":1,"a":1,"w":1}"#);
+        assert!(missing.unwrap_err().to_string().contains("missing field `s`"));
     }
 
     #[test]
@@ -313,10 +377,10 @@ mod tests {
         let all = score_controls(&sets, false).unwrap();
         let loo = score_controls(&sets, true).unwrap();
         // Leaving a out, the reference is [0, 1]: disjoint from a.
-        assert_eq!(loo[0].d, 0.0);
+        assert_eq!(loo[0][Metric::D], 0.0);
         // Leaving b out, the reference is [0.5, 0.5].
         let expected = 1.0 - hellinger(&[0.0, 1.0], &[0.5, 0.5]);
-        assert!((loo[1].d - expected).abs() < 1e-15);
+        assert!((loo[1][Metric::D] - expected).abs() < 1e-15);
         // Against all three, [1/3, 2/3]: optimistic, so higher than leave-one-out.
         assert!(all.iter().zip(&loo).all(|(a, l)| a.s > l.s));
     }
@@ -360,7 +424,7 @@ mod tests {
             let (a, b) = (histograms(&a, &s).unwrap(), histograms(&b, &s).unwrap());
             if let Ok(reference) = Reference::from_sets(&[a]) {
                 let sc = score(&b, &reference);
-                for v in [sc.d, sc.l, sc.p, sc.e, sc.a, sc.w, sc.s] {
+                for (_, v) in sc.iter() {
                     prop_assert!((0.0..=1.0).contains(&v));
                 }
             }
@@ -369,7 +433,7 @@ mod tests {
         #[test]
         fn reference_of_one_trial_scores_that_trial_one(trial in random_trial_sized(2..5, 4..25)) {
             let set = histograms(&trial, &test_settings()).unwrap();
-            prop_assume!(set.keyed().iter().all(|(_, h)| !h.is_empty()));
+            prop_assume!(set.histograms.values().all(|h| !h.is_empty()));
             let reference = Reference::from_sets(std::slice::from_ref(&set)).unwrap();
             let sc = score(&set, &reference);
             prop_assert_eq!(sc.s, 1.0);

@@ -4,6 +4,7 @@
 
 use crate::atomic::write_atomic_with;
 use crate::error::{Error, Result};
+use crate::metrics::{ScoreName, Scores};
 use polars::prelude::*;
 use std::path::Path;
 
@@ -52,6 +53,15 @@ impl Table {
     /// Adds a column (builder style). All columns must have the same length.
     pub fn with(mut self, name: &str, data: ColumnData) -> Self {
         self.columns.push((name.to_string(), data));
+        self
+    }
+
+    /// Adds one column per score, `I_D` ... `I_W`, `S` (builder style), row `k` from `scores[k]`.
+    pub fn with_scores(mut self, scores: &[Scores]) -> Self {
+        for name in ScoreName::ALL {
+            let values = scores.iter().map(|s| s.get(name)).collect();
+            self = self.with(name.name(), ColumnData::F64(values));
+        }
         self
     }
 

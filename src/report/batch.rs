@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::document::{fixed3, Align, Block, Document, SYNTHETIC_CONTROL_WARNING};
 use super::experiment::{figure_blocks, tests_note, tests_table, ReportFigure, TestRow};
 use crate::figures::{self, FigureFiles, ScoreCase, ScoresInput, SignificanceMark};
+use crate::metrics::{ScoreName, Scores};
 use crate::Result;
 
 /// Everything the batch report shows, as plain data.
@@ -47,20 +48,9 @@ pub struct TrialRow {
     pub name: String,
     /// Its experimental group, if any.
     pub group: Option<String>,
-    /// `I_D`: inter-individual distance.
-    pub d: f64,
-    /// `I_L`: linear speed.
-    pub l: f64,
-    /// `I_P`: polarisation.
-    pub p: f64,
-    /// `I_E`: presence.
-    pub e: f64,
-    /// `I_A`: angular speed (informative).
-    pub a: f64,
-    /// `I_W`: distance to the wall (informative).
-    pub w: f64,
-    /// Biomimetism score S.
-    pub s: f64,
+    /// Its scores against the Control reference.
+    #[serde(flatten)]
+    pub scores: Scores,
     /// Fish in the trial.
     #[serde(default)]
     pub agents: usize,
@@ -79,9 +69,6 @@ pub struct TrialRow {
     pub excluded: bool,
 }
 
-/// The score names of a trial row, in column order.
-pub const BATCH_SCORES: [&str; 7] = ["I_D", "I_L", "I_P", "I_E", "I_A", "I_W", "S"];
-
 /// The group shown for trials without one.
 pub const UNGROUPED: &str = "(no group)";
 
@@ -93,33 +80,12 @@ impl TrialRow {
     pub fn scored(
         name: String,
         group: Option<String>,
-        scores: &crate::metrics::Scores,
+        scores: Scores,
         agents: usize,
         frames: usize,
         fps: f64,
     ) -> TrialRow {
-        let crate::metrics::Scores { d, l, p, e, a, w, s } = *scores;
-        TrialRow {
-            name,
-            group,
-            d,
-            l,
-            p,
-            e,
-            a,
-            w,
-            s,
-            agents,
-            frames,
-            fps,
-            flag: None,
-            excluded: false,
-        }
-    }
-
-    /// The scores in the order of [`BATCH_SCORES`].
-    pub fn scores(&self) -> [f64; 7] {
-        [self.d, self.l, self.p, self.e, self.a, self.w, self.s]
+        TrialRow { name, group, scores, agents, frames, fps, flag: None, excluded: false }
     }
 
     /// The trial's group, or [`UNGROUPED`].
@@ -166,8 +132,9 @@ pub fn batch_scores_figure(dir: &Path, stem: &str, data: &BatchReportData) -> Re
         .iter()
         .map(|(label, members)| ScoreCase {
             label: label.to_string(),
-            values: (0..BATCH_SCORES.len())
-                .map(|k| members.iter().map(|t| t.scores()[k]).collect())
+            values: ScoreName::ALL
+                .iter()
+                .map(|&name| members.iter().map(|t| t.scores.get(name)).collect())
                 .collect(),
         })
         .collect();
@@ -175,7 +142,7 @@ pub fn batch_scores_figure(dir: &Path, stem: &str, data: &BatchReportData) -> Re
     let marks = data
         .tests
         .iter()
-        .filter(|t| BATCH_SCORES.contains(&t.score.as_str()) && shown(&t.a) && shown(&t.b))
+        .filter(|t| t.score.parse::<ScoreName>().is_ok() && shown(&t.a) && shown(&t.b))
         .map(|t| SignificanceMark {
             case_a: t.a.clone(),
             case_b: t.b.clone(),
@@ -185,16 +152,17 @@ pub fn batch_scores_figure(dir: &Path, stem: &str, data: &BatchReportData) -> Re
         .collect();
     let band = (!data.control.is_empty()).then(|| figures::ScoreBand {
         label: "range of the Control trials (leave-one-out)".into(),
-        ranges: (0..BATCH_SCORES.len())
-            .map(|k| {
-                let v: Vec<f64> = data.control.iter().map(|t| t.scores()[k]).collect();
+        ranges: ScoreName::ALL
+            .iter()
+            .map(|&name| {
+                let v: Vec<f64> = data.control.iter().map(|t| t.scores.get(name)).collect();
                 figures::summary_of_finite(&v).map_or((f64::NAN, f64::NAN), |s| (s.min, s.max))
             })
             .collect(),
     });
     let input = ScoresInput {
         title: format!("{}: scores against the Control by group", data.title),
-        scores: BATCH_SCORES.iter().map(|s| s.to_string()).collect(),
+        scores: ScoreName::ALL.iter().map(|s| s.to_string()).collect(),
         cases,
         marks,
         band,
@@ -233,7 +201,7 @@ pub(crate) fn document(data: &BatchReportData) -> Document {
             .into(),
     ));
 
-    let score_columns = || BATCH_SCORES.iter().map(|s| (s.to_string(), Align::Right));
+    let score_columns = || ScoreName::ALL.iter().map(|s| (s.to_string(), Align::Right));
     blocks.push(Block::Heading { level: 2, text: "Groups".into() });
     let mut columns =
         vec![("Group".to_string(), Align::Left), ("Trials".to_string(), Align::Right)];
@@ -246,8 +214,9 @@ pub(crate) fn document(data: &BatchReportData) -> Document {
             .map(|(group, members)| {
                 let mut row = vec![group.to_string(), members.len().to_string()];
                 row.extend(
-                    (0..BATCH_SCORES.len())
-                        .map(|k| fixed3(median(members.iter().map(|t| t.scores()[k])))),
+                    ScoreName::ALL
+                        .iter()
+                        .map(|&name| fixed3(median(members.iter().map(|t| t.scores.get(name))))),
                 );
                 row
             })
@@ -279,7 +248,7 @@ pub(crate) fn document(data: &BatchReportData) -> Document {
                     format!("{:.1}", t.duration_s()),
                     format!("{}", t.fps),
                 ];
-                row.extend(t.scores().iter().map(|&v| fixed3(v)));
+                row.extend(t.scores.iter().map(|(_, v)| fixed3(v)));
                 row.push(match (&t.flag, t.excluded) {
                     (Some(f), true) => format!("{f}: not tested"),
                     (Some(f), false) => format!("{f}: tested (--allow-group-size)"),
@@ -311,18 +280,13 @@ pub(crate) fn document(data: &BatchReportData) -> Document {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::metrics::PerMetric;
 
     fn row(name: &str, group: Option<&str>, s: f64) -> TrialRow {
         TrialRow {
             name: name.into(),
             group: group.map(Into::into),
-            d: s,
-            l: s,
-            p: s,
-            e: s,
-            a: s,
-            w: s,
-            s,
+            scores: Scores { similarity: PerMetric::new([s; 6]), s },
             agents: 5,
             frames: 900,
             fps: 60.0,

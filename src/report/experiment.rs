@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
+use crate::metrics::ScoreName;
 use crate::stats::{Comparison, Method};
 
 use super::document::{
@@ -73,16 +74,16 @@ pub struct MethodRow {
     pub best_s_q1: f64,
     /// Third quartile over runs of the best S.
     pub best_s_q3: f64,
-    /// Median over runs of the best genome's `I_D`.
-    pub median_d: f64,
-    /// Median over runs of the best genome's `I_L`.
-    pub median_l: f64,
-    /// Median over runs of the best genome's `I_P`.
-    pub median_p: f64,
-    /// Median over runs of the best genome's `I_E`.
-    pub median_e: f64,
-    /// Median over runs of the best genome's S.
-    pub median_s: f64,
+    /// Median over the fresh trials of the best genomes of each score shown
+    /// ([`ScoreName::SHOWN`]); a score missing here shows as NaN.
+    pub medians: Vec<(ScoreName, f64)>,
+}
+
+impl MethodRow {
+    /// The median of `score`, NaN where there is none.
+    pub fn median(&self, score: ScoreName) -> f64 {
+        self.medians.iter().find(|(n, _)| *n == score).map_or(f64::NAN, |(_, v)| *v)
+    }
 }
 
 /// One method's S from calibration to unseen data: medians over runs of each run's value.
@@ -329,22 +330,15 @@ fn results_blocks(data: &ReportData, blocks: &mut Vec<Block>) {
             .into(),
     ));
     let right = |name: &str| (name.to_string(), Align::Right);
+    let mut columns = vec![("Method".into(), Align::Left), right("Runs"), right("Best S")];
+    columns.extend(ScoreName::SHOWN.iter().map(|n| right(n.name())));
     blocks.push(Block::Table {
-        columns: vec![
-            ("Method".into(), Align::Left),
-            right("Runs"),
-            right("Best S"),
-            right("I_D"),
-            right("I_L"),
-            right("I_P"),
-            right("I_E"),
-            right("S"),
-        ],
+        columns,
         rows: data
             .results
             .iter()
             .map(|r| {
-                vec![
+                let mut row = vec![
                     r.method.clone(),
                     r.runs.to_string(),
                     format!(
@@ -353,12 +347,9 @@ fn results_blocks(data: &ReportData, blocks: &mut Vec<Block>) {
                         fixed3(r.best_s_q1),
                         fixed3(r.best_s_q3)
                     ),
-                    fixed3(r.median_d),
-                    fixed3(r.median_l),
-                    fixed3(r.median_p),
-                    fixed3(r.median_e),
-                    fixed3(r.median_s),
-                ]
+                ];
+                row.extend(ScoreName::SHOWN.iter().map(|&n| fixed3(r.median(n))));
+                row
             })
             .collect(),
     });

@@ -8,6 +8,7 @@ use super::document::{fixed3, Align, Block, Document, SYNTHETIC_CONTROL_WARNING}
 use crate::atomic::write_atomic_with;
 use crate::error::{Error, Result};
 use crate::figures::{self, FigureFiles, HistogramCase, HistogramPanel, HistogramsInput, Spread};
+use crate::metrics::ScoreName;
 use crate::pipeline::table::{ColumnData, Table};
 use crate::sim::mixed::{Comparison, MixedGroup};
 
@@ -35,24 +36,18 @@ pub struct Context {
     pub synthetic: bool,
 }
 
-const SCORE_NAMES: [&str; 7] = ["I_D", "I_L", "I_P", "I_E", "I_A", "I_W", "S"];
-
-fn score_values(s: &crate::metrics::Scores) -> [f64; 7] {
-    [s.d, s.l, s.p, s.e, s.a, s.w, s.s]
-}
-
 /// The scores table as the command prints it: per trial, the recording's row and the mixed
 /// group's.
 pub fn scores_text(c: &Comparison) -> String {
     let mut out = format!("{:<28} {:<10}", "trial", "group");
-    for name in SCORE_NAMES {
-        out.push_str(&format!(" {name:>6}"));
+    for name in ScoreName::ALL {
+        out.push_str(&format!(" {:>6}", name.name()));
     }
     out.push('\n');
     for (trial, own, mixed) in &c.scores {
         for (group, s) in [("recording", own), ("mixed", mixed)] {
             out.push_str(&format!("{trial:<28} {group:<10}"));
-            for v in score_values(s) {
+            for (_, v) in s.iter() {
                 out.push_str(&format!(" {v:>6.3}"));
             }
             out.push('\n');
@@ -188,22 +183,18 @@ fn capitalised(text: &str) -> String {
 fn scores_table(c: &Comparison) -> Table {
     let mut trials = Vec::new();
     let mut groups = Vec::new();
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); SCORE_NAMES.len()];
+    let mut scores = Vec::new();
     for (trial, own, mixed) in &c.scores {
         for (group, s) in [("recording", own), ("mixed", mixed)] {
             trials.push(trial.clone());
             groups.push(group.to_string());
-            for (column, v) in columns.iter_mut().zip(score_values(s)) {
-                column.push(v);
-            }
+            scores.push(*s);
         }
     }
-    let mut table =
-        Table::new().with("trial", ColumnData::Str(trials)).with("group", ColumnData::Str(groups));
-    for (name, values) in SCORE_NAMES.iter().zip(columns) {
-        table = table.with(name, ColumnData::F64(values));
-    }
-    table
+    Table::new()
+        .with("trial", ColumnData::Str(trials))
+        .with("group", ColumnData::Str(groups))
+        .with_scores(&scores)
 }
 
 fn distributions_table(c: &Comparison) -> Table {
@@ -242,14 +233,14 @@ pub(crate) fn blocks(
     )));
     let right = |name: &str| (name.to_string(), Align::Right);
     let mut columns = vec![("trial".to_string(), Align::Left), ("group".to_string(), Align::Left)];
-    columns.extend(SCORE_NAMES.iter().map(|n| right(n)));
+    columns.extend(ScoreName::ALL.iter().map(|n| right(n.name())));
     let rows = c
         .scores
         .iter()
         .flat_map(|(trial, own, mixed)| {
             [("recording", own), ("mixed", mixed)].map(|(group, s)| {
                 let mut row = vec![trial.clone(), group.to_string()];
-                row.extend(score_values(s).iter().map(|v| fixed3(*v)));
+                row.extend(s.iter().map(|(_, v)| fixed3(v)));
                 row
             })
         })

@@ -15,9 +15,7 @@ pub mod mixed;
 
 use std::path::Path;
 
-pub use batch::{
-    batch_scores_figure, groups, BatchReportData, TrialRow, BATCH_SCORES, CONTROL_GROUP, UNGROUPED,
-};
+pub use batch::{batch_scores_figure, groups, BatchReportData, TrialRow, CONTROL_GROUP, UNGROUPED};
 pub use experiment::{
     adjust_rows, GapRow, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow,
 };

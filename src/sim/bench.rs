@@ -392,7 +392,7 @@ fn random_reference(
         let init = InitialState::random(settings, arena, evaluation_seed(u64::MAX, k));
         let trial = simulate(&genome, &init, settings, arena, fps)?;
         let set = histograms(&trial, metrics)?;
-        if set.keyed().iter().all(|(_, histogram)| !histogram.is_empty()) {
+        if set.histograms.values().all(|histogram| !histogram.is_empty()) {
             sets.push(set);
             if sets.len() == REFERENCE_TRIALS {
                 return Reference::from_sets(&sets);

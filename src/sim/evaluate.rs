@@ -87,7 +87,7 @@ impl Evaluation {
 
     /// The evaluation of a genome that cannot be simulated (a non-finite weight): every score 0.
     fn worst() -> Evaluation {
-        Evaluation::from_scores(Scores { d: 0.0, l: 0.0, p: 0.0, e: 0.0, a: 0.0, w: 0.0, s: 0.0 })
+        Evaluation::from_scores(Scores::ZERO)
     }
 }
 
@@ -114,7 +114,8 @@ impl Evaluator {
     ) -> Result<Evaluator> {
         settings.validate(arena, fps)?;
         let empty = HistogramAccumulator::new(&metrics, arena, fps, settings.agents).finish();
-        for ((key, histogram), (_, frequencies)) in empty.keyed().iter().zip(reference.keyed()) {
+        for (key, histogram) in empty.histograms.iter() {
+            let frequencies = &reference.frequencies[key];
             let bins = histogram.counts().len();
             if frequencies.len() != bins {
                 return Err(Error::Other(format!(

@@ -28,7 +28,7 @@ impl Evaluator {
             .map(|set| {
                 let scores = match set {
                     Some(set) => score(&set, self.reference()),
-                    None => Scores { d: 0.0, l: 0.0, p: 0.0, e: 0.0, a: 0.0, w: 0.0, s: 0.0 },
+                    None => Scores::ZERO,
                 };
                 Evaluation { scores, features: scores.features() }
             })

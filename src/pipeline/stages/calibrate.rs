@@ -10,6 +10,7 @@ use crate::calibrate::{
 };
 use crate::config::{MethodName, Settings};
 use crate::error::{Error, Result};
+use crate::metrics::{PerMetric, Scores};
 use crate::pipeline::lock::{hash_file, Lock};
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Stage, Unit};
@@ -64,8 +65,10 @@ pub struct BestGenome {
     /// Its biomimetism score S during the calibration.
     #[serde(rename = "S")]
     pub s: f64,
-    /// Its six similarities `I_D, I_L, I_P, I_E, I_A, I_W`.
-    pub scores: [f64; 6],
+    /// Its six similarities, keyed `d` ... `w`. Files written before the keys existed hold an
+    /// unlabelled list in the same order; they still read.
+    #[serde(deserialize_with = "similarities_of_any_version")]
+    pub scores: PerMetric<f64>,
     /// Global index of the evaluation that found it.
     pub evaluation_index: u64,
     /// Profile of the run.
@@ -79,6 +82,28 @@ pub struct BestGenome {
     /// in runs without it (and in best.json files written before it existed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reevaluated: Option<Reevaluated>,
+}
+
+/// The similarities of a best.json as written now (keyed) or before (a list in `Metric::ALL`
+/// order).
+fn similarities_of_any_version<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<PerMetric<f64>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Stored {
+        Labelled(PerMetric<f64>),
+        Unlabelled([f64; 6]),
+    }
+    match Stored::deserialize(d).map_err(|_| {
+        serde::de::Error::custom(
+            "`scores` must be an object with the keys d, l, p, e, a, w (or, as written by \
+             older versions, a list of six numbers); recalibrate to write it again",
+        )
+    })? {
+        Stored::Labelled(scores) => Ok(scores),
+        Stored::Unlabelled(values) => Ok(PerMetric::new(values)),
+    }
 }
 
 fn one() -> usize {
@@ -222,7 +247,7 @@ impl SimProblem {
                 calibrate::Evaluation {
                     objective: s.s,
                     features: e.features.to_vec(),
-                    extra: vec![s.d, s.l, s.p, s.e, s.a, s.w],
+                    scores: Some(s),
                 }
             })
             .collect()
@@ -300,14 +325,17 @@ fn genome_columns(mut table: Table, members: &[(u64, &[f64])]) -> Table {
     table
 }
 
-fn score_columns(mut table: Table, evaluations: &[&calibrate::Evaluation]) -> Table {
-    for (k, name) in ["I_D", "I_L", "I_P", "I_E", "I_A", "I_W"].iter().enumerate() {
-        let col = ColumnData::F64(
-            evaluations.iter().map(|e| e.extra.get(k).copied().unwrap_or(f64::NAN)).collect(),
-        );
-        table = table.with(name, col);
-    }
-    table.with("S", ColumnData::F64(evaluations.iter().map(|e| e.objective).collect()))
+/// The score columns of `evaluations`; S is the objective, and an evaluation without scores
+/// has NaN similarities.
+fn score_columns(table: Table, evaluations: &[&calibrate::Evaluation]) -> Table {
+    let scores: Vec<Scores> = evaluations
+        .iter()
+        .map(|e| Scores {
+            similarity: e.scores.map_or(PerMetric::new([f64::NAN; 6]), |s| s.similarity),
+            s: e.objective,
+        })
+        .collect();
+    table.with_scores(&scores)
 }
 
 /// Writes the outputs of a finished run; returns their paths. With `candidates` (the
@@ -338,10 +366,7 @@ fn write_outputs(
         Some(c) => (c.index, c.genome, c.evaluation, Some(c.reevaluated)),
         None => (best.index, best.genome.as_slice(), &best.evaluation, None),
     };
-    let mut scores = [0.0; 6];
-    for (k, v) in evaluation.extra.iter().take(6).enumerate() {
-        scores[k] = *v;
-    }
+    let scores = evaluation.scores.map_or(PerMetric::new([0.0; 6]), |s| s.similarity);
     let best_genome = BestGenome {
         method,
         run: seed,
@@ -606,4 +631,40 @@ pub fn progress_bar(ctx: &Context, label: &str, len: u64) -> Option<indicatif::P
 /// Reads a run's best genome.
 pub fn read_best(path: &Path) -> Result<BestGenome> {
     read_json(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::Metric;
+
+    /// A best.json as `shoal` writes it, with `scores` replaced by `scores`.
+    fn best_json(scores: &str) -> String {
+        format!(
+            r#"{{"method": "cma-es", "run": 3, "genome": [0.5, -0.25], "S": 0.75,
+                "scores": {scores}, "evaluation_index": 42, "profile": "quick",
+                "synthetic_control": true}}"#
+        )
+    }
+
+    #[test]
+    fn best_json_stores_labelled_scores_and_reads_them_back() {
+        let json = best_json(r#"{"d": 0.9, "l": 0.8, "p": 0.7, "e": 0.6, "a": 0.5, "w": 0.4}"#);
+        let best: BestGenome = serde_json::from_str(&json).unwrap();
+        assert_eq!(best.scores, PerMetric::new([0.9, 0.8, 0.7, 0.6, 0.5, 0.4]));
+        let written = serde_json::to_value(&best).unwrap();
+        assert_eq!(written["scores"]["e"], 0.6);
+        let back: BestGenome = serde_json::from_value(written).unwrap();
+        assert_eq!(back.scores, best.scores);
+    }
+
+    #[test]
+    fn best_json_of_older_versions_with_an_unlabelled_list_still_reads() {
+        let best: BestGenome = serde_json::from_str(&best_json("[0.9, 0.8, 0.7, 0.6, 0.5, 0.4]"))
+            .expect("a list of six reads");
+        assert_eq!(best.scores[Metric::D], 0.9);
+        assert_eq!(best.scores[Metric::W], 0.4);
+        let err = serde_json::from_str::<BestGenome>(&best_json("[0.9, 0.8]")).unwrap_err();
+        assert!(err.to_string().contains("recalibrate"), "{err}");
+    }
 }

@@ -6,12 +6,12 @@
 use super::calibrate::{read_best, run_dir};
 use super::evaluate::eval_dir;
 use super::metrics::{clean_trials, read_clean_trial, ControlScores};
-use super::stats::{evaluated_runs, ScoreGetter, StatsArtefact, CONTROL};
+use super::stats::{evaluated_runs, StatsArtefact, CONTROL};
 use crate::atomic::read_json;
 use crate::config::MethodName;
 use crate::error::{Error, Result};
 use crate::figures::{self, FigureFiles};
-use crate::metrics::HistogramSet;
+use crate::metrics::{HistogramSet, Metric, ScoreName};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Stage, Unit};
@@ -216,7 +216,7 @@ impl Stage for Figures {
                     .iter()
                     .map(|(label, sets)| figures::PresenceCase {
                         label: label.clone(),
-                        frequencies: mean_frequencies(sets, |h| &h.e),
+                        frequencies: mean_frequencies(sets, |h| &h[Metric::E]),
                     })
                     .collect(),
             },
@@ -227,18 +227,12 @@ impl Stage for Figures {
         let control_scores: Vec<ControlScores> =
             read_json(&ctx.stage_dir("metrics").join("scores.json"))?;
         let evaluated = evaluated_runs(ctx)?;
-        let keys: [(&str, ScoreGetter); 5] = [
-            ("I_D", |x| x.d),
-            ("I_L", |x| x.l),
-            ("I_P", |x| x.p),
-            ("I_E", |x| x.e),
-            ("S", |x| x.s),
-        ];
+        let keys = ScoreName::SHOWN;
         let mut score_cases = vec![figures::ScoreCase {
             label: control.clone(),
             values: keys
                 .iter()
-                .map(|(_, g)| control_scores.iter().map(|c| g(&c.scores)).collect())
+                .map(|&key| control_scores.iter().map(|c| c.scores.get(key)).collect())
                 .collect(),
         }];
         for (m, runs) in &evaluated {
@@ -246,7 +240,9 @@ impl Stage for Figures {
                 label: m.to_string(),
                 values: keys
                     .iter()
-                    .map(|(_, g)| runs.iter().flat_map(|r| r.scores.iter().map(g)).collect())
+                    .map(|&key| {
+                        runs.iter().flat_map(|r| r.scores.iter().map(|s| s.get(key))).collect()
+                    })
                     .collect(),
             });
         }
@@ -258,7 +254,7 @@ impl Stage for Figures {
             std::iter::once(CONTROL).chain(evaluated.iter().map(|(m, _)| m.as_str())).collect();
         for (i, a) in groups.iter().enumerate() {
             for b in &groups[i + 1..] {
-                for (key, _) in keys {
+                for key in keys {
                     if let Some(t) = stats.find("evaluated", key, a, b) {
                         if t.p_adjusted < stats.alpha {
                             marks.push(figures::SignificanceMark {
@@ -277,7 +273,7 @@ impl Stage for Figures {
             FIGURES[2].0,
             &figures::ScoresInput {
                 title: "Similarity to the Control".into(),
-                scores: keys.iter().map(|(k, _)| k.to_string()).collect(),
+                scores: keys.iter().map(|k| k.to_string()).collect(),
                 cases: score_cases,
                 marks,
                 band: None,
@@ -285,10 +281,7 @@ impl Stage for Figures {
         )?);
 
         // 4. Histograms.
-        let panel = |quantity: &str,
-                     unit: &str,
-                     spec: &crate::metrics::BinSpec,
-                     pick: fn(&HistogramSet) -> &crate::metrics::Histogram| {
+        let panel = |quantity: &str, unit: &str, spec: &crate::metrics::BinSpec, metric: Metric| {
             figures::HistogramPanel {
                 quantity: quantity.into(),
                 unit: unit.into(),
@@ -297,7 +290,7 @@ impl Stage for Figures {
                     .iter()
                     .map(|(label, sets)| figures::HistogramCase {
                         label: label.clone(),
-                        trials: sets.iter().filter_map(|h| pick(h).frequencies()).collect(),
+                        trials: sets.iter().filter_map(|h| h[metric].frequencies()).collect(),
                     })
                     .filter(|c| !c.trials.is_empty())
                     .collect(),
@@ -311,11 +304,11 @@ impl Stage for Figures {
                 title: "Behavioural metrics".into(),
                 spread: figures::Spread::MinMax,
                 panels: vec![
-                    panel("Inter-individual distance", "m", &m.distance, |h| &h.d),
-                    panel("Linear speed", "m/s", &m.speed, |h| &h.l),
-                    panel("Angular speed", "rad/s", &m.angular_speed, |h| &h.a),
-                    panel("Polarisation", "", &m.polarisation, |h| &h.p),
-                    panel("Distance to the nearest wall", "m", &m.wall, |h| &h.w),
+                    panel("Inter-individual distance", "m", &m.distance, Metric::D),
+                    panel("Linear speed", "m/s", &m.speed, Metric::L),
+                    panel("Angular speed", "rad/s", &m.angular_speed, Metric::A),
+                    panel("Polarisation", "", &m.polarisation, Metric::P),
+                    panel("Distance to the nearest wall", "m", &m.wall, Metric::W),
                 ],
             },
         )?);
@@ -351,9 +344,9 @@ impl Stage for Figures {
             let run = best_run(ctx, MethodName::CvtMapElites)?;
             let path = run_dir(ctx, MethodName::CvtMapElites, run).join("archive.parquet");
             let t = Table::read_parquet(&path)?;
-            let cols = ["I_D", "I_L", "I_P", "I_E", "S"]
+            let cols = ScoreName::SHOWN
                 .iter()
-                .map(|c| column_f64(&t, c, &path))
+                .map(|c| column_f64(&t, c.name(), &path))
                 .collect::<Result<Vec<_>>>()?;
             let elites = (0..t.rows())
                 .map(|r| figures::Elite {
@@ -372,7 +365,10 @@ impl Stage for Figures {
         }
         // 7. The generalisation gap.
         let stage_of = |kind: &str, group: &str| {
-            stats.summaries.iter().find(|r| r.kind == kind && r.score == "S" && r.group == group)
+            stats
+                .summaries
+                .iter()
+                .find(|r| r.kind == kind && r.score == ScoreName::S && r.group == group)
         };
         let shown: Vec<(&str, &str)> = GAP_STAGES
             .iter()

@@ -82,16 +82,7 @@ pub struct ControlScores {
 
 /// A table of scores, one row per trial: `trial, I_D, I_L, I_P, I_E, I_A, I_W, S`.
 pub fn scores_table(names: &[String], scores: &[Scores]) -> Table {
-    let col = |f: fn(&Scores) -> f64| ColumnData::F64(scores.iter().map(f).collect());
-    Table::new()
-        .with("trial", ColumnData::Str(names.to_vec()))
-        .with("I_D", col(|s| s.d))
-        .with("I_L", col(|s| s.l))
-        .with("I_P", col(|s| s.p))
-        .with("I_E", col(|s| s.e))
-        .with("I_A", col(|s| s.a))
-        .with("I_W", col(|s| s.w))
-        .with("S", col(|s| s.s))
+    Table::new().with("trial", ColumnData::Str(names.to_vec())).with_scores(scores)
 }
 
 /// The cleaned Control trials listed by the lock, in name order.

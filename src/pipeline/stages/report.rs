@@ -5,6 +5,7 @@ use super::figures::FIGURES;
 use super::stats::StatsArtefact;
 use crate::config::{MethodName, Settings};
 use crate::error::Result;
+use crate::metrics::ScoreName;
 use crate::pipeline::lock::Lock;
 use crate::pipeline::{Context, Stage, Unit};
 use crate::report::{self, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow};
@@ -67,33 +68,29 @@ pub fn describe_control(settings: &Settings) -> (String, Vec<String>) {
 fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
     let s = ctx.settings;
     let stats = StatsArtefact::read(&StatsArtefact::path(ctx))?;
-    let summary = |kind: &str, score: &str, group: &str| {
+    let summary = |kind: &str, score: ScoreName, group: &str| {
         stats
             .summaries
             .iter()
             .find(|r| r.kind == kind && r.score == score && r.group == group)
             .map(|r| r.summary)
     };
-    let median = |score: &str, group: &str| {
+    let median = |score: ScoreName, group: &str| {
         summary("evaluated", score, group).map(|x| x.median).unwrap_or(f64::NAN)
     };
     let mut results = Vec::new();
     for &m in &s.calibrate.methods {
-        let best = summary("best_s", "S", m.as_str());
+        let best = summary("best_s", ScoreName::S, m.as_str());
         results.push(MethodRow {
             method: m.to_string(),
             runs: s.calibrate.runs as usize,
             best_s_median: best.as_ref().map(|b| b.median).unwrap_or(f64::NAN),
             best_s_q1: best.as_ref().map(|b| b.q1).unwrap_or(f64::NAN),
             best_s_q3: best.as_ref().map(|b| b.q3).unwrap_or(f64::NAN),
-            median_d: median("I_D", m.as_str()),
-            median_l: median("I_L", m.as_str()),
-            median_p: median("I_P", m.as_str()),
-            median_e: median("I_E", m.as_str()),
-            median_s: median("S", m.as_str()),
+            medians: ScoreName::SHOWN.iter().map(|&n| (n, median(n, m.as_str()))).collect(),
         });
     }
-    let gap = |kind: &str, group: &str| summary(kind, "S", group).map(|x| x.median);
+    let gap = |kind: &str, group: &str| summary(kind, ScoreName::S, group).map(|x| x.median);
     let generalisation = s
         .calibrate
         .methods

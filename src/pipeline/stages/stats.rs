@@ -8,7 +8,7 @@ use super::metrics::ControlScores;
 use crate::atomic::{read_json, write_json};
 use crate::config::MethodName;
 use crate::error::Result;
-use crate::metrics::Scores;
+use crate::metrics::ScoreName;
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Stage, Unit};
@@ -22,27 +22,13 @@ pub struct Stats;
 /// Name of the Control group in tables and figures.
 pub const CONTROL: &str = "Control";
 
-/// How to read one score from [`Scores`].
-pub type ScoreGetter = fn(&Scores) -> f64;
-
-/// The score keys, in report order, with how to read each from [`Scores`].
-pub const SCORE_KEYS: [(&str, ScoreGetter); 7] = [
-    ("S", |s| s.s),
-    ("I_D", |s| s.d),
-    ("I_L", |s| s.l),
-    ("I_P", |s| s.p),
-    ("I_E", |s| s.e),
-    ("I_A", |s| s.a),
-    ("I_W", |s| s.w),
-];
-
 /// One test of `derived/stats/stats.json`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TestRecord {
     /// `best_s` (best S of the runs) or `evaluated` (scores of the re-simulated bests).
     pub kind: String,
     /// Score tested (`S`, `I_D`, ...).
-    pub score: String,
+    pub score: ScoreName,
     /// First group (its U is reported).
     pub a: String,
     /// Second group.
@@ -62,7 +48,7 @@ pub struct SummaryRecord {
     /// `best_s` or `evaluated`.
     pub kind: String,
     /// Score.
-    pub score: String,
+    pub score: ScoreName,
     /// Group (`Control` or a method).
     pub group: String,
     /// Median, quartiles, range, mean.
@@ -94,7 +80,7 @@ impl StatsArtefact {
     }
 
     /// The test of `kind` and `score` between `a` and `b` (in either order).
-    pub fn find(&self, kind: &str, score: &str, a: &str, b: &str) -> Option<&TestRecord> {
+    pub fn find(&self, kind: &str, score: ScoreName, a: &str, b: &str) -> Option<&TestRecord> {
         self.tests.iter().find(|t| {
             t.kind == kind && t.score == score && ((t.a == a && t.b == b) || (t.a == b && t.b == a))
         })
@@ -182,7 +168,7 @@ impl Stage for Stats {
         for (group, values) in &best_groups {
             summaries.push(SummaryRecord {
                 kind: "best_s".into(),
-                score: "S".into(),
+                score: ScoreName::S,
                 group: group.clone(),
                 summary: Summary::of(values)?,
             });
@@ -190,7 +176,7 @@ impl Stage for Stats {
         for cmp in stats::compare_groups(&best_groups, alternative, method)? {
             tests.push(TestRecord {
                 kind: "best_s".into(),
-                score: "S".into(),
+                score: ScoreName::S,
                 a: cmp.first,
                 b: cmp.second,
                 family: "best_s".into(),
@@ -202,21 +188,21 @@ impl Stage for Stats {
         // Every score of the evaluated bests, with the Control first.
         let control: Vec<ControlScores> = read_json(&ctx.stage_dir("metrics").join("scores.json"))?;
         let evaluated = evaluated_runs(ctx)?;
-        for (key, get) in SCORE_KEYS {
+        for key in ScoreName::S_FIRST {
             let mut groups = vec![(
                 CONTROL.to_string(),
-                control.iter().map(|c| get(&c.scores)).collect::<Vec<f64>>(),
+                control.iter().map(|c| c.scores.get(key)).collect::<Vec<f64>>(),
             )];
             for (m, runs) in &evaluated {
                 groups.push((
                     m.to_string(),
-                    runs.iter().flat_map(|r| r.scores.iter().map(get)).collect(),
+                    runs.iter().flat_map(|r| r.scores.iter().map(|s| s.get(key))).collect(),
                 ));
             }
             for (group, values) in &groups {
                 summaries.push(SummaryRecord {
                     kind: "evaluated".into(),
-                    score: key.into(),
+                    score: key,
                     group: group.clone(),
                     summary: Summary::of(values)?,
                 });
@@ -224,7 +210,7 @@ impl Stage for Stats {
             for cmp in stats::compare_groups(&groups, alternative, method)? {
                 tests.push(TestRecord {
                     kind: "evaluated".into(),
-                    score: key.into(),
+                    score: key,
                     a: cmp.first,
                     b: cmp.second,
                     family: format!("evaluated/{key}"),
@@ -256,7 +242,7 @@ impl Stage for Stats {
             for (kind, values) in per_kind {
                 summaries.push(SummaryRecord {
                     kind: kind.into(),
-                    score: "S".into(),
+                    score: ScoreName::S,
                     group: m.to_string(),
                     summary: Summary::of(&values)?,
                 });
@@ -265,7 +251,7 @@ impl Stage for Stats {
         for (group, values) in &heldout_groups {
             summaries.push(SummaryRecord {
                 kind: "heldout".into(),
-                score: "S".into(),
+                score: ScoreName::S,
                 group: group.clone(),
                 summary: Summary::of(values)?,
             });
@@ -273,7 +259,7 @@ impl Stage for Stats {
         for cmp in stats::compare_groups(&heldout_groups, alternative, method)? {
             tests.push(TestRecord {
                 kind: "heldout".into(),
-                score: "S".into(),
+                score: ScoreName::S,
                 a: cmp.first,
                 b: cmp.second,
                 family: "heldout/S".into(),
@@ -296,7 +282,7 @@ impl Stage for Stats {
         let f64_col = |f: fn(&TestRecord) -> f64| ColumnData::F64(t.iter().map(f).collect());
         let tests_table = Table::new()
             .with("kind", str_col(|r| r.kind.clone()))
-            .with("score", str_col(|r| r.score.clone()))
+            .with("score", str_col(|r| r.score.to_string()))
             .with("a", str_col(|r| r.a.clone()))
             .with("b", str_col(|r| r.b.clone()))
             .with("n_a", ColumnData::U64(t.iter().map(|r| r.test.n1 as u64).collect()))
@@ -315,7 +301,7 @@ impl Stage for Stats {
             |f: fn(&Summary) -> f64| ColumnData::F64(m.iter().map(|r| f(&r.summary)).collect());
         let summary_table = Table::new()
             .with("kind", ColumnData::Str(m.iter().map(|r| r.kind.clone()).collect()))
-            .with("score", ColumnData::Str(m.iter().map(|r| r.score.clone()).collect()))
+            .with("score", ColumnData::Str(m.iter().map(|r| r.score.to_string()).collect()))
             .with("group", ColumnData::Str(m.iter().map(|r| r.group.clone()).collect()))
             .with("n", ColumnData::U64(m.iter().map(|r| r.summary.n as u64).collect()))
             .with("median", sum_col(|s| s.median))
