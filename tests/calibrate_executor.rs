@@ -32,7 +32,7 @@ fn domain() -> Bounds {
     Bounds::uniform(6, -1.0, 1.0).unwrap()
 }
 
-fn methods() -> Vec<(&'static str, Method)> {
+fn methods() -> Vec<(&'static str, AnyEmitter)> {
     let mut cma = CmaEsSettings::new(Start::Uniform, 0.5);
     cma.domain = Some(domain());
     cma.population = Some(12);
@@ -40,7 +40,7 @@ fn methods() -> Vec<(&'static str, Method)> {
     vec![
         (
             "map_elites",
-            Method::MapElites(
+            AnyEmitter::MapElites(
                 MapElites::new(
                     MapElitesSettings { initial_batch: 50, batch: 13, mutation: Mutation::PAPER },
                     domain(),
@@ -50,7 +50,7 @@ fn methods() -> Vec<(&'static str, Method)> {
         ),
         (
             "map_elites_iso_line",
-            Method::MapElites(
+            AnyEmitter::MapElites(
                 MapElites::new(
                     MapElitesSettings {
                         initial_batch: 50,
@@ -62,10 +62,10 @@ fn methods() -> Vec<(&'static str, Method)> {
                 .unwrap(),
             ),
         ),
-        ("cma_es", Method::CmaEs(Box::new(CmaEs::new(cma, 6).unwrap()))),
+        ("cma_es", AnyEmitter::CmaEs(Box::new(CmaEs::new(cma, 6).unwrap()))),
         (
             "nsga3",
-            Method::Nsga3(
+            AnyEmitter::Nsga3(
                 Nsga3::new(
                     Nsga3Settings { population: 12, divisions: 5, ..Default::default() },
                     domain(),
@@ -74,7 +74,7 @@ fn methods() -> Vec<(&'static str, Method)> {
                 .unwrap(),
             ),
         ),
-        ("random_search", Method::RandomSearch(RandomSearch::new(domain(), 17).unwrap())),
+        ("random_search", AnyEmitter::RandomSearch(RandomSearch::new(domain(), 17).unwrap())),
     ]
 }
 
@@ -83,7 +83,7 @@ fn archive() -> CvtArchive {
     CvtArchive::new(centroids, 6, -10.0)
 }
 
-fn run(method: Method, settings: ExecutorSettings) -> RunResult {
+fn run(method: AnyEmitter, settings: ExecutorSettings) -> RunResult {
     Executor::new(&NoisyProblem, method, settings).with_archive(archive()).unwrap().run().unwrap()
 }
 
@@ -142,7 +142,7 @@ fn executor_resumed_run_ends_exactly_as_an_uninterrupted_one() {
             every_seconds: None,
         });
         let resumed =
-            Executor::<_, Method>::resume(&NoisyProblem, &path, second).unwrap().run().unwrap();
+            Executor::<_, AnyEmitter>::resume(&NoisyProblem, &path, second).unwrap().run().unwrap();
         assert_eq!(exact(&resumed), exact(&uninterrupted), "{name}");
     }
 }
@@ -156,9 +156,10 @@ fn resume_refuses_a_checkpoint_of_another_run() {
         Some(CheckpointSettings { path: path.clone(), every_batches: None, every_seconds: None });
     let (_, method) = methods().pop().unwrap();
     run(method, settings);
-    let error = Executor::<_, Method>::resume(&NoisyProblem, &path, ExecutorSettings::new(100, 2))
-        .err()
-        .unwrap();
+    let error =
+        Executor::<_, AnyEmitter>::resume(&NoisyProblem, &path, ExecutorSettings::new(100, 2))
+            .err()
+            .unwrap();
     assert!(error.to_string().contains("seed"), "{error}");
 }
 

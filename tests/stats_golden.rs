@@ -2,7 +2,7 @@
 //! or `scipy.stats.mannwhitneyu` of scipy 1.12.0 (whose `auto` rule MODEL.md adopts), printed
 //! with `repr(float(...))`.
 
-use shoal::stats::{compare_groups, mann_whitney, Alternative, Method, Summary};
+use shoal::stats::{compare_groups, mann_whitney, Alternative, PValueMethod, Summary};
 
 const TWO: Alternative = Alternative::TwoSided;
 const LESS: Alternative = Alternative::Less;
@@ -19,11 +19,11 @@ fn assert_close(actual: f64, expected: f64, relative: f64) {
 ///
 /// Exact p-values agree with scipy to rounding; asymptotic ones to 1e-9 relative, because
 /// statrs's `erfc` (under `Normal::sf`) differs from scipy's `ndtr` by up to ~5e-11 relative.
-fn check(first: &[f64], second: &[f64], u: f64, cases: &[(Alternative, Method, f64)]) {
+fn check(first: &[f64], second: &[f64], u: f64, cases: &[(Alternative, PValueMethod, f64)]) {
     for &(alternative, method, expected) in cases {
         let r = mann_whitney(first, second, alternative, method).unwrap();
         assert_eq!(r.u, u, "{alternative} {method}");
-        let tolerance = if r.method == Method::Exact { 1e-12 } else { 1e-9 };
+        let tolerance = if r.method == PValueMethod::Exact { 1e-12 } else { 1e-9 };
         assert_close(r.p, expected, tolerance);
     }
 }
@@ -33,9 +33,9 @@ fn separated_samples_of_three_give_exact_p_one_tenth() {
     // By hand: U1 = 0, P(U <= 0) = 1 / C(6, 3) = 1/20, two-sided 2/20; scipy agrees
     // (0.1, 0.05, 1.0).
     let (x, y) = ([1.0, 2.0, 3.0], [4.0, 5.0, 6.0]);
-    check(&x, &y, 0.0, &[(TWO, Method::Auto, 0.1), (LESS, Method::Auto, 0.05)]);
-    let r = mann_whitney(&x, &y, GREATER, Method::Auto).unwrap();
-    assert_eq!((r.p, r.method, r.n1, r.n2), (1.0, Method::Exact, 3, 3));
+    check(&x, &y, 0.0, &[(TWO, PValueMethod::Auto, 0.1), (LESS, PValueMethod::Auto, 0.05)]);
+    let r = mann_whitney(&x, &y, GREATER, PValueMethod::Auto).unwrap();
+    assert_eq!((r.p, r.method, r.n1, r.n2), (1.0, PValueMethod::Exact, 3, 3));
     assert_eq!((r.effect_size, r.median1, r.median2), (-1.0, 2.0, 5.0));
 }
 
@@ -51,17 +51,17 @@ fn scipy_documentation_example_exact_and_asymptotic() {
         &females,
         17.0,
         &[
-            (TWO, Method::Auto, 0.1111111111111111),
-            (LESS, Method::Auto, 0.9682539682539684),
-            (GREATER, Method::Auto, 0.05555555555555555),
-            (TWO, Method::Asymptotic, 0.11134688653314041),
-            (LESS, Method::Asymptotic, 0.9669037101389033),
-            (GREATER, Method::Asymptotic, 0.055673443266570206),
+            (TWO, PValueMethod::Auto, 0.1111111111111111),
+            (LESS, PValueMethod::Auto, 0.9682539682539684),
+            (GREATER, PValueMethod::Auto, 0.05555555555555555),
+            (TWO, PValueMethod::Asymptotic, 0.11134688653314041),
+            (LESS, PValueMethod::Asymptotic, 0.9669037101389033),
+            (GREATER, PValueMethod::Asymptotic, 0.055673443266570206),
         ],
     );
-    let r = mann_whitney(&males, &females, TWO, Method::Auto).unwrap();
+    let r = mann_whitney(&males, &females, TWO, PValueMethod::Auto).unwrap();
     assert_close(r.p, 14.0 / 126.0, 1e-15);
-    assert_eq!((r.method, r.effect_size), (Method::Exact, 2.0 * 17.0 / 20.0 - 1.0));
+    assert_eq!((r.method, r.effect_size), (PValueMethod::Exact, 2.0 * 17.0 / 20.0 - 1.0));
     assert_eq!((r.median1, r.median2), (22.0, 14.5));
 }
 
@@ -75,13 +75,13 @@ fn five_against_two_hundred_is_exact_and_matches_scipy() {
         &y,
         504.0,
         &[
-            (TWO, Method::Auto, 0.9793465946818294),
-            (LESS, Method::Auto, 0.5132762964030352),
-            (GREATER, Method::Auto, 0.4896732973409147),
-            (TWO, Method::Asymptotic, 0.9786885269305139),
+            (TWO, PValueMethod::Auto, 0.9793465946818294),
+            (LESS, PValueMethod::Auto, 0.5132762964030352),
+            (GREATER, PValueMethod::Auto, 0.4896732973409147),
+            (TWO, PValueMethod::Asymptotic, 0.9786885269305139),
         ],
     );
-    assert_eq!(mann_whitney(&x5, &y, TWO, Method::Auto).unwrap().method, Method::Exact);
+    assert_eq!(mann_whitney(&x5, &y, TWO, PValueMethod::Auto).unwrap().method, PValueMethod::Exact);
 }
 
 #[test]
@@ -95,15 +95,18 @@ fn ties_make_auto_asymptotic_and_exact_rounds_u_down() {
         &y,
         1.5,
         &[
-            (TWO, Method::Auto, 0.026826219079541514),
-            (LESS, Method::Auto, 0.013413109539770757),
-            (GREATER, Method::Auto, 0.9925631736791483),
-            (TWO, Method::Exact, 0.0380952380952381),
-            (LESS, Method::Exact, 0.01904761904761905),
-            (GREATER, Method::Exact, 0.9952380952380951),
+            (TWO, PValueMethod::Auto, 0.026826219079541514),
+            (LESS, PValueMethod::Auto, 0.013413109539770757),
+            (GREATER, PValueMethod::Auto, 0.9925631736791483),
+            (TWO, PValueMethod::Exact, 0.0380952380952381),
+            (LESS, PValueMethod::Exact, 0.01904761904761905),
+            (GREATER, PValueMethod::Exact, 0.9952380952380951),
         ],
     );
-    assert_eq!(mann_whitney(&x, &y, TWO, Method::Auto).unwrap().method, Method::Asymptotic);
+    assert_eq!(
+        mann_whitney(&x, &y, TWO, PValueMethod::Auto).unwrap().method,
+        PValueMethod::Asymptotic
+    );
 }
 
 #[test]
@@ -116,15 +119,18 @@ fn large_samples_are_asymptotic_by_default_and_exact_on_request() {
         &y,
         105.0,
         &[
-            (TWO, Method::Auto, 0.000964739954959277),
-            (LESS, Method::Auto, 0.0004823699774796385),
-            (GREATER, Method::Auto, 0.9995554498956202),
-            (TWO, Method::Exact, 0.0006615098199180087),
-            (LESS, Method::Exact, 0.00033075490995900436),
-            (GREATER, Method::Exact, 0.9996992162469394),
+            (TWO, PValueMethod::Auto, 0.000964739954959277),
+            (LESS, PValueMethod::Auto, 0.0004823699774796385),
+            (GREATER, PValueMethod::Auto, 0.9995554498956202),
+            (TWO, PValueMethod::Exact, 0.0006615098199180087),
+            (LESS, PValueMethod::Exact, 0.00033075490995900436),
+            (GREATER, PValueMethod::Exact, 0.9996992162469394),
         ],
     );
-    assert_eq!(mann_whitney(&x, &y, TWO, Method::Auto).unwrap().method, Method::Asymptotic);
+    assert_eq!(
+        mann_whitney(&x, &y, TWO, PValueMethod::Auto).unwrap().method,
+        PValueMethod::Asymptotic
+    );
 }
 
 #[test]
@@ -133,15 +139,15 @@ fn far_tail_p_value_keeps_its_precision() {
     // where 1 - cdf would round to 0.
     let x: Vec<f64> = (0..51).map(f64::from).collect();
     let y: Vec<f64> = (100..151).map(f64::from).collect();
-    check(&x, &y, 0.0, &[(TWO, Method::Auto, 3.3036815016661564e-18)]);
+    check(&x, &y, 0.0, &[(TWO, PValueMethod::Auto, 3.3036815016661564e-18)]);
 }
 
 #[test]
 fn identical_values_give_p_one() {
     // scipy 1.12.0: U = 10, p = 1 for every alternative (sd 0, z = -0.5 / 0 = -inf).
     for alternative in [TWO, LESS, GREATER] {
-        let r = mann_whitney(&[2.0; 4], &[2.0; 5], alternative, Method::Auto).unwrap();
-        assert_eq!((r.u, r.p, r.method, r.effect_size), (10.0, 1.0, Method::Asymptotic, 0.0));
+        let r = mann_whitney(&[2.0; 4], &[2.0; 5], alternative, PValueMethod::Auto).unwrap();
+        assert_eq!((r.u, r.p, r.method, r.effect_size), (10.0, 1.0, PValueMethod::Asymptotic, 0.0));
     }
 }
 
@@ -153,7 +159,7 @@ fn groups_compare_pairwise_with_summaries_beside() {
         ("cmaes".to_string(), vec![0.70, 0.72, 0.75]),
         ("random".to_string(), vec![0.74, 0.71, 0.60]),
     ];
-    let comparisons = compare_groups(&groups, TWO, Method::Auto).unwrap();
+    let comparisons = compare_groups(&groups, TWO, PValueMethod::Auto).unwrap();
     assert_eq!(comparisons.len(), 3);
     assert_eq!((comparisons[0].test.u, comparisons[0].test.effect_size), (9.0, 1.0));
     assert_close(comparisons[0].test.p, 0.1, 1e-15);
@@ -176,9 +182,9 @@ fn exact_distribution_stays_accurate_beyond_integer_precision() {
         &y,
         1844.0,
         &[
-            (TWO, Method::Exact, 2.8480254841848038e-05),
-            (LESS, Method::Exact, 0.9999862211563214),
-            (GREATER, Method::Exact, 1.4240127420924019e-05),
+            (TWO, PValueMethod::Exact, 2.8480254841848038e-05),
+            (LESS, PValueMethod::Exact, 0.9999862211563214),
+            (GREATER, PValueMethod::Exact, 1.4240127420924019e-05),
         ],
     );
 }

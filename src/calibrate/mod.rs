@@ -58,7 +58,7 @@ use crate::seed::Rng;
 /// configuration names (and checkpoints it).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Method {
+pub enum AnyEmitter {
     /// CVT-MAP-Elites.
     MapElites(MapElites),
     /// CMA-ES with IPOP restarts.
@@ -69,27 +69,27 @@ pub enum Method {
     RandomSearch(RandomSearch),
 }
 
-impl Method {
+impl AnyEmitter {
     fn inner(&self) -> &dyn Emitter {
         match self {
-            Method::MapElites(e) => e,
-            Method::CmaEs(e) => e.as_ref(),
-            Method::Nsga3(e) => e,
-            Method::RandomSearch(e) => e,
+            AnyEmitter::MapElites(e) => e,
+            AnyEmitter::CmaEs(e) => e.as_ref(),
+            AnyEmitter::Nsga3(e) => e,
+            AnyEmitter::RandomSearch(e) => e,
         }
     }
 
     fn inner_mut(&mut self) -> &mut dyn Emitter {
         match self {
-            Method::MapElites(e) => e,
-            Method::CmaEs(e) => e.as_mut(),
-            Method::Nsga3(e) => e,
-            Method::RandomSearch(e) => e,
+            AnyEmitter::MapElites(e) => e,
+            AnyEmitter::CmaEs(e) => e.as_mut(),
+            AnyEmitter::Nsga3(e) => e,
+            AnyEmitter::RandomSearch(e) => e,
         }
     }
 }
 
-impl Emitter for Method {
+impl Emitter for AnyEmitter {
     fn ask(&mut self, archive: Option<&CvtArchive>, rng: &mut Rng) -> crate::Result<Vec<Vec<f64>>> {
         self.inner_mut().ask(archive, rng)
     }

@@ -414,7 +414,7 @@ pub fn compare(
     json: bool,
 ) -> Result<()> {
     let alternative: stats::Alternative = alternative.parse()?;
-    let method: stats::Method = method.parse()?;
+    let method: stats::PValueMethod = method.parse()?;
     let first = stats::read_sample(a, column)?;
     let second = stats::read_sample(b, column)?;
     let t = stats::mann_whitney(&first, &second, alternative, method)?;
@@ -799,7 +799,7 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
     }
     // Tests on every score between every pair of groups, the Control first, each score a family.
     let alternative: stats::Alternative = settings.stats.alternative.parse()?;
-    let method: stats::Method = settings.stats.method.parse()?;
+    let method: stats::PValueMethod = settings.stats.method.parse()?;
     let mut tests = Vec::new();
     let everyone: Vec<report::TrialRow> = control.iter().chain(&rows).cloned().collect();
     let tested = report::groups(&everyone);

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use crate::metrics::ScoreName;
-use crate::stats::{Comparison, Method};
+use crate::stats::{Comparison, PValueMethod};
 
 use super::document::{
     fixed3, p_value, seed_list, stars, u_statistic, Align, Block, Document,
@@ -145,9 +145,9 @@ impl TestRow {
             median_a: test.median1,
             median_b: test.median2,
             method: match test.method {
-                Method::Exact => "exact",
-                Method::Asymptotic => "normal approximation",
-                Method::Auto => "auto",
+                PValueMethod::Exact => "exact",
+                PValueMethod::Asymptotic => "normal approximation",
+                PValueMethod::Auto => "auto",
             }
             .to_string(),
         }
@@ -452,7 +452,7 @@ mod tests {
         let groups =
             [("cvt".to_string(), vec![4.0, 5.0, 6.0]), ("cma".to_string(), vec![1.0, 2.0, 3.0])];
         let comparisons =
-            compare_groups(&groups, Alternative::TwoSided, Method::Auto).expect("test");
+            compare_groups(&groups, Alternative::TwoSided, PValueMethod::Auto).expect("test");
         let row = TestRow::from_comparison("S", &comparisons[0]);
         assert_eq!((row.a.as_str(), row.b.as_str(), row.score.as_str()), ("cvt", "cma", "S"));
         assert_eq!((row.u, row.effect_size, row.median_a, row.median_b), (9.0, 1.0, 5.0, 2.0));

@@ -16,7 +16,7 @@ use std::time::Instant;
 
 use rand::Rng as _;
 
-use crate::calibrate::{CmaEs, CmaEsSettings, Emitter, Evaluation as Fitness, Start};
+use crate::calibrate::{CmaEs, CmaEsSettings, Emitter, Evaluation, Start};
 use crate::data::trial::{Arena, Trial};
 use crate::error::{Error, Result};
 use crate::metrics::accumulator::LaneAccumulator;
@@ -358,9 +358,9 @@ pub fn cma_es_bench(
                 Ok(_) => return failure = Some(Error::Other("bench: CMA-ES stopped".into())),
                 Err(e) => return failure = Some(e),
             };
-            let fitness: Vec<Fitness> = genomes
+            let fitness: Vec<Evaluation> = genomes
                 .iter()
-                .map(|x| Fitness::new(-x.iter().map(|v| v * v).sum::<f64>(), vec![]))
+                .map(|x| Evaluation::new(-x.iter().map(|v| v * v).sum::<f64>(), vec![]))
                 .collect();
             cma.tell(&genomes, &fitness, g * lambda as u64, &mut rng);
         }

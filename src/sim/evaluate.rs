@@ -71,26 +71,6 @@ fn record<R: Real>(
     trial
 }
 
-/// The scores of one simulated trial and its calibration features `(I_D, I_L, I_P, I_E)`.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Evaluation {
-    /// All similarity scores and the biomimetism score `S`.
-    pub scores: Scores,
-    /// The feature vector of CVT-MAP-Elites, `scores.features()`.
-    pub features: [f64; 4],
-}
-
-impl Evaluation {
-    fn from_scores(scores: Scores) -> Evaluation {
-        Evaluation { scores, features: scores.features() }
-    }
-
-    /// The evaluation of a genome that cannot be simulated (a non-finite weight): every score 0.
-    fn worst() -> Evaluation {
-        Evaluation::from_scores(Scores::ZERO)
-    }
-}
-
 /// Scores genomes against the Control reference: the objective and features of calibration.
 #[derive(Debug, Clone)]
 pub struct Evaluator {
@@ -143,23 +123,21 @@ impl Evaluator {
     ///
     /// # Panics
     /// When the genome length is not `settings().genome_len()` (a bug in the caller).
-    pub fn evaluate(&self, genome: &[f64], seed: u64) -> Evaluation {
+    pub fn evaluate(&self, genome: &[f64], seed: u64) -> Scores {
         self.evaluate_batch(&[genome], &[seed])[0]
     }
 
     /// Scores every genome, genome `k` simulated from the random initial state of `seeds[k]`,
-    /// in parallel on the current rayon pool. A genome with a non-finite value scores 0.
+    /// in parallel on the current rayon pool. A genome that cannot be simulated (a non-finite
+    /// weight) scores 0 ([`Scores::ZERO`]).
     ///
     /// # Panics
     /// When `genomes` and `seeds` differ in length or a genome's length is not
     /// `settings().genome_len()` (bugs in the caller).
-    pub fn evaluate_batch(&self, genomes: &[&[f64]], seeds: &[u64]) -> Vec<Evaluation> {
+    pub fn evaluate_batch(&self, genomes: &[&[f64]], seeds: &[u64]) -> Vec<Scores> {
         self.histograms_batch(genomes, seeds)
             .into_iter()
-            .map(|set| match set {
-                Some(set) => Evaluation::from_scores(score(&set, &self.reference)),
-                None => Evaluation::worst(),
-            })
+            .map(|set| set.map_or(Scores::ZERO, |set| score(&set, &self.reference)))
             .collect()
     }
 
@@ -370,9 +348,7 @@ pub(crate) mod tests {
             .unwrap();
             let expected =
                 score(&histograms(&trial, &paper_metrics()).unwrap(), &evaluator.reference);
-            let evaluation = evaluator.evaluate(&genome, 77);
-            assert_eq!(evaluation.scores, expected, "{precision:?}");
-            assert_eq!(evaluation.features, expected.features());
+            assert_eq!(evaluator.evaluate(&genome, 77), expected, "{precision:?}");
         }
     }
 
@@ -414,7 +390,7 @@ pub(crate) mod tests {
         let mut bad = good.clone();
         bad[7] = f64::NAN;
         let batch = evaluator.evaluate_batch(&[&bad, &good], &[1, 2]);
-        assert_eq!(batch[0].scores.s, 0.0);
+        assert_eq!(batch[0].s, 0.0);
         assert_eq!(batch[1], evaluator.evaluate(&good, 2));
     }
 

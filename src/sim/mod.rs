@@ -22,7 +22,7 @@ pub mod single;
 pub mod state;
 
 pub use bench::{bench, BenchReport};
-pub use evaluate::{simulate, Evaluation, Evaluator};
+pub use evaluate::{simulate, Evaluator};
 pub use mlp::Mlp;
 pub use state::InitialState;
 

@@ -10,7 +10,7 @@
 //! feeds on.
 
 use crate::metrics::{score, HistogramSet, Scores};
-use crate::sim::evaluate::{Evaluation, Evaluator};
+use crate::sim::evaluate::Evaluator;
 
 impl Evaluator {
     /// Scores every genome on the histograms pooled over `k` simulations: genome `g` is
@@ -22,16 +22,10 @@ impl Evaluator {
     /// # Panics
     /// When `k` is 0, `seeds.len() != genomes.len() * k`, or a genome's length is not
     /// `settings().genome_len()` (bugs in the caller).
-    pub fn evaluate_pooled(&self, genomes: &[&[f64]], seeds: &[u64], k: usize) -> Vec<Evaluation> {
+    pub fn evaluate_pooled(&self, genomes: &[&[f64]], seeds: &[u64], k: usize) -> Vec<Scores> {
         self.pooled_histograms_batch(genomes, seeds, k)
             .into_iter()
-            .map(|set| {
-                let scores = match set {
-                    Some(set) => score(&set, self.reference()),
-                    None => Scores::ZERO,
-                };
-                Evaluation { scores, features: scores.features() }
-            })
+            .map(|set| set.map_or(Scores::ZERO, |set| score(&set, self.reference())))
             .collect()
     }
 
@@ -104,7 +98,7 @@ mod tests {
                 })
                 .collect();
             let expected = score(&HistogramSet::pooled(&parts).unwrap(), evaluator.reference());
-            assert_eq!(pooled[g].scores, expected, "genome {g}");
+            assert_eq!(pooled[g], expected, "genome {g}");
         }
     }
 

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::check_sample;
-use super::mann_whitney::{mann_whitney, Alternative, MannWhitney, Method};
+use super::mann_whitney::{mann_whitney, Alternative, MannWhitney, PValueMethod};
 use crate::Result;
 
 /// The Mann-Whitney test of one group (`first`) against another (`second`).
@@ -23,7 +23,7 @@ pub struct Comparison {
 pub fn compare_groups(
     groups: &[(String, Vec<f64>)],
     alternative: Alternative,
-    method: Method,
+    method: PValueMethod,
 ) -> Result<Vec<Comparison>> {
     for (name, values) in groups {
         check_sample(values, name)?;
@@ -56,7 +56,7 @@ mod tests {
             group("cmaes", &[1.0, 2.0, 3.0]),
             group("random", &[7.0, 8.0, 9.0]),
         ];
-        let result = compare_groups(&groups, Alternative::TwoSided, Method::Auto).unwrap();
+        let result = compare_groups(&groups, Alternative::TwoSided, PValueMethod::Auto).unwrap();
         let pairs: Vec<(&str, &str)> =
             result.iter().map(|c| (c.first.as_str(), c.second.as_str())).collect();
         assert_eq!(pairs, [("cvt", "cmaes"), ("cvt", "random"), ("cmaes", "random")]);
@@ -69,13 +69,15 @@ mod tests {
     #[test]
     fn fewer_than_two_groups_give_no_comparison() {
         let one = [group("cvt", &[1.0])];
-        assert!(compare_groups(&one, Alternative::TwoSided, Method::Auto).unwrap().is_empty());
+        assert!(compare_groups(&one, Alternative::TwoSided, PValueMethod::Auto)
+            .unwrap()
+            .is_empty());
     }
 
     #[test]
     fn an_empty_group_is_an_error_naming_it() {
         let groups = [group("cvt", &[1.0]), group("nsga3", &[])];
-        let err = compare_groups(&groups, Alternative::TwoSided, Method::Auto).unwrap_err();
+        let err = compare_groups(&groups, Alternative::TwoSided, PValueMethod::Auto).unwrap_err();
         assert!(err.to_string().contains("nsga3"), "{err}");
     }
 }

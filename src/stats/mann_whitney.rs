@@ -28,7 +28,7 @@ pub enum Alternative {
 /// How the p-value is computed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum Method {
+pub enum PValueMethod {
     /// Exact unless both samples have more than 8 values or the pooled sample has ties, then
     /// asymptotic (MODEL.md section 8; scipy's `_mwu_choose_method`). Never in a result.
     #[default]
@@ -50,13 +50,13 @@ impl Alternative {
     }
 }
 
-impl Method {
+impl PValueMethod {
     /// The name used in configuration and reports (`auto`, `exact`, `asymptotic`).
     pub fn as_str(self) -> &'static str {
         match self {
-            Method::Auto => "auto",
-            Method::Exact => "exact",
-            Method::Asymptotic => "asymptotic",
+            PValueMethod::Auto => "auto",
+            PValueMethod::Exact => "exact",
+            PValueMethod::Asymptotic => "asymptotic",
         }
     }
 }
@@ -67,7 +67,7 @@ impl fmt::Display for Alternative {
     }
 }
 
-impl fmt::Display for Method {
+impl fmt::Display for PValueMethod {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.as_str())
     }
@@ -88,14 +88,14 @@ impl FromStr for Alternative {
     }
 }
 
-impl FromStr for Method {
+impl FromStr for PValueMethod {
     type Err = Error;
 
     fn from_str(s: &str) -> Result<Self> {
         match s {
-            "auto" => Ok(Method::Auto),
-            "exact" => Ok(Method::Exact),
-            "asymptotic" => Ok(Method::Asymptotic),
+            "auto" => Ok(PValueMethod::Auto),
+            "exact" => Ok(PValueMethod::Exact),
+            "asymptotic" => Ok(PValueMethod::Asymptotic),
             _ => Err(Error::Usage(format!(
                 "unknown method `{s}`; expected auto, exact or asymptotic"
             ))),
@@ -113,7 +113,7 @@ pub struct MannWhitney {
     /// The alternative tested.
     pub alternative: Alternative,
     /// The method that computed `p` (`Exact` or `Asymptotic`, never `Auto`).
-    pub method: Method,
+    pub method: PValueMethod,
     /// Size of the first sample.
     pub n1: usize,
     /// Size of the second sample.
@@ -134,7 +134,7 @@ pub fn mann_whitney(
     first: &[f64],
     second: &[f64],
     alternative: Alternative,
-    method: Method,
+    method: PValueMethod,
 ) -> Result<MannWhitney> {
     check_sample(first, "first sample")?;
     check_sample(second, "second sample")?;
@@ -147,8 +147,8 @@ pub fn mann_whitney(
     let u2 = pairs - u1;
 
     let method = match method {
-        Method::Auto if (n1 > 8 && n2 > 8) || ranking.has_ties() => Method::Asymptotic,
-        Method::Auto => Method::Exact,
+        PValueMethod::Auto if (n1 > 8 && n2 > 8) || ranking.has_ties() => PValueMethod::Asymptotic,
+        PValueMethod::Auto => PValueMethod::Exact,
         chosen => chosen,
     };
     // The p-value is always an upper tail P(U >= u) of the statistic that the alternative
@@ -159,7 +159,7 @@ pub fn mann_whitney(
         Alternative::TwoSided => (u1.max(u2), 2.0),
     };
     let upper_tail = match method {
-        Method::Exact => exact_upper_tail(u_tail, n1, n2),
+        PValueMethod::Exact => exact_upper_tail(u_tail, n1, n2),
         _ => normal_upper_tail(u_tail, n1, n2, ranking.tie_term),
     };
     let mut sorted_first = first.to_vec();
@@ -350,10 +350,11 @@ mod tests {
 
     #[test]
     fn empty_or_nan_sample_is_an_error_naming_it() {
-        let err = mann_whitney(&[], &[1.0], TWO, Method::Auto).unwrap_err().to_string();
+        let err = mann_whitney(&[], &[1.0], TWO, PValueMethod::Auto).unwrap_err().to_string();
         assert!(err.contains("first sample") && err.contains("empty"), "{err}");
-        let err =
-            mann_whitney(&[1.0], &[2.0, f64::NAN], TWO, Method::Auto).unwrap_err().to_string();
+        let err = mann_whitney(&[1.0], &[2.0, f64::NAN], TWO, PValueMethod::Auto)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("second sample") && err.contains("value 2"), "{err}");
     }
 
@@ -362,8 +363,8 @@ mod tests {
         for a in [TWO, Alternative::Less, Alternative::Greater] {
             assert_eq!(a.as_str().parse::<Alternative>().unwrap(), a);
         }
-        for m in [Method::Auto, Method::Exact, Method::Asymptotic] {
-            assert_eq!(m.to_string().parse::<Method>().unwrap(), m);
+        for m in [PValueMethod::Auto, PValueMethod::Exact, PValueMethod::Asymptotic] {
+            assert_eq!(m.to_string().parse::<PValueMethod>().unwrap(), m);
         }
         assert!("both".parse::<Alternative>().is_err());
     }
@@ -386,14 +387,14 @@ mod tests {
         ) {
             let x: Vec<f64> = x.into_iter().map(f64::from).collect();
             let y: Vec<f64> = y.into_iter().map(f64::from).collect();
-            let xy = mann_whitney(&x, &y, TWO, Method::Auto).unwrap();
-            let yx = mann_whitney(&y, &x, TWO, Method::Auto).unwrap();
+            let xy = mann_whitney(&x, &y, TWO, PValueMethod::Auto).unwrap();
+            let yx = mann_whitney(&y, &x, TWO, PValueMethod::Auto).unwrap();
             prop_assert_eq!(xy.u + yx.u, (x.len() * y.len()) as f64);
             prop_assert!((xy.p - yx.p).abs() < 1e-12);
             prop_assert!((0.0..=1.0).contains(&xy.p));
             prop_assert!((xy.effect_size + yx.effect_size).abs() < 1e-12);
-            let less = mann_whitney(&x, &y, Alternative::Less, Method::Auto).unwrap();
-            let greater = mann_whitney(&y, &x, Alternative::Greater, Method::Auto).unwrap();
+            let less = mann_whitney(&x, &y, Alternative::Less, PValueMethod::Auto).unwrap();
+            let greater = mann_whitney(&y, &x, Alternative::Greater, PValueMethod::Auto).unwrap();
             prop_assert!((less.p - greater.p).abs() < 1e-12);
         }
     }

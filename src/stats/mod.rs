@@ -10,7 +10,7 @@ mod summary;
 
 pub use compare::{compare_groups, Comparison};
 pub use correction::{adjust_by_family, Correction};
-pub use mann_whitney::{mann_whitney, Alternative, MannWhitney, Method};
+pub use mann_whitney::{mann_whitney, Alternative, MannWhitney, PValueMethod};
 pub use sample::read_sample;
 pub use summary::Summary;
 

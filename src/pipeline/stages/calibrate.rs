@@ -242,13 +242,10 @@ impl SimProblem {
         self.evaluator
             .evaluate_pooled(&refs, &seeds, k)
             .into_iter()
-            .map(|e| {
-                let s = e.scores;
-                calibrate::Evaluation {
-                    objective: s.s,
-                    features: e.features.to_vec(),
-                    scores: Some(s),
-                }
+            .map(|s| calibrate::Evaluation {
+                objective: s.s,
+                features: s.features().to_vec(),
+                scores: Some(s),
             })
             .collect()
     }
@@ -296,22 +293,23 @@ pub fn centroids(ctx: &Context) -> Result<Centroids> {
     Ok(centroids)
 }
 
-fn emitter(settings: &Settings, method: MethodName) -> Result<calibrate::Method> {
+fn emitter(settings: &Settings, method: MethodName) -> Result<calibrate::AnyEmitter> {
     let c = &settings.calibrate;
     let domain = Bounds::uniform(settings.sim.genome_len(), c.domain.0, c.domain.1)?;
     Ok(match method {
-        MethodName::CvtMapElites => {
-            calibrate::Method::MapElites(calibrate::MapElites::new(c.map_elites.clone(), domain)?)
-        }
-        MethodName::CmaEs => calibrate::Method::CmaEs(Box::new(calibrate::CmaEs::new(
+        MethodName::CvtMapElites => calibrate::AnyEmitter::MapElites(calibrate::MapElites::new(
+            c.map_elites.clone(),
+            domain,
+        )?),
+        MethodName::CmaEs => calibrate::AnyEmitter::CmaEs(Box::new(calibrate::CmaEs::new(
             c.cma_es.clone(),
             settings.sim.genome_len(),
         )?)),
         MethodName::Nsga3 => {
-            calibrate::Method::Nsga3(calibrate::Nsga3::new(c.nsga3.clone(), domain, 4)?)
+            calibrate::AnyEmitter::Nsga3(calibrate::Nsga3::new(c.nsga3.clone(), domain, 4)?)
         }
         MethodName::Random => {
-            calibrate::Method::RandomSearch(calibrate::RandomSearch::new(domain, c.batch)?)
+            calibrate::AnyEmitter::RandomSearch(calibrate::RandomSearch::new(domain, c.batch)?)
         }
     })
 }
