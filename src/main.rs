@@ -4,6 +4,8 @@
 
 use clap::{Args, Parser, Subcommand};
 use shoal::commands::{self, Global};
+use shoal::export::Format as ExportFormat;
+use shoal::stats::{Alternative, PValueMethod};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -140,8 +142,8 @@ struct ExportArgs {
     #[arg(long)]
     genome: PathBuf,
     /// c (shoal_controller.h and .c), onnx (shoal_controller.onnx) or json.
-    #[arg(long)]
-    format: String,
+    #[arg(long, value_enum)]
+    format: ExportFormat,
     /// Output folder.
     #[arg(long, short = 'o', value_name = "DIR")]
     out: PathBuf,
@@ -399,12 +401,12 @@ struct CompareArgs {
     /// CSV column to read from both files.
     #[arg(long)]
     column: Option<String>,
-    /// two-sided, less or greater.
-    #[arg(long, default_value = "two-sided")]
-    alternative: String,
-    /// auto, exact or asymptotic.
-    #[arg(long, default_value = "auto")]
-    method: String,
+    /// The alternative hypothesis.
+    #[arg(long, value_enum, default_value_t = Alternative::TwoSided)]
+    alternative: Alternative,
+    /// How the p-value is computed.
+    #[arg(long, value_enum, default_value_t = PValueMethod::Auto)]
+    method: PValueMethod,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -522,7 +524,7 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
             ),
         },
         Command::Compare(a) => {
-            commands::compare(&a.a, &a.b, a.column.as_deref(), &a.alternative, &a.method, a.json)
+            commands::compare(&a.a, &a.b, a.column.as_deref(), a.alternative, a.method, a.json)
         }
         Command::Bench(a) => commands::bench(
             &global,

@@ -208,7 +208,7 @@ fn export_rejects_a_genome_that_does_not_fit_the_agents() {
     write_genome(&p, "g.json", 232, 1);
     p.shoal(&["export", "--genome", "g.json", "--format", "rust", "--out", "robot"])
         .code(2)
-        .says(&["--format", "c, onnx or json"]);
+        .says(&["--format", "possible values: c, onnx, json"]);
     // Six agents need 4 * 6 = 24 inputs: 24 * 10 + 10 + 20 + 2 = 272 weights.
     p.shoal(&[
         "--set",

@@ -15,8 +15,8 @@ use crate::sim::mixed;
 pub struct ExportOptions {
     /// `--genome`: a JSON array or a `best.json`.
     pub genome: PathBuf,
-    /// `--format`: c, onnx or json.
-    pub format: String,
+    /// `--format`: what to write.
+    pub format: export::Format,
     /// `--out`: the folder of `shoal_controller.*`.
     pub out: PathBuf,
 }
@@ -42,7 +42,7 @@ fn genome_for(path: &Path, agents: usize, hidden: usize, what: &str) -> Result<V
 /// `shoal export`: writes the controller of a genome, with the configuration's agents, arena,
 /// frame rate and motion limits, as C, ONNX or JSON.
 pub fn export_controller(global: &Global, options: &ExportOptions) -> Result<()> {
-    let format = export::Format::from_name(&options.format)?;
+    let format = options.format;
     let settings = global.settings()?;
     let sim = settings.sim.clone();
     let genome = genome_for(&options.genome, sim.agents, sim.hidden, "the configuration")?;

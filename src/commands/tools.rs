@@ -409,12 +409,10 @@ pub fn compare(
     a: &Path,
     b: &Path,
     column: Option<&str>,
-    alternative: &str,
-    method: &str,
+    alternative: stats::Alternative,
+    method: stats::PValueMethod,
     json: bool,
 ) -> Result<()> {
-    let alternative: stats::Alternative = alternative.parse()?;
-    let method: stats::PValueMethod = method.parse()?;
     let first = stats::read_sample(a, column)?;
     let second = stats::read_sample(b, column)?;
     let t = stats::mann_whitney(&first, &second, alternative, method)?;
@@ -798,8 +796,7 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
         }
     }
     // Tests on every score between every pair of groups, the Control first, each score a family.
-    let alternative: stats::Alternative = settings.stats.alternative.parse()?;
-    let method: stats::PValueMethod = settings.stats.method.parse()?;
+    let (alternative, method) = (settings.stats.alternative, settings.stats.method);
     let mut tests = Vec::new();
     let everyone: Vec<report::TrialRow> = control.iter().chain(&rows).cloned().collect();
     let tested = report::groups(&everyone);

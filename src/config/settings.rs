@@ -264,10 +264,10 @@ pub struct EvaluateSettings {
 /// Statistics settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StatsSettings {
-    /// `two-sided`, `less` or `greater`.
-    pub alternative: String,
-    /// `auto`, `exact` or `asymptotic`.
-    pub method: String,
+    /// The alternative hypothesis of every test.
+    pub alternative: crate::stats::Alternative,
+    /// How p-values are computed.
+    pub method: crate::stats::PValueMethod,
     /// Significance level of the marks.
     pub alpha: f64,
     /// Correction for multiple comparisons within each family of tests.
@@ -516,6 +516,17 @@ impl Validator<'_> {
         }
     }
 
+    /// The value of an enum named `v`, by the names the command line accepts too.
+    fn choice<T: clap::ValueEnum>(&self, key: &str, v: &str) -> Result<T, ConfigError> {
+        T::from_str(v, false).map_err(|_| {
+            let allowed: Vec<String> = T::value_variants()
+                .iter()
+                .filter_map(|c| c.to_possible_value().map(|p| p.get_name().to_string()))
+                .collect();
+            self.err(key, format!("expected one of {allowed:?}, found \"{v}\""))
+        })
+    }
+
     fn bin_spec(&self, key: &str, raw: &RawBinSpec) -> Result<BinSpec, ConfigError> {
         let bins = self.count(&format!("{key}.bins"), raw.bins, 1)?;
         let Some([lo, hi]) = raw.range else {
@@ -683,10 +694,7 @@ impl Validator<'_> {
             domega_max: self.positive("sim.domega_max", sm.domega_max)?,
             margin: self.non_negative("sim.margin", sm.margin)?,
             frames: self.count("sim.frames", sm.frames, 3)?,
-            precision: match self.one_of("sim.precision", &sm.precision, &["f32", "f64"])? {
-                "f64" => Precision::F64,
-                _ => Precision::F32,
-            },
+            precision: self.choice::<Precision>("sim.precision", &sm.precision)?,
         };
         self.trial_size("sim.frames", sim.frames, sim.agents)?;
         if 2.0 * sim.margin >= arena.width.min(arena.height) {
@@ -702,12 +710,8 @@ impl Validator<'_> {
         };
         let st = &raw.stats;
         let stats = StatsSettings {
-            alternative: self
-                .one_of("stats.alternative", &st.alternative, &["two-sided", "less", "greater"])?
-                .to_string(),
-            method: self
-                .one_of("stats.method", &st.method, &["auto", "exact", "asymptotic"])?
-                .to_string(),
+            alternative: self.choice("stats.alternative", &st.alternative)?,
+            method: self.choice("stats.method", &st.method)?,
             alpha: {
                 let v = st.alpha;
                 if v > 0.0 && v < 1.0 {

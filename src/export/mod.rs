@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 use crate::sim::{Mlp, SimSettings};
 
 /// The forms `shoal export --format` writes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
     /// `shoal_controller.h` and `shoal_controller.c` (C99, no allocation).
     C,
@@ -26,20 +26,6 @@ pub enum Format {
     Onnx,
     /// `shoal_controller.json` (genome, layout, settings, input table).
     Json,
-}
-
-impl Format {
-    /// Parses `c`, `onnx` or `json`.
-    pub fn from_name(name: &str) -> Result<Format> {
-        match name {
-            "c" => Ok(Format::C),
-            "onnx" => Ok(Format::Onnx),
-            "json" => Ok(Format::Json),
-            other => {
-                Err(Error::Usage(format!("--format: expected c, onnx or json, found `{other}`")))
-            }
-        }
-    }
 }
 
 /// A calibrated controller and the settings it was calibrated with.

@@ -30,7 +30,9 @@ use crate::data::trial::Arena;
 use crate::error::{ConfigError, Error, Result};
 
 /// Floating-point precision of the fast engine.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
     /// Single precision (fast; within 1e-4 m of the f64 reference over 30 steps).

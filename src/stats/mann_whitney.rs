@@ -3,17 +3,18 @@
 //! approximation with tie and continuity corrections, and the `auto` rule choosing between them.
 
 use std::fmt;
-use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, Normal};
 
 use super::check_sample;
 use super::summary::quantile_of_sorted;
-use crate::{Error, Result};
+use crate::Result;
 
 /// The alternative hypothesis, about the first sample relative to the second.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Alternative {
     /// The two distributions differ (the default).
@@ -26,7 +27,9 @@ pub enum Alternative {
 }
 
 /// How the p-value is computed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum PValueMethod {
     /// Exact unless both samples have more than 8 values or the pooled sample has ties, then
@@ -70,36 +73,6 @@ impl fmt::Display for Alternative {
 impl fmt::Display for PValueMethod {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for Alternative {
-    type Err = Error;
-
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "two-sided" => Ok(Alternative::TwoSided),
-            "less" => Ok(Alternative::Less),
-            "greater" => Ok(Alternative::Greater),
-            _ => Err(Error::Usage(format!(
-                "unknown alternative `{s}`; expected two-sided, less or greater"
-            ))),
-        }
-    }
-}
-
-impl FromStr for PValueMethod {
-    type Err = Error;
-
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "auto" => Ok(PValueMethod::Auto),
-            "exact" => Ok(PValueMethod::Exact),
-            "asymptotic" => Ok(PValueMethod::Asymptotic),
-            _ => Err(Error::Usage(format!(
-                "unknown method `{s}`; expected auto, exact or asymptotic"
-            ))),
-        }
     }
 }
 
@@ -361,12 +334,12 @@ mod tests {
     #[test]
     fn names_parse_and_print_back() {
         for a in [TWO, Alternative::Less, Alternative::Greater] {
-            assert_eq!(a.as_str().parse::<Alternative>().unwrap(), a);
+            assert_eq!(<Alternative as clap::ValueEnum>::from_str(a.as_str(), false).unwrap(), a);
         }
         for m in [PValueMethod::Auto, PValueMethod::Exact, PValueMethod::Asymptotic] {
-            assert_eq!(m.to_string().parse::<PValueMethod>().unwrap(), m);
+            assert_eq!(<PValueMethod as clap::ValueEnum>::from_str(m.as_str(), false).unwrap(), m);
         }
-        assert!("both".parse::<Alternative>().is_err());
+        assert!(<Alternative as clap::ValueEnum>::from_str("both", false).is_err());
     }
 
     proptest! {

@@ -12,7 +12,7 @@ use crate::metrics::ScoreName;
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Stage, Unit};
-use crate::stats::{self, Alternative, PValueMethod, Summary};
+use crate::stats::{self, Summary};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -151,8 +151,7 @@ impl Stage for Stats {
 
     fn run(&self, ctx: &Context, _unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
         let s = ctx.settings;
-        let alternative: Alternative = s.stats.alternative.parse()?;
-        let method: PValueMethod = s.stats.method.parse()?;
+        let (alternative, method) = (s.stats.alternative, s.stats.method);
         let c = &s.calibrate;
         let mut tests = Vec::new();
         let mut summaries = Vec::new();
