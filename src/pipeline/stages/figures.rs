@@ -6,7 +6,7 @@
 use super::calibrate::{read_best, run_dir};
 use super::evaluate::eval_dir;
 use super::metrics::{clean_trials, read_clean_trial, ControlScores};
-use super::stats::{evaluated_runs, StatsArtefact, CONTROL};
+use super::stats::{evaluated_runs, StatsArtefact, SummaryKind, TestKind, CONTROL};
 use crate::atomic::read_json;
 use crate::config::MethodName;
 use crate::error::{Error, Result};
@@ -32,11 +32,11 @@ pub const FIGURES: [(&str, &str); 7] = [
 ];
 
 /// The stages of the generalisation gap: summary kind of the stats artefact, and label.
-pub const GAP_STAGES: [(&str, &str); 4] = [
-    ("calibration_s", "calibration"),
-    ("reevaluated_s", "re-evaluated"),
-    ("fresh_s", "fresh seeds"),
-    ("heldout_s", "held-out trials"),
+pub const GAP_STAGES: [(SummaryKind, &str); 4] = [
+    (SummaryKind::CalibrationS, "calibration"),
+    (SummaryKind::ReevaluatedS, "re-evaluated"),
+    (SummaryKind::FreshS, "fresh seeds"),
+    (SummaryKind::HeldoutS, "held-out trials"),
 ];
 
 /// The run of `method` whose best reached the highest S, re-evaluated where it was
@@ -255,7 +255,7 @@ impl Stage for Figures {
         for (i, a) in groups.iter().enumerate() {
             for b in &groups[i + 1..] {
                 for key in keys {
-                    if let Some(t) = stats.find("evaluated", key, a, b) {
+                    if let Some(t) = stats.find(TestKind::Evaluated, key, a, b) {
                         if t.p_adjusted < stats.alpha {
                             marks.push(figures::SignificanceMark {
                                 case_a: label(a),
@@ -364,16 +364,16 @@ impl Stage for Figures {
             )?);
         }
         // 7. The generalisation gap.
-        let stage_of = |kind: &str, group: &str| {
+        let stage_of = |kind: SummaryKind, group: &str| {
             stats
                 .summaries
                 .iter()
                 .find(|r| r.kind == kind && r.score == ScoreName::S && r.group == group)
         };
-        let shown: Vec<(&str, &str)> = GAP_STAGES
+        let shown: Vec<(SummaryKind, &str)> = GAP_STAGES
             .iter()
             .copied()
-            .filter(|(kind, _)| methods.iter().any(|m| stage_of(kind, m.as_str()).is_some()))
+            .filter(|&(kind, _)| methods.iter().any(|m| stage_of(kind, m.as_str()).is_some()))
             .collect();
         files.push(figures::generalisation(
             &dir,
@@ -387,7 +387,7 @@ impl Stage for Figures {
                         label: m.to_string(),
                         points: shown
                             .iter()
-                            .map(|(kind, _)| {
+                            .map(|&(kind, _)| {
                                 stage_of(kind, m.as_str()).map(|r| figures::GapPoint {
                                     median: r.summary.median,
                                     q1: r.summary.q1,

@@ -2,7 +2,7 @@
 //! protocol, a results table per method, the tests, the figures and the provenance.
 
 use super::figures::FIGURES;
-use super::stats::StatsArtefact;
+use super::stats::{StatsArtefact, SummaryKind, TestKind};
 use crate::config::{MethodName, Settings};
 use crate::error::Result;
 use crate::metrics::ScoreName;
@@ -68,7 +68,7 @@ pub fn describe_control(settings: &Settings) -> (String, Vec<String>) {
 fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
     let s = ctx.settings;
     let stats = StatsArtefact::read(&StatsArtefact::path(ctx))?;
-    let summary = |kind: &str, score: ScoreName, group: &str| {
+    let summary = |kind: SummaryKind, score: ScoreName, group: &str| {
         stats
             .summaries
             .iter()
@@ -76,11 +76,11 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
             .map(|r| r.summary)
     };
     let median = |score: ScoreName, group: &str| {
-        summary("evaluated", score, group).map(|x| x.median).unwrap_or(f64::NAN)
+        summary(SummaryKind::Evaluated, score, group).map(|x| x.median).unwrap_or(f64::NAN)
     };
     let mut results = Vec::new();
     for &m in &s.calibrate.methods {
-        let best = summary("best_s", ScoreName::S, m.as_str());
+        let best = summary(SummaryKind::BestS, ScoreName::S, m.as_str());
         results.push(MethodRow {
             method: m.to_string(),
             runs: s.calibrate.runs as usize,
@@ -90,7 +90,7 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
             medians: ScoreName::SHOWN.iter().map(|&n| (n, median(n, m.as_str()))).collect(),
         });
     }
-    let gap = |kind: &str, group: &str| summary(kind, ScoreName::S, group).map(|x| x.median);
+    let gap = |kind: SummaryKind, group: &str| summary(kind, ScoreName::S, group).map(|x| x.median);
     let generalisation = s
         .calibrate
         .methods
@@ -98,10 +98,10 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         .filter_map(|m| {
             Some(report::GapRow {
                 method: m.to_string(),
-                calibration_s: gap("calibration_s", m.as_str())?,
-                reevaluated_s: gap("reevaluated_s", m.as_str()),
-                fresh_s: gap("fresh_s", m.as_str())?,
-                heldout_s: gap("heldout_s", m.as_str()),
+                calibration_s: gap(SummaryKind::CalibrationS, m.as_str())?,
+                reevaluated_s: gap(SummaryKind::ReevaluatedS, m.as_str()),
+                fresh_s: gap(SummaryKind::FreshS, m.as_str())?,
+                heldout_s: gap(SummaryKind::HeldoutS, m.as_str()),
             })
         })
         .collect();
@@ -119,10 +119,10 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         .map(|t| TestRow {
             a: t.a.clone(),
             b: t.b.clone(),
-            score: match t.kind.as_str() {
-                "best_s" => "best S of the runs".into(),
-                "heldout" => format!("{} (held-out trials)", t.score),
-                _ => format!("{} (evaluated)", t.score),
+            score: match t.kind {
+                TestKind::BestS => "best S of the runs".into(),
+                TestKind::Heldout => format!("{} (held-out trials)", t.score),
+                TestKind::Evaluated => format!("{} (evaluated)", t.score),
             },
             u: t.test.u,
             p: t.test.p,

@@ -22,19 +22,86 @@ pub struct Stats;
 /// Name of the Control group in tables and figures.
 pub const CONTROL: &str = "Control";
 
+/// What a test of `derived/stats/stats.json` compares, which also names its family.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TestKind {
+    /// The best S of each method's runs (`best_s`).
+    BestS,
+    /// The scores of the re-simulated bests, the Control among the groups (`evaluated`).
+    Evaluated,
+    /// The fresh trials against the held-out Control trials (`heldout`).
+    Heldout,
+}
+
+impl TestKind {
+    /// The name in stats.json and the tests table.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TestKind::BestS => "best_s",
+            TestKind::Evaluated => "evaluated",
+            TestKind::Heldout => "heldout",
+        }
+    }
+
+    /// The family a test of this kind on `score` is corrected within: `best_s`, or
+    /// `<kind>/<score>`.
+    pub fn family(self, score: ScoreName) -> String {
+        match self {
+            TestKind::BestS => self.as_str().to_string(),
+            _ => format!("{}/{score}", self.as_str()),
+        }
+    }
+}
+
+/// What a summary of `derived/stats/stats.json` summarises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SummaryKind {
+    /// The best S of each method's runs.
+    BestS,
+    /// The scores of the re-simulated bests.
+    Evaluated,
+    /// Every fresh trial against the held-out Control trials, pooled over runs.
+    Heldout,
+    /// Per run: S of the run's best in calibration.
+    CalibrationS,
+    /// Per run: its re-evaluated S at the end of calibration.
+    ReevaluatedS,
+    /// Per run: mean S over the evaluate stage's fresh seeds.
+    FreshS,
+    /// Per run: mean S of the fresh trials against the held-out Control trials.
+    HeldoutS,
+}
+
+impl SummaryKind {
+    /// The name in stats.json and the summary table.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SummaryKind::BestS => "best_s",
+            SummaryKind::Evaluated => "evaluated",
+            SummaryKind::Heldout => "heldout",
+            SummaryKind::CalibrationS => "calibration_s",
+            SummaryKind::ReevaluatedS => "reevaluated_s",
+            SummaryKind::FreshS => "fresh_s",
+            SummaryKind::HeldoutS => "heldout_s",
+        }
+    }
+}
+
 /// One test of `derived/stats/stats.json`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TestRecord {
-    /// `best_s` (best S of the runs) or `evaluated` (scores of the re-simulated bests).
-    pub kind: String,
+    /// What it compares.
+    pub kind: TestKind,
     /// Score tested (`S`, `I_D`, ...).
     pub score: ScoreName,
     /// First group (its U is reported).
     pub a: String,
     /// Second group.
     pub b: String,
-    /// The family the test is corrected within (one table of the report): `best_s` or
-    /// `evaluated/<score>`.
+    /// The family the test is corrected within (one table of the report),
+    /// [`TestKind::family`].
     pub family: String,
     /// The test.
     pub test: stats::MannWhitney,
@@ -45,8 +112,8 @@ pub struct TestRecord {
 /// One group summary of `derived/stats/stats.json`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SummaryRecord {
-    /// `best_s` or `evaluated`.
-    pub kind: String,
+    /// What it summarises.
+    pub kind: SummaryKind,
     /// Score.
     pub score: ScoreName,
     /// Group (`Control` or a method).
@@ -80,7 +147,7 @@ impl StatsArtefact {
     }
 
     /// The test of `kind` and `score` between `a` and `b` (in either order).
-    pub fn find(&self, kind: &str, score: ScoreName, a: &str, b: &str) -> Option<&TestRecord> {
+    pub fn find(&self, kind: TestKind, score: ScoreName, a: &str, b: &str) -> Option<&TestRecord> {
         self.tests.iter().find(|t| {
             t.kind == kind && t.score == score && ((t.a == a && t.b == b) || (t.a == b && t.b == a))
         })
@@ -166,7 +233,7 @@ impl Stage for Stats {
         }
         for (group, values) in &best_groups {
             summaries.push(SummaryRecord {
-                kind: "best_s".into(),
+                kind: SummaryKind::BestS,
                 score: ScoreName::S,
                 group: group.clone(),
                 summary: Summary::of(values)?,
@@ -174,11 +241,11 @@ impl Stage for Stats {
         }
         for cmp in stats::compare_groups(&best_groups, alternative, method)? {
             tests.push(TestRecord {
-                kind: "best_s".into(),
+                kind: TestKind::BestS,
                 score: ScoreName::S,
                 a: cmp.first,
                 b: cmp.second,
-                family: "best_s".into(),
+                family: TestKind::BestS.family(ScoreName::S),
                 test: cmp.test,
                 p_adjusted: f64::NAN,
             });
@@ -200,7 +267,7 @@ impl Stage for Stats {
             }
             for (group, values) in &groups {
                 summaries.push(SummaryRecord {
-                    kind: "evaluated".into(),
+                    kind: SummaryKind::Evaluated,
                     score: key,
                     group: group.clone(),
                     summary: Summary::of(values)?,
@@ -208,11 +275,11 @@ impl Stage for Stats {
             }
             for cmp in stats::compare_groups(&groups, alternative, method)? {
                 tests.push(TestRecord {
-                    kind: "evaluated".into(),
+                    kind: TestKind::Evaluated,
                     score: key,
                     a: cmp.first,
                     b: cmp.second,
-                    family: format!("evaluated/{key}"),
+                    family: TestKind::Evaluated.family(key),
                     test: cmp.test,
                     p_adjusted: f64::NAN,
                 });
@@ -224,23 +291,28 @@ impl Stage for Stats {
         // Control trials; summarised over the runs of each method.
         let mut heldout_groups = Vec::new();
         for (m, runs) in &evaluated {
-            let mut per_kind: Vec<(&str, Vec<f64>)> = vec![
-                ("calibration_s", runs.iter().map(|r| r.calibration_s).collect()),
-                ("fresh_s", runs.iter().map(|r| super::evaluate::mean(&r.fresh_s())).collect()),
+            let mut per_kind: Vec<(SummaryKind, Vec<f64>)> = vec![
+                (SummaryKind::CalibrationS, runs.iter().map(|r| r.calibration_s).collect()),
+                (
+                    SummaryKind::FreshS,
+                    runs.iter().map(|r| super::evaluate::mean(&r.fresh_s())).collect(),
+                ),
             ];
             let re: Vec<f64> = runs.iter().filter_map(|r| r.reevaluated_s).collect();
             if re.len() == runs.len() {
-                per_kind.push(("reevaluated_s", re));
+                per_kind.push((SummaryKind::ReevaluatedS, re));
             }
             let held: Vec<Vec<f64>> = runs.iter().filter_map(|r| r.heldout_s()).collect();
             if held.len() == runs.len() {
-                per_kind
-                    .push(("heldout_s", held.iter().map(|h| super::evaluate::mean(h)).collect()));
+                per_kind.push((
+                    SummaryKind::HeldoutS,
+                    held.iter().map(|h| super::evaluate::mean(h)).collect(),
+                ));
                 heldout_groups.push((m.to_string(), held.concat()));
             }
             for (kind, values) in per_kind {
                 summaries.push(SummaryRecord {
-                    kind: kind.into(),
+                    kind,
                     score: ScoreName::S,
                     group: m.to_string(),
                     summary: Summary::of(&values)?,
@@ -249,7 +321,7 @@ impl Stage for Stats {
         }
         for (group, values) in &heldout_groups {
             summaries.push(SummaryRecord {
-                kind: "heldout".into(),
+                kind: SummaryKind::Heldout,
                 score: ScoreName::S,
                 group: group.clone(),
                 summary: Summary::of(values)?,
@@ -257,11 +329,11 @@ impl Stage for Stats {
         }
         for cmp in stats::compare_groups(&heldout_groups, alternative, method)? {
             tests.push(TestRecord {
-                kind: "heldout".into(),
+                kind: TestKind::Heldout,
                 score: ScoreName::S,
                 a: cmp.first,
                 b: cmp.second,
-                family: "heldout/S".into(),
+                family: TestKind::Heldout.family(ScoreName::S),
                 test: cmp.test,
                 p_adjusted: f64::NAN,
             });
@@ -280,7 +352,7 @@ impl Stage for Stats {
         let str_col = |f: fn(&TestRecord) -> String| ColumnData::Str(t.iter().map(f).collect());
         let f64_col = |f: fn(&TestRecord) -> f64| ColumnData::F64(t.iter().map(f).collect());
         let tests_table = Table::new()
-            .with("kind", str_col(|r| r.kind.clone()))
+            .with("kind", str_col(|r| r.kind.as_str().to_string()))
             .with("score", str_col(|r| r.score.to_string()))
             .with("a", str_col(|r| r.a.clone()))
             .with("b", str_col(|r| r.b.clone()))
@@ -299,7 +371,7 @@ impl Stage for Stats {
         let sum_col =
             |f: fn(&Summary) -> f64| ColumnData::F64(m.iter().map(|r| f(&r.summary)).collect());
         let summary_table = Table::new()
-            .with("kind", ColumnData::Str(m.iter().map(|r| r.kind.clone()).collect()))
+            .with("kind", ColumnData::Str(m.iter().map(|r| r.kind.as_str().to_string()).collect()))
             .with("score", ColumnData::Str(m.iter().map(|r| r.score.to_string()).collect()))
             .with("group", ColumnData::Str(m.iter().map(|r| r.group.clone()).collect()))
             .with("n", ColumnData::U64(m.iter().map(|r| r.summary.n as u64).collect()))
@@ -321,5 +393,30 @@ impl Stage for Stats {
             );
         }
         Ok(outputs)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kinds_are_written_in_stats_json_as_in_the_tables() {
+        let tests = [TestKind::BestS, TestKind::Evaluated, TestKind::Heldout];
+        for kind in tests {
+            assert_eq!(serde_json::to_value(kind).unwrap(), kind.as_str());
+        }
+        use SummaryKind::*;
+        for kind in [BestS, Evaluated, Heldout, CalibrationS, ReevaluatedS, FreshS, HeldoutS] {
+            assert_eq!(serde_json::to_value(kind).unwrap(), kind.as_str());
+        }
+    }
+
+    #[test]
+    fn families_are_best_s_or_kind_and_score() {
+        assert_eq!(TestKind::BestS.family(ScoreName::S), "best_s");
+        let d = ScoreName::Similarity(crate::metrics::Metric::D);
+        assert_eq!(TestKind::Evaluated.family(d), "evaluated/I_D");
+        assert_eq!(TestKind::Heldout.family(ScoreName::S), "heldout/S");
     }
 }
