@@ -360,8 +360,9 @@ pub struct Settings {
     pub report_title: String,
     /// `shoal slurm submit` (pipeline.toml `[slurm]`).
     pub slurm: crate::slurm::SlurmSettings,
-    /// The effective merged configuration (profile applied, without `profiles`), as JSON: the
-    /// values that stage fingerprints are computed from.
+    /// The effective merged configuration (profile applied, without `profiles`), as JSON, for
+    /// `--set` and the profile's overrides (stage fingerprints come from the typed settings,
+    /// [`crate::pipeline::Params`]).
     pub effective: serde_json::Value,
     /// The values of the user's file that the profile replaces (`run` and `status` say so).
     pub profile_overrides: Vec<super::load::ProfileOverride>,

@@ -12,5 +12,6 @@ pub mod stages;
 pub mod table;
 
 pub use stage::{
-    run, status, Context, RunOptions, RunSummary, Stage, Unit, UnitFilter, UnitState, Verbosity,
+    run, status, Context, Params, RunKey, RunOptions, RunSummary, Stage, Unit, UnitFilter,
+    UnitState, Verbosity,
 };

@@ -63,20 +63,68 @@ impl Context<'_> {
         self.derived().join("shoal.lock")
     }
 
-    /// The values of the given configuration keys (dotted paths of the effective configuration).
-    pub fn params(&self, keys: &[&str]) -> BTreeMap<String, serde_json::Value> {
-        keys.iter()
-            .map(|k| {
-                let v =
-                    self.settings.effective_value(k).cloned().unwrap_or(serde_json::Value::Null);
-                (k.to_string(), v)
-            })
-            .collect()
-    }
-
     /// Whether progress bars and per-unit lines should be shown.
     pub fn shows_progress(&self) -> bool {
         self.verbosity >= Verbosity::Normal
+    }
+}
+
+/// The parameters of a unit, built from the typed settings it reads: each entry is a named
+/// slice of [`Settings`] (or a value of the unit's own, such as its run), serialised. A stage
+/// names what it reads by passing the values themselves, so no key can be misspelt or read as
+/// missing; `shoal status` names the leaf that changed (`key sim.agents changed (5 -> 6)`).
+///
+/// ```ignore
+/// let params = Params::new().with("sim", &s.sim).with("arena", &s.arena).into();
+/// ```
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Params(BTreeMap<String, serde_json::Value>);
+
+impl Params {
+    /// No parameters.
+    pub fn new() -> Params {
+        Params::default()
+    }
+
+    /// Adds `value`, serialised, under `name` (builder style).
+    pub fn with(mut self, name: &str, value: &impl serde::Serialize) -> Params {
+        // Settings are plain data: serialising them to a JSON value cannot fail (no map has
+        // non-string keys), but a failure would still show in the fingerprint, not panic.
+        let value = serde_json::to_value(value)
+            .unwrap_or_else(|e| serde_json::Value::String(format!("not serialisable: {e}")));
+        self.0.insert(name.to_string(), value);
+        self
+    }
+
+    /// Adds which run of which method the unit is (calibrate and evaluate units).
+    pub fn with_run(self, run: RunKey) -> Params {
+        self.with(RUN_PARAM, &run)
+    }
+}
+
+/// The name of a unit's [`RunKey`] among its parameters.
+const RUN_PARAM: &str = "run";
+
+/// Which run of which method a unit is (a calibrate or evaluate unit), kept in its parameters
+/// so that a new run or method makes only its own units stale.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct RunKey {
+    /// The method.
+    pub method: crate::config::MethodName,
+    /// The run (its seed).
+    pub seed: u64,
+}
+
+impl RunKey {
+    /// The run of `unit`, or `None` for a unit of no run (clean, stats...).
+    pub fn of(unit: &Unit) -> Option<RunKey> {
+        unit.params.get(RUN_PARAM).and_then(|v| serde_json::from_value(v.clone()).ok())
+    }
+}
+
+impl From<Params> for BTreeMap<String, serde_json::Value> {
+    fn from(params: Params) -> Self {
+        params.0
     }
 }
 
@@ -87,7 +135,7 @@ pub struct Unit {
     pub id: String,
     /// Files the unit reads.
     pub inputs: Vec<PathBuf>,
-    /// Configuration values the unit reads, by key path (or a synthetic key such as `run.seed`).
+    /// The settings the unit reads, by name ([`Params`]), and values of its own such as `run`.
     pub params: BTreeMap<String, serde_json::Value>,
 }
 
@@ -319,13 +367,8 @@ pub struct UnitFilter {
 impl UnitFilter {
     /// Whether `unit` is selected: units without a method and run (clean, stats...) are not.
     pub fn matches(&self, unit: &Unit) -> bool {
-        let method = unit
-            .params
-            .get("run.method")
-            .and_then(|v| serde_json::from_value::<crate::config::MethodName>(v.clone()).ok());
-        let run = unit.params.get("run.seed").and_then(|v| v.as_u64());
-        let (Some(method), Some(run)) = (method, run) else { return false };
-        self.method.is_none_or(|m| m == method) && self.run.is_none_or(|r| r == run)
+        let Some(RunKey { method, seed }) = RunKey::of(unit) else { return false };
+        self.method.is_none_or(|m| m == method) && self.run.is_none_or(|r| r == seed)
     }
 
     /// Checks the selection against the configuration: an unknown method, one not in
@@ -689,4 +732,33 @@ fn sweep_project_temporaries(ctx: &Context) {
 /// Makes `path` relative to the root for display.
 pub fn display_path(ctx: &Context, path: &Path) -> String {
     relative(&ctx.root, path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::MethodName;
+
+    #[test]
+    fn params_name_typed_slices_and_report_the_changed_leaf() {
+        #[derive(serde::Serialize)]
+        struct Sim {
+            agents: usize,
+            frames: usize,
+        }
+        let old: BTreeMap<_, _> = Params::new().with("sim", &Sim { agents: 5, frames: 9 }).into();
+        let new: BTreeMap<_, _> = Params::new().with("sim", &Sim { agents: 6, frames: 9 }).into();
+        let mut reasons = Vec::new();
+        diff_values("sim", old.get("sim"), new.get("sim"), &mut reasons);
+        assert_eq!(reasons, ["key `sim.agents` changed (5 -> 6)"]);
+    }
+
+    #[test]
+    fn a_unit_of_one_run_carries_its_run_key() {
+        let run = RunKey { method: MethodName::CmaEs, seed: 3 };
+        let unit =
+            |params: Params| Unit { id: "u".into(), inputs: Vec::new(), params: params.into() };
+        assert_eq!(RunKey::of(&unit(Params::new().with_run(run))), Some(run));
+        assert_eq!(RunKey::of(&unit(Params::new())), None);
+    }
 }

@@ -15,7 +15,6 @@
 pub mod script;
 
 use crate::commands::Global;
-use crate::config::MethodName;
 use crate::error::{Error, Result};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::stage::unit_states;
@@ -249,9 +248,8 @@ fn stale(ctx: &crate::pipeline::Context) -> Result<Stale> {
         if state == UnitState::Fresh {
             continue;
         }
-        let method: MethodName = serde_json::from_value(unit.params["run.method"].clone())
-            .map_err(|e| Error::Other(format!("{}: bad unit: {e}", unit.id)))?;
-        let run = unit.params["run.seed"].as_u64().unwrap_or(0);
+        let crate::pipeline::RunKey { method, seed: run } = crate::pipeline::RunKey::of(&unit)
+            .ok_or_else(|| Error::Other(format!("{}: a unit without its run", unit.id)))?;
         tasks.push(Task { index: tasks.len(), method: method.to_string(), run, unit: unit.id });
     }
     let downstream = upstream

@@ -8,12 +8,14 @@ use crate::calibrate::{
     self, Bounds, Centroids, CheckpointSettings, CvtArchive, Executor, ExecutorSettings, Member,
     Problem, RunResult,
 };
-use crate::config::{MethodName, Settings};
+use crate::config::{
+    CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings, Settings,
+};
 use crate::error::{Error, Result};
 use crate::metrics::{PerMetric, Scores};
 use crate::pipeline::lock::{hash_file, Lock};
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Stage, Unit};
+use crate::pipeline::{Context, Params, RunKey, Stage, Unit};
 use crate::seed::{reevaluation_seed, simulation_seed};
 use crate::sim::Evaluator;
 use serde::{Deserialize, Serialize};
@@ -22,24 +24,39 @@ use std::path::{Path, PathBuf};
 /// The calibrate stage.
 pub struct Calibrate;
 
-/// Keys every calibration run reads. `calibrate.runs` and `calibrate.methods` are not among
-/// them: adding a seed or a method runs only the new units.
-const SHARED_PARAMS: &[&str] = &[
-    "sim",
-    "arena",
-    "calibrate.budget",
-    "calibrate.batch",
-    "calibrate.domain",
-    "calibrate.simulations_per_eval",
-    "calibrate.reevaluate",
-];
+/// The calibration settings one run of `method` reads. `runs` and `methods` are not among
+/// them: adding a seed or a method runs only the new units; nor are other methods' settings.
+#[derive(Debug, Serialize)]
+struct RunSettings<'a> {
+    budget: usize,
+    batch: usize,
+    domain: (f64, f64),
+    simulations_per_eval: usize,
+    reevaluate: &'a ReevaluateSettings,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    map_elites: Option<&'a calibrate::MapElitesSettings>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    centroids: Option<&'a CentroidSettings>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cma_es: Option<&'a calibrate::CmaEsSettings>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    nsga3: Option<&'a calibrate::Nsga3Settings>,
+}
 
-fn method_params(method: MethodName) -> &'static [&'static str] {
-    match method {
-        MethodName::CvtMapElites => &["calibrate.map_elites"],
-        MethodName::CmaEs => &["calibrate.cma_es"],
-        MethodName::Nsga3 => &["calibrate.nsga3"],
-        MethodName::Random => &[],
+impl<'a> RunSettings<'a> {
+    fn of(c: &'a CalibrateSettings, method: MethodName) -> RunSettings<'a> {
+        let elites = method == MethodName::CvtMapElites;
+        RunSettings {
+            budget: c.budget,
+            batch: c.batch,
+            domain: c.domain,
+            simulations_per_eval: c.simulations_per_eval,
+            reevaluate: &c.reevaluate,
+            map_elites: elites.then_some(&c.map_elites),
+            centroids: elites.then_some(&c.centroids),
+            cma_es: (method == MethodName::CmaEs).then_some(&c.cma_es),
+            nsga3: (method == MethodName::Nsga3).then_some(&c.nsga3),
+        }
     }
 }
 
@@ -484,12 +501,15 @@ impl Stage for Calibrate {
         let reference = ReferenceArtefact::path(ctx);
         let mut units = Vec::new();
         for &method in &c.methods {
-            let keys: Vec<&str> =
-                SHARED_PARAMS.iter().chain(method_params(method)).copied().collect();
             for seed in 0..c.runs {
-                let mut params = ctx.params(&keys);
-                params.insert("run.method".into(), serde_json::json!(method));
-                params.insert("run.seed".into(), serde_json::json!(seed));
+                let s = ctx.settings;
+                let params = Params::new()
+                    .with("sim", &s.sim)
+                    .with("arena", &s.arena)
+                    .with("fps", &s.fps)
+                    .with("calibrate", &RunSettings::of(c, method))
+                    .with_run(RunKey { method, seed })
+                    .into();
                 units.push(Unit {
                     id: unit_id(method, seed),
                     inputs: vec![reference.clone()],
@@ -501,9 +521,8 @@ impl Stage for Calibrate {
     }
 
     fn run(&self, ctx: &Context, unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
-        let method: MethodName = serde_json::from_value(unit.params["run.method"].clone())
-            .map_err(|e| Error::Other(format!("{}: bad unit: {e}", unit.id)))?;
-        let seed = unit.params["run.seed"].as_u64().unwrap_or(0);
+        let RunKey { method, seed } = RunKey::of(unit)
+            .ok_or_else(|| Error::Other(format!("{}: a unit without its run", unit.id)))?;
         let settings = ctx.settings;
         let reference_path = ReferenceArtefact::path(ctx);
         let reference = ReferenceArtefact::read(&reference_path)?;

@@ -3,18 +3,25 @@
 //! `derived/clean/report.json` of what was changed.
 
 use crate::atomic::{write_atomic_with, write_json};
+use crate::config::Settings;
 use crate::data::{clean, import};
 use crate::error::{Error, Result};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::trial_table;
-use crate::pipeline::{Context, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit};
 use std::path::PathBuf;
 
 /// The clean stage.
 pub struct Clean;
 
-/// Keys the clean stage reads.
-pub const PARAMS: &[&str] = &["arena", "control.sources", "clean"];
+/// The settings the clean stage reads.
+pub fn params(s: &Settings) -> Params {
+    Params::new()
+        .with("arena", &s.arena)
+        .with("fps", &s.fps)
+        .with("control_sources", &s.control)
+        .with("clean", &s.clean)
+}
 
 impl Stage for Clean {
     fn name(&self) -> &'static str {
@@ -55,7 +62,7 @@ impl Stage for Clean {
                 }
             }
         }
-        Ok(vec![Unit { id: "clean".into(), inputs, params: ctx.params(PARAMS) }])
+        Ok(vec![Unit { id: "clean".into(), inputs, params: params(ctx.settings).into() }])
     }
 
     fn run(&self, ctx: &Context, _unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {

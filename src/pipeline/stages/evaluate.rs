@@ -11,15 +11,13 @@ use crate::error::{Error, Result};
 use crate::metrics::{self, HistogramSet, Scores};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Stage, Unit};
+use crate::pipeline::{Context, Params, RunKey, Stage, Unit};
 use crate::sim::{self, InitialState};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The evaluate stage.
 pub struct Evaluate;
-
-const PARAMS: &[&str] = &["evaluate", "sim", "arena", "calibrate.simulations_per_eval"];
 
 /// Folder of the evaluation of one run.
 pub fn eval_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
@@ -111,9 +109,15 @@ impl Stage for Evaluate {
         let mut units = Vec::new();
         for &method in &c.methods {
             for seed in 0..c.runs {
-                let mut params = ctx.params(PARAMS);
-                params.insert("run.method".into(), serde_json::json!(method));
-                params.insert("run.seed".into(), serde_json::json!(seed));
+                let s = ctx.settings;
+                let params = Params::new()
+                    .with("evaluate", &s.evaluate)
+                    .with("sim", &s.sim)
+                    .with("arena", &s.arena)
+                    .with("fps", &s.fps)
+                    .with("simulations_per_eval", &c.simulations_per_eval)
+                    .with_run(RunKey { method, seed })
+                    .into();
                 let mut inputs = vec![
                     run_dir(ctx, method, seed).join("best.json"),
                     ReferenceArtefact::path(ctx),

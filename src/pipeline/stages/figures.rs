@@ -14,7 +14,7 @@ use crate::figures::{self, FigureFiles};
 use crate::metrics::{HistogramSet, Metric, ScoreName};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit};
 use std::path::{Path, PathBuf};
 
 /// The figures stage.
@@ -126,13 +126,14 @@ impl Stage for Figures {
         Ok(vec![Unit {
             id: "figures".into(),
             inputs,
-            params: ctx.params(&[
-                "figures",
-                "metrics",
-                "arena",
-                "calibrate.methods",
-                "calibrate.runs",
-            ]),
+            params: Params::new()
+                .with("figures", &ctx.settings.figures)
+                .with("metrics", &ctx.settings.metrics)
+                .with("arena", &ctx.settings.arena)
+                .with("fps", &ctx.settings.fps)
+                .with("methods", &ctx.settings.calibrate.methods)
+                .with("runs", &ctx.settings.calibrate.runs)
+                .into(),
         }])
     }
 

@@ -2,22 +2,29 @@
 //! the Control reference and each control trial's scores (section 4).
 
 use crate::atomic::{read_json, write_json};
+use crate::config::Settings;
 use crate::data::{Arena, Trial};
 use crate::error::{Error, Result};
 use crate::metrics::{self, HistogramSet, MetricsSettings, Reference, Scores};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::stage::stage_outputs;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The metrics stage.
 pub struct Metrics;
 
-/// Keys the metrics stage reads.
-pub const PARAMS: &[&str] =
-    &["metrics", "control.leave_one_out", "control.holdout", "control.holdout_seed", "arena"];
+/// The settings the metrics stage reads.
+pub fn params(s: &Settings) -> Params {
+    Params::new()
+        .with("metrics", &s.metrics)
+        .with("leave_one_out", &s.leave_one_out)
+        .with("holdout", &s.holdout)
+        .with("arena", &s.arena)
+        .with("fps", &s.fps)
+}
 
 /// `derived/metrics/heldout.json` (with `control.holdout`): the reference of the held-out
 /// Control trials, and each held-out trial's scores against the training reference.
@@ -121,7 +128,7 @@ impl Stage for Metrics {
         Ok(vec![Unit {
             id: "metrics".into(),
             inputs: clean_trials(ctx, lock),
-            params: ctx.params(PARAMS),
+            params: params(ctx.settings).into(),
         }])
     }
 

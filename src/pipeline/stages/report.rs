@@ -7,7 +7,7 @@ use crate::config::{MethodName, Settings};
 use crate::error::Result;
 use crate::metrics::ScoreName;
 use crate::pipeline::lock::Lock;
-use crate::pipeline::{Context, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit};
 use crate::report::{self, MethodRow, Protocol, Provenance, ReportData, ReportFigure, TestRow};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -278,16 +278,19 @@ impl Stage for Report {
         Ok(vec![Unit {
             id: "report".into(),
             inputs,
-            params: ctx.params(&[
-                "report",
-                "control",
-                "synth",
-                "sim",
-                "calibrate",
-                "evaluate",
-                "stats",
-                "arena",
-            ]),
+            params: Params::new()
+                .with("report_title", &ctx.settings.report_title)
+                .with("control_sources", &ctx.settings.control)
+                .with("leave_one_out", &ctx.settings.leave_one_out)
+                .with("holdout", &ctx.settings.holdout)
+                .with("synth", &ctx.settings.synth)
+                .with("sim", &ctx.settings.sim)
+                .with("calibrate", &ctx.settings.calibrate)
+                .with("evaluate", &ctx.settings.evaluate)
+                .with("stats", &ctx.settings.stats)
+                .with("arena", &ctx.settings.arena)
+                .with("fps", &ctx.settings.fps)
+                .into(),
         }])
     }
 

@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::metrics::ScoreName;
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit};
 use crate::stats::{self, Summary};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -212,7 +212,11 @@ impl Stage for Stats {
         Ok(vec![Unit {
             id: "stats".into(),
             inputs: inputs(ctx),
-            params: ctx.params(&["stats", "calibrate.methods", "calibrate.runs"]),
+            params: Params::new()
+                .with("stats", &ctx.settings.stats)
+                .with("methods", &ctx.settings.calibrate.methods)
+                .with("runs", &ctx.settings.calibrate.runs)
+                .into(),
         }])
     }
 

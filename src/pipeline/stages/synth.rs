@@ -6,7 +6,7 @@ use crate::config::Settings;
 use crate::data::synth;
 use crate::error::{Error, Result};
 use crate::pipeline::lock::Lock;
-use crate::pipeline::{Context, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit};
 use std::path::PathBuf;
 
 /// The synth stage.
@@ -42,7 +42,12 @@ impl Stage for Synth {
         Ok(vec![Unit {
             id: "synth".into(),
             inputs: Vec::new(),
-            params: ctx.params(&["synth", "arena"]),
+            params: Params::new()
+                .with("synth", &ctx.settings.synth)
+                .with("synth_out_dir", &ctx.settings.synth_out_dir)
+                .with("arena", &ctx.settings.arena)
+                .with("fps", &ctx.settings.fps)
+                .into(),
         }])
     }
 
