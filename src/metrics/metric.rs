@@ -174,7 +174,11 @@ impl<'de, T: Deserialize<'de>> Deserialize<'de> for PerMetric<T> {
                 let mut values: [Option<T>; 6] = Default::default();
                 while let Some(key) = map.next_key::<String>()? {
                     let metric = Metric::from_key(&key).ok_or_else(|| {
-                        de::Error::unknown_field(&key, &["d", "l", "p", "e", "a", "w"])
+                        let keys: Vec<&str> = Metric::ALL.iter().map(|m| m.key()).collect();
+                        de::Error::custom(format!(
+                            "unknown field `{key}`, expected one of {}",
+                            keys.join(", ")
+                        ))
                     })?;
                     let slot = &mut values[metric.index()];
                     if slot.is_some() {
@@ -218,24 +222,16 @@ impl ScoreName {
     ];
 
     /// `S` and the four features' similarities, the scores the figures show.
-    pub const SHOWN: [ScoreName; 5] = [
-        ScoreName::Similarity(Metric::D),
-        ScoreName::Similarity(Metric::L),
-        ScoreName::Similarity(Metric::P),
-        ScoreName::Similarity(Metric::E),
-        ScoreName::S,
-    ];
+    pub const SHOWN: [ScoreName; 5] = {
+        let all = ScoreName::ALL;
+        [all[0], all[1], all[2], all[3], all[6]]
+    };
 
     /// Every score in report order, `S` first: `S, I_D, ..., I_W`.
-    pub const S_FIRST: [ScoreName; 7] = [
-        ScoreName::S,
-        ScoreName::Similarity(Metric::D),
-        ScoreName::Similarity(Metric::L),
-        ScoreName::Similarity(Metric::P),
-        ScoreName::Similarity(Metric::E),
-        ScoreName::Similarity(Metric::A),
-        ScoreName::Similarity(Metric::W),
-    ];
+    pub const S_FIRST: [ScoreName; 7] = {
+        let all = ScoreName::ALL;
+        [all[6], all[0], all[1], all[2], all[3], all[4], all[5]]
+    };
 
     /// The column name and label: `I_D` ... `I_W`, `S`.
     pub const fn name(self) -> &'static str {
@@ -327,5 +323,9 @@ mod tests {
         }
         assert_eq!(serde_json::to_string(&ScoreName::Similarity(Metric::E)).unwrap(), "\"I_E\"");
         assert!("I_X".parse::<ScoreName>().is_err());
+        let names =
+            |list: &[ScoreName]| list.iter().map(|n| n.name()).collect::<Vec<_>>().join(" ");
+        assert_eq!(names(&ScoreName::SHOWN), "I_D I_L I_P I_E S");
+        assert_eq!(names(&ScoreName::S_FIRST), "S I_D I_L I_P I_E I_A I_W");
     }
 }

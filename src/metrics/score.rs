@@ -185,7 +185,11 @@ impl<'de> Deserialize<'de> for Scores {
                 while let Some(key) = map.next_key::<String>()? {
                     let position = ScoreName::ALL.iter().position(|n| n.key() == key);
                     let slot = position.map(|k| &mut values[k]).ok_or_else(|| {
-                        de::Error::unknown_field(&key, &["d", "l", "p", "e", "a", "w", "s"])
+                        let keys: Vec<&str> = ScoreName::ALL.iter().map(|n| n.key()).collect();
+                        de::Error::custom(format!(
+                            "unknown field `{key}`, expected one of {}",
+                            keys.join(", ")
+                        ))
                     })?;
                     if slot.replace(map.next_value()?).is_some() {
                         return Err(de::Error::custom(format!("duplicate field `{key}`")));
