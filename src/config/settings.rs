@@ -686,21 +686,22 @@ impl Validator<'_> {
         };
 
         let sm = &raw.sim;
+        // Whole numbers are converted (and held to shoal's limits) here; the simulator's own
+        // rules are SimSettings::validate's, with the file, line and key added.
         let sim = SimSettings {
-            agents: self.count("sim.agents", sm.agents, 2)?,
-            hidden: self.count("sim.hidden", sm.hidden, 1)?,
-            v_max: self.positive("sim.v_max", sm.v_max)?,
-            dv_max: self.positive("sim.dv_max", sm.dv_max)?,
-            omega_max: self.positive("sim.omega_max", sm.omega_max)?,
-            domega_max: self.positive("sim.domega_max", sm.domega_max)?,
-            margin: self.non_negative("sim.margin", sm.margin)?,
+            agents: self.count("sim.agents", sm.agents, 0)?,
+            hidden: self.count("sim.hidden", sm.hidden, 0)?,
+            v_max: sm.v_max,
+            dv_max: sm.dv_max,
+            omega_max: sm.omega_max,
+            domega_max: sm.domega_max,
+            margin: sm.margin,
+            // Three frames: the pipeline's metrics need two steps (an angular speed).
             frames: self.count("sim.frames", sm.frames, 3)?,
             precision: self.choice::<Precision>("sim.precision", &sm.precision)?,
         };
+        sim.validate(arena, fps).map_err(|e| self.err(e.key, e.message))?;
         self.trial_size("sim.frames", sim.frames, sim.agents)?;
-        if 2.0 * sim.margin >= arena.width.min(arena.height) {
-            return Err(self.err("sim.margin", "expected a margin smaller than half the arena"));
-        }
 
         let calibrate = self.calibrate(sim.genome_len())?;
 

@@ -27,7 +27,6 @@ pub use mlp::Mlp;
 pub use state::InitialState;
 
 use crate::data::trial::Arena;
-use crate::error::{ConfigError, Error, Result};
 
 /// Floating-point precision of the fast engine.
 #[derive(
@@ -75,59 +74,67 @@ impl SimSettings {
         Mlp::genome_len(self.inputs(), self.hidden)
     }
 
-    /// Checks what the simulator relies on, together with the arena and frame rate it runs in:
-    /// at least one agent and one hidden unit, positive finite limits, a margin that leaves room
-    /// in the arena, at least one frame. Errors name the `sim.*` key of pipeline.toml.
-    pub fn validate(&self, arena: Arena, fps: f64) -> Result<()> {
-        let fail = |key: &str, message: String| {
-            Err(Error::Config(ConfigError {
-                file: "pipeline.toml".into(),
-                key: key.to_string(),
-                line: None,
-                message,
-            }))
-        };
+    /// Checks the settings, together with the arena and frame rate the simulator runs in: the
+    /// one place these rules live (the configuration delegates to it and adds the file, line and
+    /// key). At least 2 agents (the metrics need a pair) and one hidden unit, positive finite
+    /// limits and frame rate, a margin in `[0, min(W, H) / 2)`, at least one frame.
+    pub fn validate(&self, arena: Arena, fps: f64) -> std::result::Result<(), SimSettingsError> {
+        let fail = |key: &'static str, message: String| Err(SimSettingsError { key, message });
         let positive = |v: f64| v.is_finite() && v > 0.0;
-        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
-        if self.agents == 0 {
-            return fail("sim.agents", "must be at least 1".into());
+        if self.agents < 2 {
+            return fail(
+                "sim.agents",
+                format!("expected at least 2 agents, found {}", self.agents),
+            );
         }
         if self.hidden == 0 {
-            return fail("sim.hidden", "must be at least 1".into());
+            return fail("sim.hidden", "expected at least 1 hidden unit, found 0".into());
         }
-        for (key, value) in [("sim.v_max", self.v_max), ("sim.omega_max", self.omega_max)] {
+        for (key, value) in [
+            ("sim.v_max", self.v_max),
+            ("sim.dv_max", self.dv_max),
+            ("sim.omega_max", self.omega_max),
+            ("sim.domega_max", self.domega_max),
+        ] {
             if !positive(value) {
-                return fail(key, format!("must be a positive number, got {value}"));
-            }
-        }
-        for (key, value) in [("sim.dv_max", self.dv_max), ("sim.domega_max", self.domega_max)] {
-            if !non_negative(value) {
-                return fail(key, format!("must be a non-negative number, got {value}"));
+                return fail(key, format!("expected a positive finite number, found {value}"));
             }
         }
         if !(positive(arena.width) && positive(arena.height)) {
             return fail(
                 "arena",
-                format!("must have a positive size, got {} x {}", arena.width, arena.height),
+                format!("expected a positive size, found {} x {}", arena.width, arena.height),
             );
         }
-        if !non_negative(self.margin) || 2.0 * self.margin > arena.width.min(arena.height) {
-            return fail(
-                "sim.margin",
-                format!(
-                    "must be in [0, min(W, H) / 2 = {}], got {}",
-                    arena.half_min_side(),
-                    self.margin
-                ),
-            );
+        if !(self.margin.is_finite() && self.margin >= 0.0) {
+            return fail("sim.margin", format!("expected a number >= 0, found {}", self.margin));
+        }
+        if 2.0 * self.margin >= arena.width.min(arena.height) {
+            return fail("sim.margin", "expected a margin smaller than half the arena".into());
         }
         if self.frames == 0 {
-            return fail("sim.frames", "must be at least 1".into());
+            return fail("sim.frames", "expected at least 1 frame, found 0".into());
         }
         if !positive(fps) {
-            return fail("fps", format!("must be a positive number, got {fps}"));
+            return fail("arena.fps", format!("expected a positive finite number, found {fps}"));
         }
         Ok(())
+    }
+}
+
+/// Invalid simulator settings: the setting (its key in pipeline.toml) and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}: {message}")]
+pub struct SimSettingsError {
+    /// The setting, e.g. `sim.agents`.
+    pub key: &'static str,
+    /// What was expected and found.
+    pub message: String,
+}
+
+impl From<SimSettingsError> for crate::Error {
+    fn from(e: SimSettingsError) -> Self {
+        crate::Error::Usage(format!("simulator settings: {e}"))
     }
 }
 
@@ -165,21 +172,30 @@ pub(crate) mod tests {
     #[test]
     fn validate_names_the_bad_key() {
         type Spoil = fn(&mut SimSettings);
-        let cases: [(Spoil, &str); 6] = [
-            (|s| s.agents = 0, "sim.agents"),
+        let cases: [(Spoil, &str); 8] = [
+            (|s| s.agents = 1, "sim.agents"),
             (|s| s.hidden = 0, "sim.hidden"),
             (|s| s.v_max = 0.0, "sim.v_max"),
+            (|s| s.dv_max = 0.0, "sim.dv_max"),
             (|s| s.domega_max = f64::NAN, "sim.domega_max"),
-            (|s| s.margin = 0.6, "sim.margin"),
+            (|s| s.margin = 0.5, "sim.margin"),
+            (|s| s.margin = -0.1, "sim.margin"),
             (|s| s.frames = 0, "sim.frames"),
         ];
         for (spoil, key) in cases {
             let mut settings = paper_settings();
             spoil(&mut settings);
-            let message = settings.validate(SQUARE, 15.0).unwrap_err().to_string();
-            assert!(message.contains(&format!("key `{key}`")), "{message}");
+            assert_eq!(settings.validate(SQUARE, 15.0).unwrap_err().key, key);
         }
-        let message = paper_settings().validate(SQUARE, 0.0).unwrap_err().to_string();
-        assert!(message.contains("key `fps`"), "{message}");
+        assert_eq!(paper_settings().validate(SQUARE, 0.0).unwrap_err().key, "arena.fps");
+    }
+
+    #[test]
+    fn the_configuration_refuses_what_validate_refuses_with_file_and_key() {
+        for (set, key) in [("sim.agents=1", "sim.agents"), ("sim.dv_max=0.0", "sim.dv_max")] {
+            let err = crate::config::Settings::load(None, None, &[set.to_string()]).unwrap_err();
+            let message = err.to_string();
+            assert!(message.contains(key) && message.contains("--set"), "{message}");
+        }
     }
 }
