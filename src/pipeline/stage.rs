@@ -116,6 +116,16 @@ pub struct RunKey {
 }
 
 impl RunKey {
+    /// The id of this run's unit in `stage`: `<stage>/<method>/run-<seed>`.
+    pub fn unit_id(self, stage: &str) -> String {
+        format!("{stage}/{}/run-{}", self.method, self.seed)
+    }
+
+    /// This run's folder under `stage`'s: `derived/<stage>/<method>/run-<seed>`.
+    pub fn dir(self, ctx: &Context, stage: &str) -> PathBuf {
+        ctx.stage_dir(stage).join(self.method.as_str()).join(format!("run-{}", self.seed))
+    }
+
     /// The run of `unit`, or `None` for a unit of no run (clean, stats...).
     pub fn of(unit: &Unit) -> Option<RunKey> {
         unit.params.get(RUN_PARAM).and_then(|v| serde_json::from_value(v.clone()).ok())
@@ -760,5 +770,6 @@ mod tests {
             |params: Params| Unit { id: "u".into(), inputs: Vec::new(), params: params.into() };
         assert_eq!(RunKey::of(&unit(Params::new().with_run(run))), Some(run));
         assert_eq!(RunKey::of(&unit(Params::new())), None);
+        assert_eq!(run.unit_id("evaluate"), "evaluate/cma-es/run-3");
     }
 }

@@ -62,12 +62,12 @@ impl<'a> RunSettings<'a> {
 
 /// Folder of one run.
 pub fn run_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
-    ctx.stage_dir("calibrate").join(method.as_str()).join(format!("run-{seed}"))
+    RunKey { method, seed }.dir(ctx, "calibrate")
 }
 
 /// The unit id of one run.
 pub fn unit_id(method: MethodName, seed: u64) -> String {
-    format!("calibrate/{method}/run-{seed}")
+    RunKey { method, seed }.unit_id("calibrate")
 }
 
 /// `best.json`: the best genome of a run, usable by `shoal simulate --genome`.

@@ -21,7 +21,7 @@ pub struct Evaluate;
 
 /// Folder of the evaluation of one run.
 pub fn eval_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
-    ctx.stage_dir("evaluate").join(method.as_str()).join(format!("run-{seed}"))
+    RunKey { method, seed }.dir(ctx, "evaluate")
 }
 
 /// The seed of fresh trial `repeat` of run `run` (never one the calibration used).
@@ -125,7 +125,8 @@ impl Stage for Evaluate {
                 if ctx.settings.holdout.enabled() {
                     inputs.push(HeldOutArtefact::path(ctx));
                 }
-                units.push(Unit { id: format!("evaluate/{method}/run-{seed}"), inputs, params });
+                let id = RunKey { method, seed }.unit_id(self.name());
+                units.push(Unit { id, inputs, params });
             }
         }
         Ok(units)
