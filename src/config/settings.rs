@@ -283,10 +283,10 @@ impl MixedSettings {
 /// Statistics settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StatsSettings {
-    /// `two-sided`, `less` or `greater`.
-    pub alternative: String,
-    /// `auto`, `exact` or `asymptotic`.
-    pub method: String,
+    /// The alternative hypothesis of every test.
+    pub alternative: crate::stats::Alternative,
+    /// How p-values are computed.
+    pub method: crate::stats::PValueMethod,
     /// Significance level of the marks.
     pub alpha: f64,
     /// Correction for multiple comparisons within each family of tests.
@@ -381,8 +381,9 @@ pub struct Settings {
     pub report_title: String,
     /// `shoal slurm submit` (pipeline.toml `[slurm]`).
     pub slurm: crate::slurm::SlurmSettings,
-    /// The effective merged configuration (profile applied, without `profiles`), as JSON: the
-    /// values that stage fingerprints are computed from.
+    /// The effective merged configuration (profile applied, without `profiles`), as JSON, for
+    /// `--set` and the profile's overrides (stage fingerprints come from the typed settings,
+    /// [`crate::pipeline::Params`]).
     pub effective: serde_json::Value,
     /// The values of the user's file that the profile replaces (`run` and `status` say so).
     pub profile_overrides: Vec<super::load::ProfileOverride>,
@@ -537,6 +538,17 @@ impl Validator<'_> {
         }
     }
 
+    /// The value of an enum named `v`, by the names the command line accepts too.
+    fn choice<T: clap::ValueEnum>(&self, key: &str, v: &str) -> Result<T, ConfigError> {
+        T::from_str(v, false).map_err(|_| {
+            let allowed: Vec<String> = T::value_variants()
+                .iter()
+                .filter_map(|c| c.to_possible_value().map(|p| p.get_name().to_string()))
+                .collect();
+            self.err(key, format!("expected one of {allowed:?}, found \"{v}\""))
+        })
+    }
+
     fn bin_spec(&self, key: &str, raw: &RawBinSpec) -> Result<BinSpec, ConfigError> {
         let bins = self.count(&format!("{key}.bins"), raw.bins, 1)?;
         let Some([lo, hi]) = raw.range else {
@@ -683,24 +695,22 @@ impl Validator<'_> {
         };
 
         let sm = &raw.sim;
+        // Whole numbers are converted (and held to shoal's limits) here; the simulator's own
+        // rules are SimSettings::validate's, with the file, line and key added.
         let sim = SimSettings {
-            agents: self.count("sim.agents", sm.agents, 2)?,
-            hidden: self.count("sim.hidden", sm.hidden, 1)?,
-            v_max: self.positive("sim.v_max", sm.v_max)?,
-            dv_max: self.positive("sim.dv_max", sm.dv_max)?,
-            omega_max: self.positive("sim.omega_max", sm.omega_max)?,
-            domega_max: self.positive("sim.domega_max", sm.domega_max)?,
-            margin: self.non_negative("sim.margin", sm.margin)?,
+            agents: self.count("sim.agents", sm.agents, 0)?,
+            hidden: self.count("sim.hidden", sm.hidden, 0)?,
+            v_max: sm.v_max,
+            dv_max: sm.dv_max,
+            omega_max: sm.omega_max,
+            domega_max: sm.domega_max,
+            margin: sm.margin,
+            // Three frames: the pipeline's metrics need two steps (an angular speed).
             frames: self.count("sim.frames", sm.frames, 3)?,
-            precision: match self.one_of("sim.precision", &sm.precision, &["f32", "f64"])? {
-                "f64" => Precision::F64,
-                _ => Precision::F32,
-            },
+            precision: self.choice::<Precision>("sim.precision", &sm.precision)?,
         };
+        sim.validate(arena, fps).map_err(|e| self.err(e.key, e.message))?;
         self.trial_size("sim.frames", sim.frames, sim.agents)?;
-        if 2.0 * sim.margin >= arena.width.min(arena.height) {
-            return Err(self.err("sim.margin", "expected a margin smaller than half the arena"));
-        }
 
         let calibrate = self.calibrate(sim.genome_len())?;
 
@@ -711,12 +721,8 @@ impl Validator<'_> {
         };
         let st = &raw.stats;
         let stats = StatsSettings {
-            alternative: self
-                .one_of("stats.alternative", &st.alternative, &["two-sided", "less", "greater"])?
-                .to_string(),
-            method: self
-                .one_of("stats.method", &st.method, &["auto", "exact", "asymptotic"])?
-                .to_string(),
+            alternative: self.choice("stats.alternative", &st.alternative)?,
+            method: self.choice("stats.method", &st.method)?,
             alpha: {
                 let v = st.alpha;
                 if v > 0.0 && v < 1.0 {

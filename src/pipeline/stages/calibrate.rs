@@ -8,11 +8,14 @@ use crate::calibrate::{
     self, Bounds, Centroids, CheckpointSettings, CvtArchive, Executor, ExecutorSettings, Member,
     Problem, RunResult,
 };
-use crate::config::{MethodName, Settings};
+use crate::config::{
+    CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings, Settings,
+};
 use crate::error::{Error, Result};
+use crate::metrics::{PerMetric, Scores};
 use crate::pipeline::lock::{hash_file, Lock};
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Stage, Unit};
+use crate::pipeline::{Context, Params, RunKey, Stage, Unit};
 use crate::seed::{reevaluation_seed, simulation_seed};
 use crate::sim::Evaluator;
 use serde::{Deserialize, Serialize};
@@ -21,35 +24,50 @@ use std::path::{Path, PathBuf};
 /// The calibrate stage.
 pub struct Calibrate;
 
-/// Keys every calibration run reads. `calibrate.runs` and `calibrate.methods` are not among
-/// them: adding a seed or a method runs only the new units.
-const SHARED_PARAMS: &[&str] = &[
-    "sim",
-    "arena",
-    "calibrate.budget",
-    "calibrate.batch",
-    "calibrate.domain",
-    "calibrate.simulations_per_eval",
-    "calibrate.reevaluate",
-];
+/// The calibration settings one run of `method` reads. `runs` and `methods` are not among
+/// them: adding a seed or a method runs only the new units; nor are other methods' settings.
+#[derive(Debug, Serialize)]
+struct RunSettings<'a> {
+    budget: usize,
+    batch: usize,
+    domain: (f64, f64),
+    simulations_per_eval: usize,
+    reevaluate: &'a ReevaluateSettings,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    map_elites: Option<&'a calibrate::MapElitesSettings>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    centroids: Option<&'a CentroidSettings>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cma_es: Option<&'a calibrate::CmaEsSettings>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    nsga3: Option<&'a calibrate::Nsga3Settings>,
+}
 
-fn method_params(method: MethodName) -> &'static [&'static str] {
-    match method {
-        MethodName::CvtMapElites => &["calibrate.map_elites"],
-        MethodName::CmaEs => &["calibrate.cma_es"],
-        MethodName::Nsga3 => &["calibrate.nsga3"],
-        MethodName::Random => &[],
+impl<'a> RunSettings<'a> {
+    fn of(c: &'a CalibrateSettings, method: MethodName) -> RunSettings<'a> {
+        let elites = method == MethodName::CvtMapElites;
+        RunSettings {
+            budget: c.budget,
+            batch: c.batch,
+            domain: c.domain,
+            simulations_per_eval: c.simulations_per_eval,
+            reevaluate: &c.reevaluate,
+            map_elites: elites.then_some(&c.map_elites),
+            centroids: elites.then_some(&c.centroids),
+            cma_es: (method == MethodName::CmaEs).then_some(&c.cma_es),
+            nsga3: (method == MethodName::Nsga3).then_some(&c.nsga3),
+        }
     }
 }
 
 /// Folder of one run.
 pub fn run_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
-    ctx.stage_dir("calibrate").join(method.as_str()).join(format!("run-{seed}"))
+    RunKey { method, seed }.dir(ctx, "calibrate")
 }
 
 /// The unit id of one run.
 pub fn unit_id(method: MethodName, seed: u64) -> String {
-    format!("calibrate/{method}/run-{seed}")
+    RunKey { method, seed }.unit_id("calibrate")
 }
 
 /// `best.json`: the best genome of a run, usable by `shoal simulate --genome`.
@@ -64,8 +82,10 @@ pub struct BestGenome {
     /// Its biomimetism score S during the calibration.
     #[serde(rename = "S")]
     pub s: f64,
-    /// Its six similarities `I_D, I_L, I_P, I_E, I_A, I_W`.
-    pub scores: [f64; 6],
+    /// Its six similarities, keyed `d` ... `w`. Files written before the keys existed hold an
+    /// unlabelled list in the same order; they still read.
+    #[serde(deserialize_with = "similarities_of_any_version")]
+    pub scores: PerMetric<f64>,
     /// Global index of the evaluation that found it.
     pub evaluation_index: u64,
     /// Profile of the run.
@@ -79,6 +99,28 @@ pub struct BestGenome {
     /// in runs without it (and in best.json files written before it existed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reevaluated: Option<Reevaluated>,
+}
+
+/// The similarities of a best.json as written now (keyed) or before (a list in `Metric::ALL`
+/// order).
+fn similarities_of_any_version<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<PerMetric<f64>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Stored {
+        Labelled(PerMetric<f64>),
+        Unlabelled([f64; 6]),
+    }
+    match Stored::deserialize(d).map_err(|_| {
+        serde::de::Error::custom(
+            "`scores` must be an object with the keys d, l, p, e, a, w (or, as written by \
+             older versions, a list of six numbers); recalibrate to write it again",
+        )
+    })? {
+        Stored::Labelled(scores) => Ok(scores),
+        Stored::Unlabelled(values) => Ok(PerMetric::new(values)),
+    }
 }
 
 fn one() -> usize {
@@ -217,13 +259,10 @@ impl SimProblem {
         self.evaluator
             .evaluate_pooled(&refs, &seeds, k)
             .into_iter()
-            .map(|e| {
-                let s = e.scores;
-                calibrate::Evaluation {
-                    objective: s.s,
-                    features: e.features.to_vec(),
-                    extra: vec![s.d, s.l, s.p, s.e, s.a, s.w],
-                }
+            .map(|s| calibrate::Evaluation {
+                objective: s.s,
+                features: s.features().to_vec(),
+                scores: Some(s),
             })
             .collect()
     }
@@ -271,22 +310,23 @@ pub fn centroids(ctx: &Context) -> Result<Centroids> {
     Ok(centroids)
 }
 
-fn emitter(settings: &Settings, method: MethodName) -> Result<calibrate::Method> {
+fn emitter(settings: &Settings, method: MethodName) -> Result<calibrate::AnyEmitter> {
     let c = &settings.calibrate;
     let domain = Bounds::uniform(settings.sim.genome_len(), c.domain.0, c.domain.1)?;
     Ok(match method {
-        MethodName::CvtMapElites => {
-            calibrate::Method::MapElites(calibrate::MapElites::new(c.map_elites.clone(), domain)?)
-        }
-        MethodName::CmaEs => calibrate::Method::CmaEs(Box::new(calibrate::CmaEs::new(
+        MethodName::CvtMapElites => calibrate::AnyEmitter::MapElites(calibrate::MapElites::new(
+            c.map_elites.clone(),
+            domain,
+        )?),
+        MethodName::CmaEs => calibrate::AnyEmitter::CmaEs(Box::new(calibrate::CmaEs::new(
             c.cma_es.clone(),
             settings.sim.genome_len(),
         )?)),
         MethodName::Nsga3 => {
-            calibrate::Method::Nsga3(calibrate::Nsga3::new(c.nsga3.clone(), domain, 4)?)
+            calibrate::AnyEmitter::Nsga3(calibrate::Nsga3::new(c.nsga3.clone(), domain, 4)?)
         }
         MethodName::Random => {
-            calibrate::Method::RandomSearch(calibrate::RandomSearch::new(domain, c.batch)?)
+            calibrate::AnyEmitter::RandomSearch(calibrate::RandomSearch::new(domain, c.batch)?)
         }
     })
 }
@@ -300,14 +340,17 @@ fn genome_columns(mut table: Table, members: &[(u64, &[f64])]) -> Table {
     table
 }
 
-fn score_columns(mut table: Table, evaluations: &[&calibrate::Evaluation]) -> Table {
-    for (k, name) in ["I_D", "I_L", "I_P", "I_E", "I_A", "I_W"].iter().enumerate() {
-        let col = ColumnData::F64(
-            evaluations.iter().map(|e| e.extra.get(k).copied().unwrap_or(f64::NAN)).collect(),
-        );
-        table = table.with(name, col);
-    }
-    table.with("S", ColumnData::F64(evaluations.iter().map(|e| e.objective).collect()))
+/// The score columns of `evaluations`; S is the objective, and an evaluation without scores
+/// has NaN similarities.
+fn score_columns(table: Table, evaluations: &[&calibrate::Evaluation]) -> Table {
+    let scores: Vec<Scores> = evaluations
+        .iter()
+        .map(|e| Scores {
+            similarity: e.scores.map_or(PerMetric::new([f64::NAN; 6]), |s| s.similarity),
+            s: e.objective,
+        })
+        .collect();
+    table.with_scores(&scores)
 }
 
 /// Writes the outputs of a finished run; returns their paths. With `candidates` (the
@@ -338,10 +381,7 @@ fn write_outputs(
         Some(c) => (c.index, c.genome, c.evaluation, Some(c.reevaluated)),
         None => (best.index, best.genome.as_slice(), &best.evaluation, None),
     };
-    let mut scores = [0.0; 6];
-    for (k, v) in evaluation.extra.iter().take(6).enumerate() {
-        scores[k] = *v;
-    }
+    let scores = evaluation.scores.map_or(PerMetric::new([0.0; 6]), |s| s.similarity);
     let best_genome = BestGenome {
         method,
         run: seed,
@@ -461,12 +501,15 @@ impl Stage for Calibrate {
         let reference = ReferenceArtefact::path(ctx);
         let mut units = Vec::new();
         for &method in &c.methods {
-            let keys: Vec<&str> =
-                SHARED_PARAMS.iter().chain(method_params(method)).copied().collect();
             for seed in 0..c.runs {
-                let mut params = ctx.params(&keys);
-                params.insert("run.method".into(), serde_json::json!(method));
-                params.insert("run.seed".into(), serde_json::json!(seed));
+                let s = ctx.settings;
+                let params = Params::new()
+                    .with("sim", &s.sim)
+                    .with("arena", &s.arena)
+                    .with("fps", &s.fps)
+                    .with("calibrate", &RunSettings::of(c, method))
+                    .with_run(RunKey { method, seed })
+                    .into();
                 units.push(Unit {
                     id: unit_id(method, seed),
                     inputs: vec![reference.clone()],
@@ -478,9 +521,8 @@ impl Stage for Calibrate {
     }
 
     fn run(&self, ctx: &Context, unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
-        let method: MethodName = serde_json::from_value(unit.params["run.method"].clone())
-            .map_err(|e| Error::Other(format!("{}: bad unit: {e}", unit.id)))?;
-        let seed = unit.params["run.seed"].as_u64().unwrap_or(0);
+        let RunKey { method, seed } = RunKey::of(unit)
+            .ok_or_else(|| Error::Other(format!("{}: a unit without its run", unit.id)))?;
         let settings = ctx.settings;
         let reference_path = ReferenceArtefact::path(ctx);
         let reference = ReferenceArtefact::read(&reference_path)?;
@@ -606,4 +648,40 @@ pub fn progress_bar(ctx: &Context, label: &str, len: u64) -> Option<indicatif::P
 /// Reads a run's best genome.
 pub fn read_best(path: &Path) -> Result<BestGenome> {
     read_json(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::Metric;
+
+    /// A best.json as `shoal` writes it, with `scores` replaced by `scores`.
+    fn best_json(scores: &str) -> String {
+        format!(
+            r#"{{"method": "cma-es", "run": 3, "genome": [0.5, -0.25], "S": 0.75,
+                "scores": {scores}, "evaluation_index": 42, "profile": "quick",
+                "synthetic_control": true}}"#
+        )
+    }
+
+    #[test]
+    fn best_json_stores_labelled_scores_and_reads_them_back() {
+        let json = best_json(r#"{"d": 0.9, "l": 0.8, "p": 0.7, "e": 0.6, "a": 0.5, "w": 0.4}"#);
+        let best: BestGenome = serde_json::from_str(&json).unwrap();
+        assert_eq!(best.scores, PerMetric::new([0.9, 0.8, 0.7, 0.6, 0.5, 0.4]));
+        let written = serde_json::to_value(&best).unwrap();
+        assert_eq!(written["scores"]["e"], 0.6);
+        let back: BestGenome = serde_json::from_value(written).unwrap();
+        assert_eq!(back.scores, best.scores);
+    }
+
+    #[test]
+    fn best_json_of_older_versions_with_an_unlabelled_list_still_reads() {
+        let best: BestGenome = serde_json::from_str(&best_json("[0.9, 0.8, 0.7, 0.6, 0.5, 0.4]"))
+            .expect("a list of six reads");
+        assert_eq!(best.scores[Metric::D], 0.9);
+        assert_eq!(best.scores[Metric::W], 0.4);
+        let err = serde_json::from_str::<BestGenome>(&best_json("[0.9, 0.8]")).unwrap_err();
+        assert!(err.to_string().contains("recalibrate"), "{err}");
+    }
 }

@@ -7,15 +7,15 @@ use super::calibrate::{read_best, run_dir};
 use super::evaluate::eval_dir;
 use super::metrics::{clean_trials, read_clean_trial, ControlScores};
 use super::mixed::{mixed_dir, read_group, MixedArtefact};
-use super::stats::{evaluated_runs, ScoreGetter, StatsArtefact, CONTROL};
+use super::stats::{evaluated_runs, StatsArtefact, SummaryKind, TestKind, CONTROL};
 use crate::atomic::read_json;
 use crate::config::MethodName;
 use crate::error::{Error, Result};
 use crate::figures::{self, FigureFiles};
-use crate::metrics::HistogramSet;
+use crate::metrics::{HistogramSet, Metric, ScoreName};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit};
 use std::path::{Path, PathBuf};
 
 /// The figures stage.
@@ -37,11 +37,11 @@ pub const FIGURES: [(&str, &str); 8] = [
 pub const MIXED_TRACKS: &str = "fig8_mixed_tracks";
 
 /// The stages of the generalisation gap: summary kind of the stats artefact, and label.
-pub const GAP_STAGES: [(&str, &str); 4] = [
-    ("calibration_s", "calibration"),
-    ("reevaluated_s", "re-evaluated"),
-    ("fresh_s", "fresh seeds"),
-    ("heldout_s", "held-out trials"),
+pub const GAP_STAGES: [(SummaryKind, &str); 4] = [
+    (SummaryKind::CalibrationS, "calibration"),
+    (SummaryKind::ReevaluatedS, "re-evaluated"),
+    (SummaryKind::FreshS, "fresh seeds"),
+    (SummaryKind::HeldoutS, "held-out trials"),
 ];
 
 /// The run of `method` whose best reached the highest S, re-evaluated where it was
@@ -137,14 +137,15 @@ impl Stage for Figures {
         Ok(vec![Unit {
             id: "figures".into(),
             inputs,
-            params: ctx.params(&[
-                "figures",
-                "metrics",
-                "arena",
-                "calibrate.methods",
-                "calibrate.runs",
-                "mixed.robots",
-            ]),
+            params: Params::new()
+                .with("figures", &ctx.settings.figures)
+                .with("metrics", &ctx.settings.metrics)
+                .with("arena", &ctx.settings.arena)
+                .with("fps", &ctx.settings.fps)
+                .with("methods", &ctx.settings.calibrate.methods)
+                .with("runs", &ctx.settings.calibrate.runs)
+                .with("mixed_robots", &ctx.settings.mixed.robots)
+                .into(),
         }])
     }
 
@@ -228,7 +229,7 @@ impl Stage for Figures {
                     .iter()
                     .map(|(label, sets)| figures::PresenceCase {
                         label: label.clone(),
-                        frequencies: mean_frequencies(sets, |h| &h.e),
+                        frequencies: mean_frequencies(sets, |h| &h[Metric::E]),
                     })
                     .collect(),
             },
@@ -239,18 +240,12 @@ impl Stage for Figures {
         let control_scores: Vec<ControlScores> =
             read_json(&ctx.stage_dir("metrics").join("scores.json"))?;
         let evaluated = evaluated_runs(ctx)?;
-        let keys: [(&str, ScoreGetter); 5] = [
-            ("I_D", |x| x.d),
-            ("I_L", |x| x.l),
-            ("I_P", |x| x.p),
-            ("I_E", |x| x.e),
-            ("S", |x| x.s),
-        ];
+        let keys = ScoreName::SHOWN;
         let mut score_cases = vec![figures::ScoreCase {
             label: control.clone(),
             values: keys
                 .iter()
-                .map(|(_, g)| control_scores.iter().map(|c| g(&c.scores)).collect())
+                .map(|&key| control_scores.iter().map(|c| c.scores.get(key)).collect())
                 .collect(),
         }];
         for (m, runs) in &evaluated {
@@ -258,7 +253,9 @@ impl Stage for Figures {
                 label: m.to_string(),
                 values: keys
                     .iter()
-                    .map(|(_, g)| runs.iter().flat_map(|r| r.scores.iter().map(g)).collect())
+                    .map(|&key| {
+                        runs.iter().flat_map(|r| r.scores.iter().map(|s| s.get(key))).collect()
+                    })
                     .collect(),
             });
         }
@@ -270,8 +267,8 @@ impl Stage for Figures {
             std::iter::once(CONTROL).chain(evaluated.iter().map(|(m, _)| m.as_str())).collect();
         for (i, a) in groups.iter().enumerate() {
             for b in &groups[i + 1..] {
-                for (key, _) in keys {
-                    if let Some(t) = stats.find("evaluated", key, a, b) {
+                for key in keys {
+                    if let Some(t) = stats.find(TestKind::Evaluated, key, a, b) {
                         if t.p_adjusted < stats.alpha {
                             marks.push(figures::SignificanceMark {
                                 case_a: label(a),
@@ -289,7 +286,7 @@ impl Stage for Figures {
             FIGURES[2].0,
             &figures::ScoresInput {
                 title: "Similarity to the Control".into(),
-                scores: keys.iter().map(|(k, _)| k.to_string()).collect(),
+                scores: keys.iter().map(|k| k.to_string()).collect(),
                 cases: score_cases,
                 marks,
                 band: None,
@@ -297,10 +294,7 @@ impl Stage for Figures {
         )?);
 
         // 4. Histograms.
-        let panel = |quantity: &str,
-                     unit: &str,
-                     spec: &crate::metrics::BinSpec,
-                     pick: fn(&HistogramSet) -> &crate::metrics::Histogram| {
+        let panel = |quantity: &str, unit: &str, spec: &crate::metrics::BinSpec, metric: Metric| {
             figures::HistogramPanel {
                 quantity: quantity.into(),
                 unit: unit.into(),
@@ -309,7 +303,7 @@ impl Stage for Figures {
                     .iter()
                     .map(|(label, sets)| figures::HistogramCase {
                         label: label.clone(),
-                        trials: sets.iter().filter_map(|h| pick(h).frequencies()).collect(),
+                        trials: sets.iter().filter_map(|h| h[metric].frequencies()).collect(),
                     })
                     .filter(|c| !c.trials.is_empty())
                     .collect(),
@@ -323,11 +317,11 @@ impl Stage for Figures {
                 title: "Behavioural metrics".into(),
                 spread: figures::Spread::MinMax,
                 panels: vec![
-                    panel("Inter-individual distance", "m", &m.distance, |h| &h.d),
-                    panel("Linear speed", "m/s", &m.speed, |h| &h.l),
-                    panel("Angular speed", "rad/s", &m.angular_speed, |h| &h.a),
-                    panel("Polarisation", "", &m.polarisation, |h| &h.p),
-                    panel("Distance to the nearest wall", "m", &m.wall, |h| &h.w),
+                    panel("Inter-individual distance", "m", &m.distance, Metric::D),
+                    panel("Linear speed", "m/s", &m.speed, Metric::L),
+                    panel("Angular speed", "rad/s", &m.angular_speed, Metric::A),
+                    panel("Polarisation", "", &m.polarisation, Metric::P),
+                    panel("Distance to the nearest wall", "m", &m.wall, Metric::W),
                 ],
             },
         )?);
@@ -363,9 +357,9 @@ impl Stage for Figures {
             let run = best_run(ctx, MethodName::CvtMapElites)?;
             let path = run_dir(ctx, MethodName::CvtMapElites, run).join("archive.parquet");
             let t = Table::read_parquet(&path)?;
-            let cols = ["I_D", "I_L", "I_P", "I_E", "S"]
+            let cols = ScoreName::SHOWN
                 .iter()
-                .map(|c| column_f64(&t, c, &path))
+                .map(|c| column_f64(&t, c.name(), &path))
                 .collect::<Result<Vec<_>>>()?;
             let elites = (0..t.rows())
                 .map(|r| figures::Elite {
@@ -383,13 +377,16 @@ impl Stage for Figures {
             )?);
         }
         // 7. The generalisation gap.
-        let stage_of = |kind: &str, group: &str| {
-            stats.summaries.iter().find(|r| r.kind == kind && r.score == "S" && r.group == group)
+        let stage_of = |kind: SummaryKind, group: &str| {
+            stats
+                .summaries
+                .iter()
+                .find(|r| r.kind == kind && r.score == ScoreName::S && r.group == group)
         };
-        let shown: Vec<(&str, &str)> = GAP_STAGES
+        let shown: Vec<(SummaryKind, &str)> = GAP_STAGES
             .iter()
             .copied()
-            .filter(|(kind, _)| methods.iter().any(|m| stage_of(kind, m.as_str()).is_some()))
+            .filter(|&(kind, _)| methods.iter().any(|m| stage_of(kind, m.as_str()).is_some()))
             .collect();
         files.push(figures::generalisation(
             &dir,
@@ -403,7 +400,7 @@ impl Stage for Figures {
                         label: m.to_string(),
                         points: shown
                             .iter()
-                            .map(|(kind, _)| {
+                            .map(|&(kind, _)| {
                                 stage_of(kind, m.as_str()).map(|r| figures::GapPoint {
                                     median: r.summary.median,
                                     q1: r.summary.q1,

@@ -3,11 +3,12 @@
 
 use super::figures::{FIGURES, MIXED_TRACKS};
 use super::mixed::MixedArtefact;
-use super::stats::StatsArtefact;
+use super::stats::{StatsArtefact, SummaryKind, TestKind};
 use crate::config::{MethodName, Settings};
 use crate::error::Result;
+use crate::metrics::ScoreName;
 use crate::pipeline::lock::Lock;
-use crate::pipeline::{Context, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit};
 use crate::report::{
     self, MethodRow, MixedRow, MixedSection, Protocol, Provenance, ReportData, ReportFigure,
     TestRow,
@@ -97,33 +98,29 @@ fn mixed_section(ctx: &Context) -> Result<MixedSection> {
 fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
     let s = ctx.settings;
     let stats = StatsArtefact::read(&StatsArtefact::path(ctx))?;
-    let summary = |kind: &str, score: &str, group: &str| {
+    let summary = |kind: SummaryKind, score: ScoreName, group: &str| {
         stats
             .summaries
             .iter()
             .find(|r| r.kind == kind && r.score == score && r.group == group)
             .map(|r| r.summary)
     };
-    let median = |score: &str, group: &str| {
-        summary("evaluated", score, group).map(|x| x.median).unwrap_or(f64::NAN)
+    let median = |score: ScoreName, group: &str| {
+        summary(SummaryKind::Evaluated, score, group).map(|x| x.median).unwrap_or(f64::NAN)
     };
     let mut results = Vec::new();
     for &m in &s.calibrate.methods {
-        let best = summary("best_s", "S", m.as_str());
+        let best = summary(SummaryKind::BestS, ScoreName::S, m.as_str());
         results.push(MethodRow {
             method: m.to_string(),
             runs: s.calibrate.runs as usize,
             best_s_median: best.as_ref().map(|b| b.median).unwrap_or(f64::NAN),
             best_s_q1: best.as_ref().map(|b| b.q1).unwrap_or(f64::NAN),
             best_s_q3: best.as_ref().map(|b| b.q3).unwrap_or(f64::NAN),
-            median_d: median("I_D", m.as_str()),
-            median_l: median("I_L", m.as_str()),
-            median_p: median("I_P", m.as_str()),
-            median_e: median("I_E", m.as_str()),
-            median_s: median("S", m.as_str()),
+            medians: ScoreName::SHOWN.iter().map(|&n| (n, median(n, m.as_str()))).collect(),
         });
     }
-    let gap = |kind: &str, group: &str| summary(kind, "S", group).map(|x| x.median);
+    let gap = |kind: SummaryKind, group: &str| summary(kind, ScoreName::S, group).map(|x| x.median);
     let generalisation = s
         .calibrate
         .methods
@@ -131,10 +128,10 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         .filter_map(|m| {
             Some(report::GapRow {
                 method: m.to_string(),
-                calibration_s: gap("calibration_s", m.as_str())?,
-                reevaluated_s: gap("reevaluated_s", m.as_str()),
-                fresh_s: gap("fresh_s", m.as_str())?,
-                heldout_s: gap("heldout_s", m.as_str()),
+                calibration_s: gap(SummaryKind::CalibrationS, m.as_str())?,
+                reevaluated_s: gap(SummaryKind::ReevaluatedS, m.as_str()),
+                fresh_s: gap(SummaryKind::FreshS, m.as_str())?,
+                heldout_s: gap(SummaryKind::HeldoutS, m.as_str()),
             })
         })
         .collect();
@@ -152,10 +149,10 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         .map(|t| TestRow {
             a: t.a.clone(),
             b: t.b.clone(),
-            score: match t.kind.as_str() {
-                "best_s" => "best S of the runs".into(),
-                "heldout" => format!("{} (held-out trials)", t.score),
-                _ => format!("{} (evaluated)", t.score),
+            score: match t.kind {
+                TestKind::BestS => "best S of the runs".into(),
+                TestKind::Heldout => format!("{} (held-out trials)", t.score),
+                TestKind::Evaluated => format!("{} (evaluated)", t.score),
             },
             u: t.test.u,
             p: t.test.p,
@@ -319,17 +316,20 @@ impl Stage for Report {
         Ok(vec![Unit {
             id: "report".into(),
             inputs,
-            params: ctx.params(&[
-                "report",
-                "control",
-                "synth",
-                "sim",
-                "calibrate",
-                "evaluate",
-                "stats",
-                "arena",
-                "mixed.robots",
-            ]),
+            params: Params::new()
+                .with("report_title", &ctx.settings.report_title)
+                .with("control_sources", &ctx.settings.control)
+                .with("leave_one_out", &ctx.settings.leave_one_out)
+                .with("holdout", &ctx.settings.holdout)
+                .with("synth", &ctx.settings.synth)
+                .with("sim", &ctx.settings.sim)
+                .with("calibrate", &ctx.settings.calibrate)
+                .with("evaluate", &ctx.settings.evaluate)
+                .with("stats", &ctx.settings.stats)
+                .with("arena", &ctx.settings.arena)
+                .with("fps", &ctx.settings.fps)
+                .with("mixed_robots", &ctx.settings.mixed.robots)
+                .into(),
         }])
     }
 
