@@ -25,7 +25,7 @@ use crate::error::{DataError, Error, Result};
 use crate::metrics::Scores;
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit};
 use crate::sim::mixed::{self, Comparison, MixedGroup};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -33,8 +33,8 @@ use std::path::{Path, PathBuf};
 /// The mixed stage.
 pub struct Mixed;
 
-/// What the stage reads of the configuration.
-const PARAMS: &[&str] = &["mixed", "sim", "arena", "clean", "metrics.s_min", "evaluate"];
+/// The parameter that says which method a unit is.
+const METHOD_PARAM: &str = "method";
 
 /// `derived/mixed/<method>`.
 pub fn mixed_dir(ctx: &Context, method: MethodName) -> PathBuf {
@@ -302,9 +302,17 @@ impl Stage for Mixed {
                 inputs.push(eval_dir(ctx, method, run).join("scores.json"));
                 inputs.push(run_dir(ctx, method, run).join("best.json"));
             }
-            let mut params = ctx.params(PARAMS);
-            params.insert("calibrate.runs".into(), serde_json::json!(c.runs));
-            params.insert("run.method".into(), serde_json::json!(method));
+            let s = ctx.settings;
+            let params = Params::new()
+                .with("mixed", &s.mixed)
+                .with("sim", &s.sim)
+                .with("arena", &s.arena)
+                .with("fps", &s.fps)
+                .with("clean", &s.clean)
+                .with("s_min", &s.metrics.s_min)
+                .with("runs", &c.runs)
+                .with(METHOD_PARAM, &method)
+                .into();
             units.push(Unit { id: format!("mixed/{method}"), inputs, params });
         }
         Ok(units)
@@ -314,7 +322,7 @@ impl Stage for Mixed {
         let s = ctx.settings;
         let method = unit
             .params
-            .get("run.method")
+            .get(METHOD_PARAM)
             .and_then(|v| serde_json::from_value::<MethodName>(v.clone()).ok())
             .ok_or_else(|| Error::Other(format!("{}: no method in the unit", unit.id)))?;
         let reference = ReferenceArtefact::read(&ReferenceArtefact::path(ctx))?;
