@@ -8,7 +8,7 @@ use crate::config::Settings;
 use crate::data::{clean, Arena, Trial};
 use crate::error::{DataError, Error, Result};
 use crate::metrics::{self, ScoreName};
-use crate::pipeline::stages::metrics::ReferenceArtefact;
+use crate::pipeline::artefacts::ReferenceArtefact;
 use crate::pipeline::{RunOptions, Verbosity};
 use crate::report;
 use crate::sim;
@@ -795,27 +795,9 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
             }
         }
     }
-    // Tests on every score between every pair of groups, the Control first, each score a family.
-    let (alternative, method) = (settings.stats.alternative, settings.stats.method);
-    let mut tests = Vec::new();
-    let everyone: Vec<report::TrialRow> = control.iter().chain(&rows).cloned().collect();
-    let tested = report::groups(&everyone);
-    if tested.len() >= 2 {
-        for name in ScoreName::ALL {
-            let groups: Vec<(String, Vec<f64>)> = tested
-                .iter()
-                .map(|(g, members)| {
-                    (g.to_string(), members.iter().map(|r| r.scores.get(name)).collect())
-                })
-                .collect();
-            for cmp in stats::compare_groups(&groups, alternative, method)? {
-                tests.push(report::TestRow::from_comparison(name.name(), &cmp));
-            }
-        }
-    }
-    report::adjust_rows(&mut tests, settings.stats.correction);
+    let tests = report::batch::tests(&control, &rows, &settings.stats)?;
     let out_dir = out.map(Path::to_path_buf).unwrap_or_else(|| ctx.reports().join("batch"));
-    let (described, _) = crate::pipeline::stages::report::describe_control(&settings);
+    let (described, _) = report::describe_control(&settings);
     let mut data = report::BatchReportData {
         title: format!("Batch report: {}", dir.display()),
         reference: format!("{} control trial(s): {described}", reference.trials.len()),
@@ -828,38 +810,7 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
         correction: settings.stats.correction.describe().to_string(),
         figures: Vec::new(),
     };
-    let figure = report::batch_scores_figure(&out_dir.join("figures"), "batch_scores", &data)?;
-    data.figures.push(report::ReportFigure {
-        caption: "Scores of the trials against the Control, by group.".into(),
-        path: figure
-            .png
-            .strip_prefix(&out_dir)
-            .map(Path::to_path_buf)
-            .unwrap_or(figure.png.clone()),
-    });
-    let md = out_dir.join("batch_report.md");
-    crate::atomic::write_atomic(&md, report::render_batch_markdown(&data).as_bytes())?;
-    let html = out_dir.join("batch_report.html");
-    crate::atomic::write_atomic(&html, report::render_batch_html(&data, &out_dir)?.as_bytes())?;
-    let names: Vec<String> = data.trials.iter().map(|t| t.name.clone()).collect();
-    let scores: Vec<metrics::Scores> = data.trials.iter().map(|t| t.scores).collect();
-    use crate::pipeline::table::ColumnData;
-    let t = &data.trials;
-    let table = crate::pipeline::stages::metrics::scores_table(&names, &scores)
-        .with(
-            "group",
-            ColumnData::Str(t.iter().map(|t| t.group.clone().unwrap_or_default()).collect()),
-        )
-        .with("fish", ColumnData::U64(t.iter().map(|t| t.agents as u64).collect()))
-        .with("frames", ColumnData::U64(t.iter().map(|t| t.frames as u64).collect()))
-        .with("fps", ColumnData::F64(t.iter().map(|t| t.fps).collect()))
-        .with("duration_s", ColumnData::F64(t.iter().map(|t| t.duration_s()).collect()))
-        .with(
-            "flag",
-            ColumnData::Str(t.iter().map(|t| t.flag.clone().unwrap_or_default()).collect()),
-        )
-        .with("tested", ColumnData::Str(t.iter().map(|t| (!t.excluded).to_string()).collect()));
-    table.write_csv(&out_dir.join("scores.csv"))?;
+    let (md, html) = report::batch::write(&out_dir, &mut data)?;
     println!(
         "scored {} trial(s) against the Control{}; {} refused; {} test(s) between groups and \
          against the Control",

@@ -4,6 +4,7 @@
 //! This is the only module that touches the cache; the stages in [`stages`] call the library's
 //! data, metrics, simulation, calibration, statistics, figure and report modules.
 
+pub mod artefacts;
 pub mod estimate;
 pub mod lease;
 pub mod lock;

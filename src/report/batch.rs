@@ -1,7 +1,7 @@
 //! The batch report: new experimental trials scored against the Control reference (MODEL.md
 //! section 4), per trial and per group, with tests between groups and a box-plot figure.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -114,6 +114,67 @@ pub fn groups(trials: &[TrialRow]) -> Vec<(&str, Vec<&TrialRow>)> {
         }
     }
     out
+}
+
+/// The tests of the batch report: every score between every pair of groups of `control` and
+/// `trials` (the Control first; excluded trials left out), p adjusted per score with
+/// `settings.correction`. None with fewer than two groups.
+pub fn tests(
+    control: &[TrialRow],
+    trials: &[TrialRow],
+    settings: &crate::config::StatsSettings,
+) -> Result<Vec<TestRow>> {
+    let everyone: Vec<TrialRow> = control.iter().chain(trials).cloned().collect();
+    let tested: Vec<(String, Vec<Scores>)> = groups(&everyone)
+        .into_iter()
+        .map(|(g, members)| (g.to_string(), members.iter().map(|r| r.scores).collect()))
+        .collect();
+    let mut rows = Vec::new();
+    if tested.len() >= 2 {
+        for (name, cmp) in
+            crate::stats::compare_groups_by_score(&tested, settings.alternative, settings.method)?
+        {
+            rows.push(TestRow::from_comparison(name.name(), &cmp));
+        }
+    }
+    super::experiment::adjust_rows(&mut rows, settings.correction);
+    Ok(rows)
+}
+
+/// Writes the batch report into `out_dir`: the scores figure (`figures/batch_scores`, added to
+/// `data.figures`), `batch_report.md`, `batch_report.html` and `scores.csv` (one row per trial
+/// with its group, fish, frames, frame rate, duration, flag and whether it was tested). Returns
+/// the Markdown and HTML paths.
+pub fn write(out_dir: &Path, data: &mut BatchReportData) -> Result<(PathBuf, PathBuf)> {
+    use crate::pipeline::table::ColumnData;
+    let figure = batch_scores_figure(&out_dir.join("figures"), "batch_scores", data)?;
+    data.figures.push(ReportFigure {
+        caption: "Scores of the trials against the Control, by group.".into(),
+        path: figure.png.strip_prefix(out_dir).map(Path::to_path_buf).unwrap_or(figure.png.clone()),
+    });
+    let md = out_dir.join("batch_report.md");
+    crate::atomic::write_atomic(&md, super::render_batch_markdown(data).as_bytes())?;
+    let html = out_dir.join("batch_report.html");
+    crate::atomic::write_atomic(&html, super::render_batch_html(data, out_dir)?.as_bytes())?;
+    let t = &data.trials;
+    let names: Vec<String> = t.iter().map(|t| t.name.clone()).collect();
+    let scores: Vec<Scores> = t.iter().map(|t| t.scores).collect();
+    let table = crate::pipeline::artefacts::scores_table(&names, &scores)
+        .with(
+            "group",
+            ColumnData::Str(t.iter().map(|t| t.group.clone().unwrap_or_default()).collect()),
+        )
+        .with("fish", ColumnData::U64(t.iter().map(|t| t.agents as u64).collect()))
+        .with("frames", ColumnData::U64(t.iter().map(|t| t.frames as u64).collect()))
+        .with("fps", ColumnData::F64(t.iter().map(|t| t.fps).collect()))
+        .with("duration_s", ColumnData::F64(t.iter().map(|t| t.duration_s()).collect()))
+        .with(
+            "flag",
+            ColumnData::Str(t.iter().map(|t| t.flag.clone().unwrap_or_default()).collect()),
+        )
+        .with("tested", ColumnData::Str(t.iter().map(|t| (!t.excluded).to_string()).collect()));
+    table.write_csv(&out_dir.join("scores.csv"))?;
+    Ok((md, html))
 }
 
 /// Median of the finite values; NaN when there is none.

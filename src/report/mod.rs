@@ -6,7 +6,7 @@
 //! Each report is built once as a sequence of blocks and then written in either format, so the
 //! two always agree; every user string is escaped for the format it is written in.
 
-mod batch;
+pub mod batch;
 mod document;
 mod experiment;
 mod html;
@@ -22,6 +22,50 @@ pub use experiment::{
 };
 
 use crate::Result;
+
+/// Calendar date and time (UTC) of a Unix time, `YYYY-MM-DD HH:MM UTC`.
+pub fn utc_date(unix: u64) -> String {
+    let days = (unix / 86_400) as i64;
+    let secs = unix % 86_400;
+    // Howard Hinnant's civil-from-days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02} {:02}:{:02} UTC", secs / 3600, (secs % 3600) / 60)
+}
+
+/// A description of the Control for the protocol.
+pub fn describe_control(settings: &crate::config::Settings) -> (String, Vec<String>) {
+    let sources = settings
+        .control
+        .iter()
+        .map(|c| {
+            format!(
+                "{}: {} files {:?}{}",
+                c.spec.name,
+                c.spec.format.name(),
+                c.patterns,
+                if c.spec.synthetic { " (synthetic)" } else { "" }
+            )
+        })
+        .collect();
+    let text = if settings.control_is_synthetic() {
+        format!(
+            "SYNTHETIC: {} trials of {} agents x {} frames from the reference fish model of \
+             MODEL.md section 9 (no public recording of 10 groups of 5 zebrafish in a 1 m tank exists)",
+            settings.synth.trials, settings.synth.agents, settings.synth.frames
+        )
+    } else {
+        "tracking data (see the data sources)".to_string()
+    };
+    (text, sources)
+}
 
 /// The experiment report in Markdown; figures are linked by their relative paths.
 pub fn render_markdown(data: &ReportData) -> String {

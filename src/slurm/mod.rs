@@ -270,7 +270,7 @@ fn now_unix() -> u64 {
 /// `YYYYMMDD-HHMMSS` (UTC) of a Unix time.
 pub fn timestamp(unix: u64) -> String {
     // The report's calendar date, `YYYY-MM-DD HH:MM UTC`, with the seconds added.
-    let date = crate::pipeline::stages::report::utc_date(unix);
+    let date = crate::report::utc_date(unix);
     let digits: String = date.trim_end_matches(" UTC").replace(['-', ':'], "").replace(' ', "-");
     format!("{digits}{:02}", unix % 60)
 }

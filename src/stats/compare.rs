@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::check_sample;
 use super::mann_whitney::{mann_whitney, Alternative, MannWhitney, PValueMethod};
+use crate::metrics::{ScoreName, Scores};
 use crate::Result;
 
 /// The Mann-Whitney test of one group (`first`) against another (`second`).
@@ -39,6 +40,24 @@ pub fn compare_groups(
         }
     }
     Ok(comparisons)
+}
+
+/// For every score of [`ScoreName::ALL`], in that order, the tests of [`compare_groups`] between
+/// the groups' values of that score: each score a family of its own for the correction.
+pub fn compare_groups_by_score(
+    groups: &[(String, Vec<Scores>)],
+    alternative: Alternative,
+    method: PValueMethod,
+) -> Result<Vec<(ScoreName, Comparison)>> {
+    let mut out = Vec::new();
+    for name in ScoreName::ALL {
+        let values: Vec<(String, Vec<f64>)> = groups
+            .iter()
+            .map(|(g, members)| (g.clone(), members.iter().map(|s| s.get(name)).collect()))
+            .collect();
+        out.extend(compare_groups(&values, alternative, method)?.into_iter().map(|c| (name, c)));
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

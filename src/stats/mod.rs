@@ -8,7 +8,7 @@ mod mann_whitney;
 mod sample;
 mod summary;
 
-pub use compare::{compare_groups, Comparison};
+pub use compare::{compare_groups, compare_groups_by_score, Comparison};
 pub use correction::{adjust_by_family, Correction};
 pub use mann_whitney::{mann_whitney, Alternative, MannWhitney, PValueMethod};
 pub use sample::read_sample;

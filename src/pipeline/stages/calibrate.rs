@@ -2,8 +2,7 @@
 //! MLP's weights against the Control reference, each its own cached unit under
 //! `derived/calibrate/<method>/run-<seed>/`, checkpointed and resumable.
 
-use super::metrics::ReferenceArtefact;
-use crate::atomic::{read_json, write_json};
+use crate::atomic::write_json;
 use crate::calibrate::{
     self, Bounds, Centroids, CheckpointSettings, CvtArchive, Executor, ExecutorSettings, Member,
     Problem, RunResult,
@@ -13,12 +12,13 @@ use crate::config::{
 };
 use crate::error::{Error, Result};
 use crate::metrics::{PerMetric, Scores};
+use crate::pipeline::artefacts::{read_best, run_dir, BestGenome, Reevaluated, ReferenceArtefact};
 use crate::pipeline::lock::{hash_file, Lock};
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Params, RunKey, Stage, Unit};
 use crate::seed::{reevaluation_seed, simulation_seed};
 use crate::sim::Evaluator;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// The calibrate stage.
@@ -60,96 +60,9 @@ impl<'a> RunSettings<'a> {
     }
 }
 
-/// Folder of one run.
-pub fn run_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
-    RunKey { method, seed }.dir(ctx, "calibrate")
-}
-
 /// The unit id of one run.
 pub fn unit_id(method: MethodName, seed: u64) -> String {
     RunKey { method, seed }.unit_id("calibrate")
-}
-
-/// `best.json`: the best genome of a run, usable by `shoal simulate --genome`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct BestGenome {
-    /// Method of the run.
-    pub method: MethodName,
-    /// Seed of the run.
-    pub run: u64,
-    /// The genome (MODEL.md section 5 layout).
-    pub genome: Vec<f64>,
-    /// Its biomimetism score S during the calibration.
-    #[serde(rename = "S")]
-    pub s: f64,
-    /// Its six similarities, keyed `d` ... `w`. Files written before the keys existed hold an
-    /// unlabelled list in the same order; they still read.
-    #[serde(deserialize_with = "similarities_of_any_version")]
-    pub scores: PerMetric<f64>,
-    /// Global index of the evaluation that found it.
-    pub evaluation_index: u64,
-    /// Profile of the run.
-    pub profile: String,
-    /// Whether the Control was synthetic.
-    pub synthetic_control: bool,
-    /// Simulations pooled per evaluation (`calibrate.simulations_per_eval`); absent means 1.
-    #[serde(default = "one", skip_serializing_if = "is_one")]
-    pub simulations_per_eval: usize,
-    /// The re-evaluation on fresh seeds that chose this genome (`calibrate.reevaluate`); absent
-    /// in runs without it (and in best.json files written before it existed).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reevaluated: Option<Reevaluated>,
-}
-
-/// The similarities of a best.json as written now (keyed) or before (a list in `Metric::ALL`
-/// order).
-fn similarities_of_any_version<'de, D: serde::Deserializer<'de>>(
-    d: D,
-) -> std::result::Result<PerMetric<f64>, D::Error> {
-    #[derive(Deserialize)]
-    #[serde(untagged)]
-    enum Stored {
-        Labelled(PerMetric<f64>),
-        Unlabelled([f64; 6]),
-    }
-    match Stored::deserialize(d).map_err(|_| {
-        serde::de::Error::custom(
-            "`scores` must be an object with the keys d, l, p, e, a, w (or, as written by \
-             older versions, a list of six numbers); recalibrate to write it again",
-        )
-    })? {
-        Stored::Labelled(scores) => Ok(scores),
-        Stored::Unlabelled(values) => Ok(PerMetric::new(values)),
-    }
-}
-
-fn one() -> usize {
-    1
-}
-
-fn is_one(k: &usize) -> bool {
-    *k == 1
-}
-
-/// The re-evaluated score of a run's best genome.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Reevaluated {
-    /// Mean S over the fresh evaluations.
-    pub score: f64,
-    /// Their standard deviation (n - 1 in the denominator; 0 for one repeat).
-    pub spread: f64,
-    /// Fresh evaluations (each pooling `simulations_per_eval` simulations).
-    pub repeats: usize,
-    /// Genomes re-evaluated, among which this one scored best.
-    pub candidates: usize,
-}
-
-impl BestGenome {
-    /// The score the run's best was chosen by: the re-evaluated one where there is one, else
-    /// the calibration's S.
-    pub fn selection_score(&self) -> f64 {
-        self.reevaluated.map_or(self.s, |r| r.score)
-    }
 }
 
 /// A genome re-evaluated at the end of a run, with its calibration evaluation.
@@ -643,11 +556,6 @@ pub fn progress_bar(ctx: &Context, label: &str, len: u64) -> Option<indicatif::P
     // Units running concurrently (`--jobs`) each get a line.
     static BARS: std::sync::OnceLock<indicatif::MultiProgress> = std::sync::OnceLock::new();
     Some(BARS.get_or_init(indicatif::MultiProgress::new).add(bar))
-}
-
-/// Reads a run's best genome.
-pub fn read_best(path: &Path) -> Result<BestGenome> {
-    read_json(path)
 }
 
 #[cfg(test)]

@@ -2,27 +2,23 @@
 //! the optimiser never saw (`evaluate.repeats` trials each), with trajectories, histograms and
 //! scores, for the figures and statistics.
 
-use super::calibrate::{read_best, run_dir, BestGenome};
-use super::metrics::{scores_table, HeldOutArtefact, ReferenceArtefact};
-use crate::atomic::{read_json, write_json};
+use crate::atomic::write_json;
 use crate::config::MethodName;
 use crate::data::Trial;
 use crate::error::{Error, Result};
 use crate::metrics::{self, HistogramSet, Scores};
+use crate::pipeline::artefacts::{
+    eval_dir, read_best, run_dir, scores_table, BestGenome, EvaluatedRun, HeldOutArtefact,
+    ReferenceArtefact,
+};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Params, RunKey, Stage, Unit};
 use crate::sim::{self, InitialState};
-use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The evaluate stage.
 pub struct Evaluate;
-
-/// Folder of the evaluation of one run.
-pub fn eval_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
-    RunKey { method, seed }.dir(ctx, "evaluate")
-}
 
 /// The seed of fresh trial `repeat` of run `run` (never one the calibration used).
 pub fn fresh_seed(base: u64, method: MethodName, run: u64, repeat: u64) -> u64 {
@@ -32,54 +28,6 @@ pub fn fresh_seed(base: u64, method: MethodName, run: u64, repeat: u64) -> u64 {
 /// Seed of simulation `j` of the pooled fresh repeat `repeat` (`j = 0` is the fresh trial).
 pub fn pooled_seed(base: u64, method: MethodName, run: u64, repeat: u64, j: u64) -> u64 {
     crate::seed::fresh_trial_seed(base, method.as_str(), run, repeat, j)
-}
-
-/// `scores.json` of an evaluated run: one entry per fresh trial.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct EvaluatedRun {
-    /// Method of the run.
-    pub method: MethodName,
-    /// Seed of the run.
-    pub run: u64,
-    /// S of the best genome during calibration.
-    pub calibration_s: f64,
-    /// Seeds of the fresh trials.
-    pub seeds: Vec<u64>,
-    /// Scores of each fresh trial.
-    pub scores: Vec<Scores>,
-    /// The re-evaluated score that chose the genome (`calibrate.reevaluate`), if any.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reevaluated_s: Option<f64>,
-    /// With `calibrate.simulations_per_eval = k > 1`: S of each fresh repeat scored as in
-    /// calibration, on the histograms pooled over k fresh simulations (the first is the trial).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pooled_s: Option<Vec<f64>>,
-    /// With `control.holdout`: each fresh trial's scores against the held-out reference.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub heldout_scores: Option<Vec<Scores>>,
-    /// With both: the pooled S of each repeat against the held-out reference.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub heldout_pooled_s: Option<Vec<f64>>,
-}
-
-impl EvaluatedRun {
-    /// Reads `scores.json`.
-    pub fn read(path: &Path) -> Result<EvaluatedRun> {
-        read_json(path)
-    }
-
-    /// S on fresh seeds measured as in calibration (pooled over k simulations where k > 1).
-    pub fn fresh_s(&self) -> Vec<f64> {
-        self.pooled_s.clone().unwrap_or_else(|| self.scores.iter().map(|x| x.s).collect())
-    }
-
-    /// S against the held-out reference, measured as [`EvaluatedRun::fresh_s`]; `None` without
-    /// held-out trials.
-    pub fn heldout_s(&self) -> Option<Vec<f64>> {
-        self.heldout_pooled_s
-            .clone()
-            .or_else(|| self.heldout_scores.as_ref().map(|v| v.iter().map(|x| x.s).collect()))
-    }
 }
 
 /// Mean of a sample (NaN when empty).

@@ -3,16 +3,15 @@
 //! trajectories (figure 2A), presence (2B), similarity scores (3), histograms (4), convergence
 //! and the CVT-MAP-Elites archive.
 
-use super::calibrate::{read_best, run_dir};
-use super::evaluate::eval_dir;
-use super::metrics::{clean_trials, read_clean_trial, ControlScores};
-use super::mixed::{mixed_dir, read_group, MixedArtefact};
-use super::stats::{evaluated_runs, StatsArtefact, SummaryKind, TestKind, CONTROL};
 use crate::atomic::read_json;
 use crate::config::MethodName;
 use crate::error::{Error, Result};
 use crate::figures::{self, FigureFiles};
 use crate::metrics::{HistogramSet, Metric, ScoreName};
+use crate::pipeline::artefacts::{
+    clean_trials, eval_dir, evaluated_runs, mixed_dir, read_best, read_clean_trial, read_group,
+    run_dir, ControlScores, MixedArtefact, StatsArtefact, SummaryKind, TestKind, CONTROL, GROUPS,
+};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Params, Stage, Unit};
@@ -131,7 +130,7 @@ impl Stage for Figures {
         if ctx.settings.mixed.enabled() {
             for &m in &c.methods {
                 inputs.push(MixedArtefact::path(ctx, m));
-                inputs.push(mixed_dir(ctx, m).join(format!("{}.parquet", super::mixed::GROUPS)));
+                inputs.push(mixed_dir(ctx, m).join(format!("{}.parquet", GROUPS)));
             }
         }
         Ok(vec![Unit {
@@ -422,7 +421,7 @@ impl Stage for Figures {
                 let first = artefact.trials.first().ok_or_else(|| {
                     Error::Other(format!("figures: the mixed stage of {m} has no recording"))
                 })?;
-                let path = mixed_dir(ctx, m).join(format!("{}.parquet", super::mixed::GROUPS));
+                let path = mixed_dir(ctx, m).join(format!("{}.parquet", GROUPS));
                 groups.push(read_group(&path, 0, frames, &first.trial, s.arena, s.fps)?);
                 labels.push(format!("{m} (run {}): {}", artefact.run, first.trial));
             }

@@ -1,17 +1,16 @@
 //! Stage `metrics`: the histograms of every cleaned Control trial (MODEL.md sections 2 and 3),
 //! the Control reference and each control trial's scores (section 4).
 
-use crate::atomic::{read_json, write_json};
+use crate::atomic::write_json;
 use crate::config::Settings;
-use crate::data::{Arena, Trial};
 use crate::error::{Error, Result};
-use crate::metrics::{self, HistogramSet, MetricsSettings, Reference, Scores};
+use crate::metrics::{self, HistogramSet, Reference};
+use crate::pipeline::artefacts::{
+    clean_trials, read_clean_trial, scores_table, ControlScores, HeldOutArtefact, ReferenceArtefact,
+};
 use crate::pipeline::lock::Lock;
-use crate::pipeline::stage::stage_outputs;
-use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Params, Stage, Unit};
-use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The metrics stage.
 pub struct Metrics;
@@ -24,87 +23,6 @@ pub fn params(s: &Settings) -> Params {
         .with("holdout", &s.holdout)
         .with("arena", &s.arena)
         .with("fps", &s.fps)
-}
-
-/// `derived/metrics/heldout.json` (with `control.holdout`): the reference of the held-out
-/// Control trials, and each held-out trial's scores against the training reference.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct HeldOutArtefact {
-    /// The reference built from the held-out trials only.
-    pub reference: ReferenceArtefact,
-    /// Each held-out trial against the training reference (what a fresh real group scores).
-    pub scores: Vec<ControlScores>,
-}
-
-impl HeldOutArtefact {
-    /// Path of the artefact under a project root.
-    pub fn path(ctx: &Context) -> PathBuf {
-        ctx.stage_dir("metrics").join("heldout.json")
-    }
-
-    /// Reads the artefact.
-    pub fn read(path: &Path) -> Result<HeldOutArtefact> {
-        read_json(path)
-    }
-}
-
-/// `derived/metrics/reference.json`: the Control reference and what it was computed with, so
-/// that a trial scored against it later is binned the same way.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct ReferenceArtefact {
-    /// Mean frequencies of the control trials.
-    pub reference: Reference,
-    /// Bins and `s_min` used.
-    pub metrics: MetricsSettings,
-    /// Arena of the control trials.
-    pub arena: Arena,
-    /// Frame rate of the control trials.
-    pub fps: f64,
-    /// Names of the control trials.
-    pub trials: Vec<String>,
-    /// Whether the Control is the synthetic one (MODEL.md section 9).
-    pub synthetic: bool,
-}
-
-impl ReferenceArtefact {
-    /// Path of the artefact under a project root.
-    pub fn path(ctx: &Context) -> PathBuf {
-        ctx.stage_dir("metrics").join("reference.json")
-    }
-
-    /// Reads the artefact.
-    pub fn read(path: &Path) -> Result<ReferenceArtefact> {
-        read_json(path)
-    }
-}
-
-/// One row of `derived/metrics/scores.json`: a control trial's scores against the reference.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct ControlScores {
-    /// The control trial.
-    pub trial: String,
-    /// Its scores.
-    pub scores: Scores,
-}
-
-/// A table of scores, one row per trial: `trial, I_D, I_L, I_P, I_E, I_A, I_W, S`.
-pub fn scores_table(names: &[String], scores: &[Scores]) -> Table {
-    Table::new().with("trial", ColumnData::Str(names.to_vec())).with_scores(scores)
-}
-
-/// The cleaned Control trials listed by the lock, in name order.
-pub fn clean_trials(ctx: &Context, lock: &Lock) -> Vec<PathBuf> {
-    stage_outputs(ctx, lock, "clean")
-        .into_iter()
-        .filter(|p| p.extension().is_some_and(|e| e == "csv"))
-        .collect()
-}
-
-/// Reads a cleaned trial (canonical CSV).
-pub fn read_clean_trial(ctx: &Context, path: &Path) -> Result<Trial> {
-    let mut trial = crate::data::canonical::read_csv(path, ctx.settings.fps, ctx.settings.arena)?;
-    trial.name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-    Ok(trial)
 }
 
 impl Stage for Metrics {

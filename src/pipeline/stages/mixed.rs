@@ -15,134 +15,25 @@
 //! The figures stage draws the robots' tracks over the fish's from `groups.parquet`
 //! (`fig8_mixed_tracks`) and the report stage has a section with the tables.
 
-use super::calibrate::{read_best, run_dir};
-use super::evaluate::{eval_dir, EvaluatedRun};
-use super::metrics::{clean_trials, read_clean_trial, ReferenceArtefact};
-use crate::atomic::{read_json, write_json};
+use crate::atomic::write_json;
 use crate::config::MethodName;
 use crate::data::{clean, import, Trial};
 use crate::error::{DataError, Error, Result};
-use crate::metrics::Scores;
+use crate::pipeline::artefacts::{
+    clean_trials, eval_dir, mixed_dir, read_best, read_clean_trial, run_dir, EvaluatedRun,
+    MixedArtefact, MixedTrialScores, ReferenceArtefact, GROUPS,
+};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Params, Stage, Unit};
-use crate::sim::mixed::{self, Comparison, MixedGroup};
-use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use crate::sim::mixed::{self, MixedGroup};
+use std::path::PathBuf;
 
 /// The mixed stage.
 pub struct Mixed;
 
 /// The parameter that says which method a unit is.
 const METHOD_PARAM: &str = "method";
-
-/// `derived/mixed/<method>`.
-pub fn mixed_dir(ctx: &Context, method: MethodName) -> PathBuf {
-    ctx.stage_dir("mixed").join(method.as_str())
-}
-
-/// Stem of the trajectories of every mixed group of a method.
-pub const GROUPS: &str = "groups";
-
-/// One recording and its mixed group, scored against the Control reference.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MixedTrialScores {
-    /// The recording.
-    pub trial: String,
-    /// The recording's own scores.
-    pub recording: Scores,
-    /// The mixed group's scores.
-    pub mixed: Scores,
-}
-
-/// One of the robots' distributions beside the fish's.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RobotDistribution {
-    /// The quantity (distance to the nearest fish, wall distance, linear or angular speed).
-    pub quantity: String,
-    /// Its unit.
-    pub unit: String,
-    /// Hellinger similarity `1 - H` of the robots' and the fish's frequencies.
-    pub similarity: f64,
-    /// Median of the fish's values (bin centre).
-    pub median_fish: f64,
-    /// Median of the robots' values (bin centre).
-    pub median_robots: f64,
-    /// Values of the fish.
-    pub samples_fish: u64,
-    /// Values of the robots.
-    pub samples_robots: u64,
-}
-
-/// `derived/mixed/<method>/comparison.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MixedArtefact {
-    /// The method.
-    pub method: MethodName,
-    /// The run whose best genome drove the robots.
-    pub run: u64,
-    /// Its median S on the evaluate stage's fresh seeds (why it was chosen).
-    pub fresh_median_s: f64,
-    /// Robots per group (K), in place of fish 0 .. K-1.
-    pub robots: usize,
-    /// Where the recordings come from: `Control` or the `mixed.trials` source names.
-    pub recordings: String,
-    /// Per recording.
-    pub trials: Vec<MixedTrialScores>,
-    /// The robots' distributions beside the fish's, over every recording.
-    pub distributions: Vec<RobotDistribution>,
-}
-
-impl MixedArtefact {
-    /// Path of the artefact of `method`.
-    pub fn path(ctx: &Context, method: MethodName) -> PathBuf {
-        mixed_dir(ctx, method).join("comparison.json")
-    }
-
-    /// Reads the artefact.
-    pub fn read(path: &Path) -> Result<MixedArtefact> {
-        read_json(path)
-    }
-
-    fn new(
-        method: MethodName,
-        run: u64,
-        fresh_median_s: f64,
-        robots: usize,
-        recordings: String,
-        c: &Comparison,
-    ) -> MixedArtefact {
-        MixedArtefact {
-            method,
-            run,
-            fresh_median_s,
-            robots,
-            recordings,
-            trials: c
-                .scores
-                .iter()
-                .map(|(trial, recording, mixed)| MixedTrialScores {
-                    trial: trial.clone(),
-                    recording: *recording,
-                    mixed: *mixed,
-                })
-                .collect(),
-            distributions: c
-                .distributions
-                .iter()
-                .map(|d| RobotDistribution {
-                    quantity: d.quantity.to_string(),
-                    unit: d.unit.to_string(),
-                    similarity: d.similarity,
-                    median_fish: crate::report::mixed::median(&d.fish),
-                    median_robots: crate::report::mixed::median(&d.robots),
-                    samples_fish: d.fish.total(),
-                    samples_robots: d.robots.total(),
-                })
-                .collect(),
-        }
-    }
-}
 
 /// The run of `method` whose best genome has the highest median S over the evaluate stage's
 /// fresh seeds (the lowest run on ties), with that median.
@@ -211,55 +102,6 @@ fn groups_table(groups: &[MixedGroup]) -> Table {
         .with("x", ColumnData::F64(xs))
         .with("y", ColumnData::F64(ys))
         .with("robot", ColumnData::U64(robot))
-}
-
-/// The first `frames` frames of mixed group `index` of `groups.parquet` (written by this stage),
-/// named `name`, in `arena` at `fps`.
-pub fn read_group(
-    path: &Path,
-    index: u64,
-    frames: usize,
-    name: &str,
-    arena: crate::data::Arena,
-    fps: f64,
-) -> Result<MixedGroup> {
-    let table = Table::read_parquet(path)?;
-    let bad = |what: &str| Error::Data(DataError::file(path, what.to_string()));
-    let (
-        Some(ColumnData::U64(trial)),
-        Some(ColumnData::U64(frame)),
-        Some(ColumnData::U64(agent)),
-        Some(ColumnData::F64(x)),
-        Some(ColumnData::F64(y)),
-        Some(ColumnData::U64(robot)),
-    ) = (
-        table.column("trial"),
-        table.column("frame"),
-        table.column("agent"),
-        table.column("x"),
-        table.column("y"),
-        table.column("robot"),
-    )
-    else {
-        return Err(bad(
-            "expected the columns trial, frame, agent, x, y, robot of the mixed stage",
-        ));
-    };
-    let rows: Vec<usize> =
-        (0..trial.len()).filter(|&r| trial[r] == index && (frame[r] as usize) < frames).collect();
-    let n =
-        rows.iter().map(|&r| agent[r] as usize + 1).max().ok_or_else(|| bad("no such group"))?;
-    if rows.len() % n != 0 {
-        return Err(bad("a mixed group with a frame missing agents"));
-    }
-    let mut t = Trial::new(name, fps, arena, n);
-    t.x = rows.iter().map(|&r| x[r]).collect();
-    t.y = rows.iter().map(|&r| y[r]).collect();
-    let mut robots: Vec<usize> =
-        rows.iter().filter(|&&r| robot[r] == 1).map(|&r| agent[r] as usize).collect();
-    robots.sort_unstable();
-    robots.dedup();
-    Ok(MixedGroup { trial: t, robots })
 }
 
 impl Stage for Mixed {

@@ -2,11 +2,12 @@
 //! protocol, a results table per method, the tests, the figures and the provenance.
 
 use super::figures::{FIGURES, MIXED_TRACKS};
-use super::mixed::MixedArtefact;
-use super::stats::{StatsArtefact, SummaryKind, TestKind};
 use crate::config::{MethodName, Settings};
 use crate::error::Result;
 use crate::metrics::ScoreName;
+use crate::pipeline::artefacts::{
+    HeldOutArtefact, MixedArtefact, StatsArtefact, SummaryKind, TestKind,
+};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::{Context, Params, Stage, Unit};
 use crate::report::{
@@ -19,54 +20,10 @@ use std::path::PathBuf;
 /// The report stage.
 pub struct Report;
 
-/// Calendar date and time (UTC) of a Unix time, `YYYY-MM-DD HH:MM UTC`.
-pub fn utc_date(unix: u64) -> String {
-    let days = (unix / 86_400) as i64;
-    let secs = unix % 86_400;
-    // Howard Hinnant's civil-from-days.
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!("{year:04}-{month:02}-{day:02} {:02}:{:02} UTC", secs / 3600, (secs % 3600) / 60)
-}
-
 /// Hash of the effective configuration (profile applied).
 pub fn config_hash(settings: &Settings) -> String {
     let text = serde_json::to_string(&settings.effective).unwrap_or_default();
     blake3::hash(text.as_bytes()).to_hex()[..16].to_string()
-}
-
-/// A description of the Control for the protocol.
-pub fn describe_control(settings: &Settings) -> (String, Vec<String>) {
-    let sources = settings
-        .control
-        .iter()
-        .map(|c| {
-            format!(
-                "{}: {} files {:?}{}",
-                c.spec.name,
-                c.spec.format.name(),
-                c.patterns,
-                if c.spec.synthetic { " (synthetic)" } else { "" }
-            )
-        })
-        .collect();
-    let text = if settings.control_is_synthetic() {
-        format!(
-            "SYNTHETIC: {} trials of {} agents x {} frames from the reference fish model of \
-             MODEL.md section 9 (no public recording of 10 groups of 5 zebrafish in a 1 m tank exists)",
-            settings.synth.trials, settings.synth.agents, settings.synth.frames
-        )
-    } else {
-        "tracking data (see the data sources)".to_string()
-    };
-    (text, sources)
 }
 
 /// The mixed stage's section: per method, medians over the recordings and the robots'
@@ -136,8 +93,7 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         })
         .collect();
     let heldout_control = if s.holdout.enabled() {
-        let held =
-            super::metrics::HeldOutArtefact::read(&super::metrics::HeldOutArtefact::path(ctx))?;
+        let held = HeldOutArtefact::read(&HeldOutArtefact::path(ctx))?;
         let values: Vec<f64> = held.scores.iter().map(|c| c.scores.s).collect();
         crate::stats::Summary::of(&values).ok().map(|x| x.median)
     } else {
@@ -174,7 +130,7 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         })
         .collect();
     let mixed = if s.mixed.enabled() { Some(mixed_section(ctx)?) } else { None };
-    let (control, data_sources) = describe_control(s);
+    let (control, data_sources) = report::describe_control(s);
     let c = &s.calibrate;
     let mut budgets = vec![
         ("evaluations per run".to_string(), c.budget as u64),
@@ -274,7 +230,7 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         provenance: Provenance {
             config_hash: config_hash(s),
             shoal_version: env!("CARGO_PKG_VERSION").to_string(),
-            date: utc_date(latest),
+            date: report::utc_date(latest),
             stage_times,
         },
     })
@@ -306,7 +262,7 @@ impl Stage for Report {
         );
         inputs.retain(|p| p.is_file() || p.ends_with("stats.json"));
         if ctx.settings.holdout.enabled() {
-            inputs.push(super::metrics::HeldOutArtefact::path(ctx));
+            inputs.push(HeldOutArtefact::path(ctx));
         }
         if ctx.settings.mixed.enabled() {
             inputs.extend(

@@ -2,157 +2,21 @@
 //! best S of their runs, and between the Control and every method (and every pair of methods) on
 //! each score of the evaluated bests; medians and quartiles of every group.
 
-use super::calibrate::{read_best, run_dir};
-use super::evaluate::{eval_dir, EvaluatedRun};
-use super::metrics::ControlScores;
 use crate::atomic::{read_json, write_json};
-use crate::config::MethodName;
 use crate::error::Result;
 use crate::metrics::ScoreName;
+use crate::pipeline::artefacts::{
+    eval_dir, evaluated_runs, read_best, run_dir, ControlScores, StatsArtefact, SummaryKind,
+    SummaryRecord, TestKind, TestRecord, CONTROL,
+};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
 use crate::pipeline::{Context, Params, Stage, Unit};
 use crate::stats::{self, Summary};
-use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The stats stage.
 pub struct Stats;
-
-/// Name of the Control group in tables and figures.
-pub const CONTROL: &str = "Control";
-
-/// What a test of `derived/stats/stats.json` compares, which also names its family.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TestKind {
-    /// The best S of each method's runs (`best_s`).
-    BestS,
-    /// The scores of the re-simulated bests, the Control among the groups (`evaluated`).
-    Evaluated,
-    /// The fresh trials against the held-out Control trials (`heldout`).
-    Heldout,
-}
-
-impl TestKind {
-    /// The name in stats.json and the tests table.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            TestKind::BestS => "best_s",
-            TestKind::Evaluated => "evaluated",
-            TestKind::Heldout => "heldout",
-        }
-    }
-
-    /// The family a test of this kind on `score` is corrected within: `best_s`, or
-    /// `<kind>/<score>`.
-    pub fn family(self, score: ScoreName) -> String {
-        match self {
-            TestKind::BestS => self.as_str().to_string(),
-            _ => format!("{}/{score}", self.as_str()),
-        }
-    }
-}
-
-/// What a summary of `derived/stats/stats.json` summarises.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SummaryKind {
-    /// The best S of each method's runs.
-    BestS,
-    /// The scores of the re-simulated bests.
-    Evaluated,
-    /// Every fresh trial against the held-out Control trials, pooled over runs.
-    Heldout,
-    /// Per run: S of the run's best in calibration.
-    CalibrationS,
-    /// Per run: its re-evaluated S at the end of calibration.
-    ReevaluatedS,
-    /// Per run: mean S over the evaluate stage's fresh seeds.
-    FreshS,
-    /// Per run: mean S of the fresh trials against the held-out Control trials.
-    HeldoutS,
-}
-
-impl SummaryKind {
-    /// The name in stats.json and the summary table.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            SummaryKind::BestS => "best_s",
-            SummaryKind::Evaluated => "evaluated",
-            SummaryKind::Heldout => "heldout",
-            SummaryKind::CalibrationS => "calibration_s",
-            SummaryKind::ReevaluatedS => "reevaluated_s",
-            SummaryKind::FreshS => "fresh_s",
-            SummaryKind::HeldoutS => "heldout_s",
-        }
-    }
-}
-
-/// One test of `derived/stats/stats.json`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct TestRecord {
-    /// What it compares.
-    pub kind: TestKind,
-    /// Score tested (`S`, `I_D`, ...).
-    pub score: ScoreName,
-    /// First group (its U is reported).
-    pub a: String,
-    /// Second group.
-    pub b: String,
-    /// The family the test is corrected within (one table of the report),
-    /// [`TestKind::family`].
-    pub family: String,
-    /// The test.
-    pub test: stats::MannWhitney,
-    /// Its p-value adjusted within the family (`stats.correction`); the figures' marks use it.
-    pub p_adjusted: f64,
-}
-
-/// One group summary of `derived/stats/stats.json`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct SummaryRecord {
-    /// What it summarises.
-    pub kind: SummaryKind,
-    /// Score.
-    pub score: ScoreName,
-    /// Group (`Control` or a method).
-    pub group: String,
-    /// Median, quartiles, range, mean.
-    pub summary: Summary,
-}
-
-/// `derived/stats/stats.json`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct StatsArtefact {
-    /// Every test.
-    pub tests: Vec<TestRecord>,
-    /// Every summary.
-    pub summaries: Vec<SummaryRecord>,
-    /// Significance level of the marks.
-    pub alpha: f64,
-    /// Correction applied within each family.
-    pub correction: stats::Correction,
-}
-
-impl StatsArtefact {
-    /// Path under the project.
-    pub fn path(ctx: &Context) -> PathBuf {
-        ctx.stage_dir("stats").join("stats.json")
-    }
-
-    /// Reads the artefact.
-    pub fn read(path: &Path) -> Result<StatsArtefact> {
-        read_json(path)
-    }
-
-    /// The test of `kind` and `score` between `a` and `b` (in either order).
-    pub fn find(&self, kind: TestKind, score: ScoreName, a: &str, b: &str) -> Option<&TestRecord> {
-        self.tests.iter().find(|t| {
-            t.kind == kind && t.score == score && ((t.a == a && t.b == b) || (t.a == b && t.b == a))
-        })
-    }
-}
 
 /// Sets every test's `p_adjusted`, correcting each family on its own.
 pub fn adjust(tests: &mut [TestRecord], correction: stats::Correction) {
@@ -175,20 +39,6 @@ pub fn inputs(ctx: &Context) -> Vec<PathBuf> {
         }
     }
     inputs
-}
-
-/// The evaluated runs of every method, in configuration order.
-pub fn evaluated_runs(ctx: &Context) -> Result<Vec<(MethodName, Vec<EvaluatedRun>)>> {
-    let c = &ctx.settings.calibrate;
-    c.methods
-        .iter()
-        .map(|&m| {
-            let runs = (0..c.runs)
-                .map(|seed| EvaluatedRun::read(&eval_dir(ctx, m, seed).join("scores.json")))
-                .collect::<Result<Vec<_>>>()?;
-            Ok((m, runs))
-        })
-        .collect()
 }
 
 impl Stage for Stats {
