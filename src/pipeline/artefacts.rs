@@ -10,9 +10,11 @@
 //! | `derived/calibrate/<method>/run-<seed>/best.json` | calibrate | [`BestGenome`] ([`read_best`]) |
 //! | `derived/evaluate/<method>/run-<seed>/scores.json` | evaluate | [`EvaluatedRun`] |
 //! | `derived/mixed/<method>/comparison.json`, `groups.parquet` | mixed | [`MixedArtefact`], [`read_group`] |
-//! | `derived/stats/stats.json` | stats | [`StatsArtefact`] |
+//! | `derived/stats/stats.json` | stats | [`StatsArtefact`] ([`evaluated_inputs`]: what it reads) |
+//! | `reports/figures/<stem>.png`, `.svg`, `.pdf` | figures | [`FIGURES`] (stems and captions) |
 //!
-//! Tables of scores (`scores.csv|parquet`) are written by [`scores_table`].
+//! Tables of scores (`scores.csv|parquet`) are written by [`scores_table`]; the raw files of a
+//! data source (Control or `mixed.trials`) are listed by [`source_inputs`].
 
 use crate::atomic::read_json;
 use crate::config::MethodName;
@@ -27,6 +29,40 @@ use crate::sim::mixed::{Comparison, MixedGroup};
 use crate::stats::{self, Summary};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+
+// ---------------------------------------------------------------------------------------------
+// Raw data sources (clean and mixed stages).
+
+/// The files of `sources` (`what` names them in errors: `Control source`), each followed by the
+/// `attributes.json` beside it where there is one, or an error naming a source whose globs
+/// match nothing.
+pub fn source_inputs(
+    ctx: &Context,
+    sources: &[crate::config::ControlSource],
+    what: &str,
+) -> Result<Vec<PathBuf>> {
+    let mut inputs = Vec::new();
+    for source in sources {
+        let spec = source.resolve(&ctx.root)?;
+        if spec.files.is_empty() {
+            return Err(Error::Usage(format!(
+                "{what} `{}`: no file matches {:?} (relative to {})",
+                spec.name,
+                source.patterns,
+                ctx.root.display()
+            )));
+        }
+        for f in &spec.files {
+            inputs.push(f.clone());
+            if let Some(attributes) = f.parent().map(|d| d.join("attributes.json")) {
+                if attributes.is_file() && !inputs.contains(&attributes) {
+                    inputs.push(attributes);
+                }
+            }
+        }
+    }
+    Ok(inputs)
+}
 
 // ---------------------------------------------------------------------------------------------
 // The Control (metrics stage).
@@ -428,6 +464,20 @@ pub fn read_group(
 // ---------------------------------------------------------------------------------------------
 // Statistics.
 
+/// What the statistics read: the control scores, and every run's best genome and evaluated
+/// scores.
+pub fn evaluated_inputs(ctx: &Context) -> Vec<PathBuf> {
+    let c = &ctx.settings.calibrate;
+    let mut inputs = vec![ctx.stage_dir("metrics").join("scores.json")];
+    for &m in &c.methods {
+        for seed in 0..c.runs {
+            inputs.push(run_dir(ctx, m, seed).join("best.json"));
+            inputs.push(eval_dir(ctx, m, seed).join("scores.json"));
+        }
+    }
+    inputs
+}
+
 /// Name of the Control group in tables and figures.
 pub const CONTROL: &str = "Control";
 
@@ -576,3 +626,21 @@ pub fn evaluated_runs(ctx: &Context) -> Result<Vec<(MethodName, Vec<EvaluatedRun
         })
         .collect()
 }
+
+// ---------------------------------------------------------------------------------------------
+// Figures (`reports/figures/<stem>.png`, `.svg`, `.pdf`).
+
+/// Each figure's file stem and caption, in report order.
+pub const FIGURES: [(&str, &str); 8] = [
+    ("fig1_trajectories", "One minute of one agent's trajectory: the Control and the best run of each method."),
+    ("fig2_presence", "Presence density in the arena (shared colour scale)."),
+    ("fig3_scores", "Similarity scores and biomimetism score S of the Control trials and of each method's evaluated best controllers; stars mark Mann-Whitney tests against the Control and between methods, on p adjusted for multiple comparisons."),
+    ("fig4_histograms", "Histograms of the behavioural metrics: mean over trials and min-max band."),
+    ("fig5_convergence", "Best S against evaluations: median and range over the runs of each method."),
+    ("fig6_archive", "The CVT-MAP-Elites archive of the best run: elites' S in 2-D projections of the feature space."),
+    ("fig7_generalisation", "The generalisation gap: each run's best S in calibration, re-evaluated on fresh seeds at the end of calibration (where on), on the evaluate stage's fresh seeds, and against the held-out Control trials (where any); median and quartiles over the runs of each method."),
+    (MIXED_TRACKS, "Robots among recorded fish (the mixed stage): the robots driven by each method's best controller (colour) over the replayed fish (grey), first minute of the first recording."),
+];
+
+/// Stem of the mixed stage's figure (drawn only with `mixed.robots > 0`).
+pub const MIXED_TRACKS: &str = "fig8_mixed_tracks";

@@ -14,6 +14,11 @@ pub use mann_whitney::{mann_whitney, Alternative, MannWhitney, PValueMethod};
 pub use sample::read_sample;
 pub use summary::Summary;
 
+/// Mean of a sample (NaN when empty).
+pub fn mean(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len() as f64
+}
+
 use crate::{DataError, Error, Result};
 
 /// Refuses an empty sample or one holding NaN (which has no rank); `label` names the sample in

@@ -14,37 +14,6 @@ use std::path::PathBuf;
 /// The clean stage.
 pub struct Clean;
 
-/// The files of `sources` (`what` names them in errors: `Control source`), each followed by the
-/// `attributes.json` beside it where there is one, or an error naming a source whose globs
-/// match nothing.
-pub fn source_inputs(
-    ctx: &Context,
-    sources: &[crate::config::ControlSource],
-    what: &str,
-) -> Result<Vec<PathBuf>> {
-    let mut inputs = Vec::new();
-    for source in sources {
-        let spec = source.resolve(&ctx.root)?;
-        if spec.files.is_empty() {
-            return Err(Error::Usage(format!(
-                "{what} `{}`: no file matches {:?} (relative to {})",
-                spec.name,
-                source.patterns,
-                ctx.root.display()
-            )));
-        }
-        for f in &spec.files {
-            inputs.push(f.clone());
-            if let Some(attributes) = f.parent().map(|d| d.join("attributes.json")) {
-                if attributes.is_file() && !inputs.contains(&attributes) {
-                    inputs.push(attributes);
-                }
-            }
-        }
-    }
-    Ok(inputs)
-}
-
 /// The settings the clean stage reads.
 pub fn params(s: &Settings) -> Params {
     Params::new()
@@ -72,7 +41,11 @@ impl Stage for Clean {
     }
 
     fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
-        let inputs = source_inputs(ctx, &ctx.settings.control, "Control source")?;
+        let inputs = crate::pipeline::artefacts::source_inputs(
+            ctx,
+            &ctx.settings.control,
+            "Control source",
+        )?;
         Ok(vec![Unit { id: "clean".into(), inputs, params: params(ctx.settings).into() }])
     }
 

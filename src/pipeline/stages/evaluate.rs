@@ -30,11 +30,6 @@ pub fn pooled_seed(base: u64, method: MethodName, run: u64, repeat: u64, j: u64)
     crate::seed::fresh_trial_seed(base, method.as_str(), run, repeat, j)
 }
 
-/// Mean of a sample (NaN when empty).
-pub fn mean(values: &[f64]) -> f64 {
-    values.iter().sum::<f64>() / values.len() as f64
-}
-
 impl Stage for Evaluate {
     fn name(&self) -> &'static str {
         "evaluate"
@@ -201,7 +196,11 @@ impl Stage for Evaluate {
                 dir.display()
             );
             if let Some(h) = run.heldout_s() {
-                eprintln!("{}: mean S {:.4} against the held-out trials", unit.id, mean(&h));
+                eprintln!(
+                    "{}: mean S {:.4} against the held-out trials",
+                    unit.id,
+                    crate::stats::mean(&h)
+                );
             }
         }
         if run.scores.is_empty() {

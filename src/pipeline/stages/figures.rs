@@ -9,8 +9,9 @@ use crate::error::{Error, Result};
 use crate::figures::{self, FigureFiles};
 use crate::metrics::{HistogramSet, Metric, ScoreName};
 use crate::pipeline::artefacts::{
-    clean_trials, eval_dir, evaluated_runs, mixed_dir, read_best, read_clean_trial, read_group,
-    run_dir, ControlScores, MixedArtefact, StatsArtefact, SummaryKind, TestKind, CONTROL, GROUPS,
+    clean_trials, eval_dir, evaluated_inputs, evaluated_runs, mixed_dir, read_best,
+    read_clean_trial, read_group, run_dir, ControlScores, MixedArtefact, StatsArtefact,
+    SummaryKind, TestKind, CONTROL, FIGURES, GROUPS, MIXED_TRACKS,
 };
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
@@ -19,21 +20,6 @@ use std::path::{Path, PathBuf};
 
 /// The figures stage.
 pub struct Figures;
-
-/// Each figure's file stem and caption, in report order.
-pub const FIGURES: [(&str, &str); 8] = [
-    ("fig1_trajectories", "One minute of one agent's trajectory: the Control and the best run of each method."),
-    ("fig2_presence", "Presence density in the arena (shared colour scale)."),
-    ("fig3_scores", "Similarity scores and biomimetism score S of the Control trials and of each method's evaluated best controllers; stars mark Mann-Whitney tests against the Control and between methods, on p adjusted for multiple comparisons."),
-    ("fig4_histograms", "Histograms of the behavioural metrics: mean over trials and min-max band."),
-    ("fig5_convergence", "Best S against evaluations: median and range over the runs of each method."),
-    ("fig6_archive", "The CVT-MAP-Elites archive of the best run: elites' S in 2-D projections of the feature space."),
-    ("fig7_generalisation", "The generalisation gap: each run's best S in calibration, re-evaluated on fresh seeds at the end of calibration (where on), on the evaluate stage's fresh seeds, and against the held-out Control trials (where any); median and quartiles over the runs of each method."),
-    (MIXED_TRACKS, "Robots among recorded fish (the mixed stage): the robots driven by each method's best controller (colour) over the replayed fish (grey), first minute of the first recording."),
-];
-
-/// Stem of the mixed stage's figure (drawn only with `mixed.robots > 0`).
-pub const MIXED_TRACKS: &str = "fig8_mixed_tracks";
 
 /// The stages of the generalisation gap: summary kind of the stats artefact, and label.
 pub const GAP_STAGES: [(SummaryKind, &str); 4] = [
@@ -113,7 +99,7 @@ impl Stage for Figures {
 
     fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
         let c = &ctx.settings.calibrate;
-        let mut inputs = super::stats::inputs(ctx);
+        let mut inputs = evaluated_inputs(ctx);
         inputs.push(StatsArtefact::path(ctx));
         inputs.push(ctx.stage_dir("metrics").join("histograms.json"));
         inputs.extend(clean_trials(ctx, lock).into_iter().take(1));

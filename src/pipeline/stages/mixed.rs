@@ -20,8 +20,8 @@ use crate::config::MethodName;
 use crate::data::{clean, import, Trial};
 use crate::error::{DataError, Error, Result};
 use crate::pipeline::artefacts::{
-    clean_trials, eval_dir, mixed_dir, read_best, read_clean_trial, run_dir, EvaluatedRun,
-    MixedArtefact, MixedTrialScores, ReferenceArtefact, GROUPS,
+    clean_trials, eval_dir, mixed_dir, read_best, read_clean_trial, run_dir, source_inputs,
+    EvaluatedRun, MixedArtefact, MixedTrialScores, ReferenceArtefact, GROUPS,
 };
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
@@ -131,11 +131,7 @@ impl Stage for Mixed {
         if ctx.settings.mixed.trials.is_empty() {
             shared.extend(clean_trials(ctx, lock));
         } else {
-            shared.extend(super::clean::source_inputs(
-                ctx,
-                &ctx.settings.mixed.trials,
-                "mixed.trials source",
-            )?);
+            shared.extend(source_inputs(ctx, &ctx.settings.mixed.trials, "mixed.trials source")?);
         }
         let mut units = Vec::new();
         for &method in &c.methods {

@@ -1,12 +1,11 @@
 //! Stage `report`: `reports/report.md` and a self-contained `reports/report.html` with the
 //! protocol, a results table per method, the tests, the figures and the provenance.
 
-use super::figures::{FIGURES, MIXED_TRACKS};
 use crate::config::{MethodName, Settings};
 use crate::error::Result;
 use crate::metrics::ScoreName;
 use crate::pipeline::artefacts::{
-    HeldOutArtefact, MixedArtefact, StatsArtefact, SummaryKind, TestKind,
+    HeldOutArtefact, MixedArtefact, StatsArtefact, SummaryKind, TestKind, FIGURES, MIXED_TRACKS,
 };
 use crate::pipeline::lock::Lock;
 use crate::pipeline::{Context, Params, Stage, Unit};

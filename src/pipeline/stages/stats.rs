@@ -6,8 +6,8 @@ use crate::atomic::{read_json, write_json};
 use crate::error::Result;
 use crate::metrics::ScoreName;
 use crate::pipeline::artefacts::{
-    eval_dir, evaluated_runs, read_best, run_dir, ControlScores, StatsArtefact, SummaryKind,
-    SummaryRecord, TestKind, TestRecord, CONTROL,
+    evaluated_inputs, evaluated_runs, read_best, run_dir, ControlScores, StatsArtefact,
+    SummaryKind, SummaryRecord, TestKind, TestRecord, CONTROL,
 };
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
@@ -26,19 +26,6 @@ pub fn adjust(tests: &mut [TestRecord], correction: stats::Correction) {
     for (t, a) in tests.iter_mut().zip(adjusted) {
         t.p_adjusted = a;
     }
-}
-
-/// The inputs of the stats stage for `methods`: best genomes, evaluated runs, control scores.
-pub fn inputs(ctx: &Context) -> Vec<PathBuf> {
-    let c = &ctx.settings.calibrate;
-    let mut inputs = vec![ctx.stage_dir("metrics").join("scores.json")];
-    for &m in &c.methods {
-        for seed in 0..c.runs {
-            inputs.push(run_dir(ctx, m, seed).join("best.json"));
-            inputs.push(eval_dir(ctx, m, seed).join("scores.json"));
-        }
-    }
-    inputs
 }
 
 impl Stage for Stats {
@@ -61,7 +48,7 @@ impl Stage for Stats {
     fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
         Ok(vec![Unit {
             id: "stats".into(),
-            inputs: inputs(ctx),
+            inputs: evaluated_inputs(ctx),
             params: Params::new()
                 .with("stats", &ctx.settings.stats)
                 .with("methods", &ctx.settings.calibrate.methods)
@@ -147,10 +134,7 @@ impl Stage for Stats {
         for (m, runs) in &evaluated {
             let mut per_kind: Vec<(SummaryKind, Vec<f64>)> = vec![
                 (SummaryKind::CalibrationS, runs.iter().map(|r| r.calibration_s).collect()),
-                (
-                    SummaryKind::FreshS,
-                    runs.iter().map(|r| super::evaluate::mean(&r.fresh_s())).collect(),
-                ),
+                (SummaryKind::FreshS, runs.iter().map(|r| stats::mean(&r.fresh_s())).collect()),
             ];
             let re: Vec<f64> = runs.iter().filter_map(|r| r.reevaluated_s).collect();
             if re.len() == runs.len() {
@@ -158,10 +142,8 @@ impl Stage for Stats {
             }
             let held: Vec<Vec<f64>> = runs.iter().filter_map(|r| r.heldout_s()).collect();
             if held.len() == runs.len() {
-                per_kind.push((
-                    SummaryKind::HeldoutS,
-                    held.iter().map(|h| super::evaluate::mean(h)).collect(),
-                ));
+                per_kind
+                    .push((SummaryKind::HeldoutS, held.iter().map(|h| stats::mean(h)).collect()));
                 heldout_groups.push((m.to_string(), held.concat()));
             }
             for (kind, values) in per_kind {
