@@ -2,25 +2,13 @@
 //! compiler and reproduces the Rust engine (inputs, outputs, next state) on 1 000 random states.
 
 mod common;
-use common::Project;
+use common::{Lcg, Project};
 
 use shoal::data::Arena;
 use shoal::sim::single::single_step;
 use shoal::sim::InitialState;
 
 /// A small deterministic generator (the tests need no statistical quality, only variety).
-struct Lcg(u64);
-
-impl Lcg {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-}
-
 /// A genome of `len` weights in [-1, 1], as `best.json` would hold it.
 pub fn write_genome(p: &Project, name: &str, len: usize, seed: u64) -> Vec<f64> {
     let mut rng = Lcg(seed);

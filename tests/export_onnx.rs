@@ -6,7 +6,7 @@
 //! Without it the test skips with a message, except under `CI=true`, where it fails.
 
 mod common;
-use common::Project;
+use common::{Lcg, Project};
 
 use shoal::sim::single::single_step;
 use shoal::sim::InitialState;
@@ -39,15 +39,6 @@ print("onnxruntime", ort.__version__, "onnx", onnx.__version__, "rows", len(y))
 /// Whether python3 with onnxruntime and onnx is available; panics under CI when it is not.
 fn runtime_available() -> bool {
     common::python_with("onnxruntime, onnx, numpy", "python3 -m pip install onnxruntime onnx")
-}
-
-struct Lcg(u64);
-
-impl Lcg {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
-    }
 }
 
 #[test]

@@ -5,7 +5,7 @@
 //! onnx`, as .ci/run does); without it the test skips with a message, except under `CI=true`.
 
 mod common;
-use common::{Project, TINY_CONFIG};
+use common::{Lcg, Project, TINY_CONFIG};
 
 /// `(frame, agent) -> (x, y)` rows of a canonical CSV text.
 fn positions(text: &str) -> Vec<(f64, f64)> {
@@ -16,15 +16,6 @@ fn positions(text: &str) -> Vec<(f64, f64)> {
             (c[2].parse().unwrap(), c[3].parse().unwrap())
         })
         .collect()
-}
-
-/// A small deterministic generator for the test's genomes and states.
-struct Lcg(u64);
-impl Lcg {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
-    }
 }
 
 #[test]

@@ -197,3 +197,19 @@ pub fn python_with(modules: &str, install: &str) -> bool {
     }
     ok
 }
+
+/// A small deterministic generator (a 64-bit LCG) for tests' random genomes and states.
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    /// A number uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// A number uniform in [lo, hi).
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+}
