@@ -481,17 +481,8 @@ mod tests {
 
     #[test]
     fn eigen_decomposes_random_symmetric_matrices() {
-        let mut rng = Rng::seed_from_u64(11);
         for n in [1, 2, 5, 17, 40] {
-            let mut a = vec![0.0; n * n];
-            for i in 0..n {
-                for j in 0..=i {
-                    let x: f64 = rng.gen_range(-1.0..1.0);
-                    a[i * n + j] = x;
-                    a[j * n + i] = x;
-                }
-            }
-            check_decomposition(&a, n, 1e-11);
+            check_decomposition(&random_symmetric(n, 11 + n as u64), n, 1e-11);
         }
     }
 
