@@ -189,6 +189,29 @@ pub fn trial_table(trial: &crate::data::Trial) -> Table {
         .with("y", ColumnData::F64(trial.y.clone()))
 }
 
+/// Several trials as one table: `trial` (each trial's index in the list), then the columns of
+/// [`trial_table`] (`frame, agent, x, y`).
+pub fn trials_table<'a>(trials: impl IntoIterator<Item = &'a crate::data::Trial>) -> Table {
+    let (mut index, mut frame, mut agent) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    for (r, trial) in trials.into_iter().enumerate() {
+        let n = trial.n_agents.max(1);
+        for k in 0..trial.x.len() {
+            index.push(r as u64);
+            frame.push((k / n) as u64);
+            agent.push((k % n) as u64);
+        }
+        xs.extend_from_slice(&trial.x);
+        ys.extend_from_slice(&trial.y);
+    }
+    Table::new()
+        .with("trial", ColumnData::U64(index))
+        .with("frame", ColumnData::U64(frame))
+        .with("agent", ColumnData::U64(agent))
+        .with("x", ColumnData::F64(xs))
+        .with("y", ColumnData::F64(ys))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,7 +12,7 @@ use crate::pipeline::artefacts::{
     ReferenceArtefact,
 };
 use crate::pipeline::lock::Lock;
-use crate::pipeline::table::{ColumnData, Table};
+use crate::pipeline::table::ColumnData;
 use crate::pipeline::{Context, Params, RunKey, Stage, Unit};
 use crate::sim::{self, InitialState};
 use std::path::PathBuf;
@@ -138,26 +138,7 @@ impl Stage for Evaluate {
         let mut outputs = Vec::new();
 
         // Trajectories of every fresh trial, canonical columns plus the trial number.
-        let n = s.sim.agents;
-        let mut table = Table::new();
-        let mut repeat_col = Vec::new();
-        let (mut frame, mut agent, mut xs, mut ys) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for (r, (trial, _)) in trials.iter().enumerate() {
-            for k in 0..trial.x.len() {
-                repeat_col.push(r as u64);
-                frame.push((k / n) as u64);
-                agent.push((k % n) as u64);
-            }
-            xs.extend_from_slice(&trial.x);
-            ys.extend_from_slice(&trial.y);
-        }
-        table = table
-            .with("trial", ColumnData::U64(repeat_col))
-            .with("frame", ColumnData::U64(frame))
-            .with("agent", ColumnData::U64(agent))
-            .with("x", ColumnData::F64(xs))
-            .with("y", ColumnData::F64(ys));
+        let table = crate::pipeline::table::trials_table(trials.iter().map(|(t, _)| t));
         let traj = dir.join("trajectories.parquet");
         table.write_parquet(&traj)?;
         outputs.push(traj);
@@ -185,10 +166,7 @@ impl Stage for Evaluate {
         write_json(&json, &run)?;
         outputs.push(json);
         if ctx.shows_progress() {
-            let median =
-                crate::stats::Summary::of(&run.scores.iter().map(|x| x.s).collect::<Vec<_>>())
-                    .map(|m| m.median)
-                    .unwrap_or(f64::NAN);
+            let median = crate::stats::median(&run.scores.iter().map(|x| x.s).collect::<Vec<_>>());
             eprintln!(
                 "{}: S {:.4} in calibration, median {median:.4} over {repeats} fresh trials -> {}",
                 unit.id,

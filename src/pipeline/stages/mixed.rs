@@ -24,7 +24,7 @@ use crate::pipeline::artefacts::{
     EvaluatedRun, MixedArtefact, MixedTrialScores, ReferenceArtefact, GROUPS,
 };
 use crate::pipeline::lock::Lock;
-use crate::pipeline::table::{ColumnData, Table};
+use crate::pipeline::table::{trials_table, ColumnData, Table};
 use crate::pipeline::{Context, Params, Stage, Unit};
 use crate::sim::mixed::{self, MixedGroup};
 use std::path::PathBuf;
@@ -41,9 +41,7 @@ pub fn best_fresh_run(ctx: &Context, method: MethodName) -> Result<(u64, f64)> {
     let mut best = (0, f64::NEG_INFINITY);
     for run in 0..ctx.settings.calibrate.runs {
         let evaluated = EvaluatedRun::read(&eval_dir(ctx, method, run).join("scores.json"))?;
-        let median = crate::stats::Summary::of(&evaluated.fresh_s())
-            .map(|s| s.median)
-            .unwrap_or(f64::NEG_INFINITY);
+        let median = crate::stats::median(&evaluated.fresh_s());
         if median > best.1 {
             best = (run, median);
         }
@@ -78,30 +76,17 @@ fn recordings(ctx: &Context, lock: &Lock) -> Result<Vec<Trial>> {
     Ok(trials)
 }
 
-/// Every mixed group's trajectory as one table: `trial` (its index in the artefact's list),
-/// `frame`, `agent`, `x`, `y`, `robot` (1 for a robot, 0 for a replayed fish).
+/// Every mixed group's trajectory as one table: the columns of [`trials_table`] (`trial` is the
+/// group's index in the artefact's list) and `robot` (1 for a robot, 0 for a replayed fish).
 fn groups_table(groups: &[MixedGroup]) -> Table {
-    let (mut trial, mut frame, mut agent, mut robot) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let (mut xs, mut ys) = (Vec::new(), Vec::new());
-    for (k, g) in groups.iter().enumerate() {
-        let n = g.trial.n_agents;
-        for i in 0..g.trial.x.len() {
-            trial.push(k as u64);
-            frame.push((i / n) as u64);
-            agent.push((i % n) as u64);
-            robot.push(u64::from(g.robots.contains(&(i % n))));
-        }
-        xs.extend_from_slice(&g.trial.x);
-        ys.extend_from_slice(&g.trial.y);
-    }
-    Table::new()
-        .with("trial", ColumnData::U64(trial))
-        .with("frame", ColumnData::U64(frame))
-        .with("agent", ColumnData::U64(agent))
-        .with("x", ColumnData::F64(xs))
-        .with("y", ColumnData::F64(ys))
-        .with("robot", ColumnData::U64(robot))
+    let robot = groups
+        .iter()
+        .flat_map(|g| {
+            let n = g.trial.n_agents.max(1);
+            (0..g.trial.x.len()).map(move |k| u64::from(g.robots.contains(&(k % n))))
+        })
+        .collect();
+    trials_table(groups.iter().map(|g| &g.trial)).with("robot", ColumnData::U64(robot))
 }
 
 impl Stage for Mixed {
@@ -223,9 +208,7 @@ impl Stage for Mixed {
         outputs.push(json);
         if ctx.shows_progress() {
             let median = |pick: fn(&MixedTrialScores) -> f64| {
-                crate::stats::Summary::of(&artefact.trials.iter().map(pick).collect::<Vec<_>>())
-                    .map(|m| m.median)
-                    .unwrap_or(f64::NAN)
+                crate::stats::median(&artefact.trials.iter().map(pick).collect::<Vec<_>>())
             };
             eprintln!(
                 "{}: {robots} robot(s) of run {run} in {} recording(s): median S {:.4} mixed, \
