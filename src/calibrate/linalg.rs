@@ -15,19 +15,23 @@ pub struct SymmetricEigen {
 /// Eigendecomposition of the symmetric `n x n` row-major matrix `a` (only needs to be symmetric;
 /// both triangles are read). `a = sum_j values[j] * v_j v_j^T`.
 ///
-/// Runs with AVX-512 or AVX2 where the CPU has it (AVX2 about twice as fast as SSE2 at n = 232);
-/// the code has no fused multiply-add and sums in a fixed order, so the result is the same bits
-/// either way.
+/// Runs with AVX-512 or AVX2 (with FMA) where the CPU has it. The code sums in a fixed order and
+/// writes every fused multiply-add as `f64::mul_add`, which is an FMA instruction there and
+/// libm's correctly rounded `fma` on older CPUs (much slower, the same bits): the result is the
+/// same bits on every CPU.
 pub fn symmetric_eigen(a: &[f64], n: usize) -> SymmetricEigen {
     assert_eq!(a.len(), n * n, "symmetric_eigen: matrix must be n x n");
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (just checked).
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX-512F and FMA (just checked).
             return unsafe { symmetric_eigen_avx512(a, n) };
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (just checked).
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA (just checked).
             return unsafe { symmetric_eigen_avx2(a, n) };
         }
     }
@@ -39,7 +43,7 @@ pub fn symmetric_eigen(a: &[f64], n: usize) -> SymmetricEigen {
 /// # Safety
 /// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn symmetric_eigen_avx2(a: &[f64], n: usize) -> SymmetricEigen {
     eigen(a, n)
 }
@@ -49,7 +53,7 @@ unsafe fn symmetric_eigen_avx2(a: &[f64], n: usize) -> SymmetricEigen {
 /// # Safety
 /// The CPU must support AVX-512F.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,fma")]
 unsafe fn symmetric_eigen_avx512(a: &[f64], n: usize) -> SymmetricEigen {
     eigen(a, n)
 }
@@ -78,24 +82,38 @@ fn eigen(a: &[f64], n: usize) -> SymmetricEigen {
     SymmetricEigen { values, vectors }
 }
 
-/// `sum a_k b_k` with eight running partial sums (in a fixed order, so the result does not
-/// depend on anything but the inputs): unlike one running sum, it is not bound by the latency of
-/// floating-point addition and vectorises.
+/// `sum a_k b_k` with 32 running partial sums, in a fixed order so that the result depends on
+/// nothing but the inputs: blocks of 32 products go to the 32 sums (four vector registers of
+/// AVX-512, whose additions overlap), a remaining block of 8 to the first 8, the last few to a
+/// scalar tail; then the sums are folded pairwise. One running sum, or one register of them,
+/// would be bound by the latency of floating-point addition (the tridiagonalisation's dot
+/// products took 15 % of CMA-ES with eight sums).
 #[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut partial = [0.0; 8];
-    let (a_blocks, b_blocks) = (a.chunks_exact(8), b.chunks_exact(8));
+    let mut partial = [0.0; 32];
+    let (a_blocks, b_blocks) = (a.chunks_exact(32), b.chunks_exact(32));
     let (a_rest, b_rest) = (a_blocks.remainder(), b_blocks.remainder());
     for (x, y) in a_blocks.zip(b_blocks) {
-        for j in 0..8 {
-            partial[j] += x[j] * y[j];
+        for j in 0..32 {
+            partial[j] = x[j].mul_add(y[j], partial[j]);
         }
     }
-    let tail: f64 = a_rest.iter().zip(b_rest).map(|(x, y)| x * y).sum();
-    (partial[0] + partial[4])
-        + (partial[1] + partial[5])
-        + (partial[2] + partial[6])
-        + (partial[3] + partial[7])
+    let (a_eights, b_eights) = (a_rest.chunks_exact(8), b_rest.chunks_exact(8));
+    let (a_rest, b_rest) = (a_eights.remainder(), b_eights.remainder());
+    for (x, y) in a_eights.zip(b_eights) {
+        for j in 0..8 {
+            partial[j] = x[j].mul_add(y[j], partial[j]);
+        }
+    }
+    let tail = a_rest.iter().zip(b_rest).fold(0.0, |sum, (x, y)| x.mul_add(*y, sum));
+    let mut eight = [0.0; 8];
+    for j in 0..8 {
+        eight[j] = (partial[j] + partial[j + 8]) + (partial[j + 16] + partial[j + 24]);
+    }
+    (eight[0] + eight[4])
+        + (eight[1] + eight[5])
+        + (eight[2] + eight[6])
+        + (eight[3] + eight[7])
         + tail
 }
 
@@ -155,7 +173,7 @@ fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
                 g = e[j];
                 let col = &mut u[j * n..j * n + i];
                 for k in j..i {
-                    col[k] -= f * e[k] + g * d[k];
+                    col[k] -= f.mul_add(e[k], g * d[k]);
                 }
                 d[j] = u[at(i - 1, j)];
                 u[at(i, j)] = 0.0;
@@ -178,7 +196,7 @@ fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
                 let col = &mut head[j * n..j * n + i + 1];
                 let g = dot(&next[..=i], col);
                 for (c, dk) in col.iter_mut().zip(&d[..=i]) {
-                    *c -= g * dk;
+                    *c = (-g).mul_add(*dk, *c);
                 }
             }
         }
@@ -222,7 +240,9 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
     let mut f = 0.0;
     let mut tst1: f64 = 0.0;
     let eps = f64::EPSILON;
-    let mut rotations = Vec::with_capacity(n);
+    // The rotations only ever mix rows of `u`, and never depend on it: they are computed first
+    // and applied later, many sweeps at a time (see `Sweeps`).
+    let mut sweeps = Sweeps::default();
     for l in 0..n {
         tst1 = tst1.max(d[l].abs() + e[l].abs());
         let mut m = l;
@@ -251,7 +271,7 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
                 let (mut c, mut c2, mut c3) = (1.0, 1.0, 1.0);
                 let el1 = e[l + 1];
                 let (mut s, mut s2) = (0.0, 0.0);
-                rotations.clear();
+                sweeps.begin(m);
                 for i in (l..m).rev() {
                     c3 = c2;
                     c2 = c;
@@ -264,9 +284,11 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
                     c = p / r;
                     p = c * d[i] - s * g;
                     d[i + 1] = h + s * (c * g + s * d[i]);
-                    rotations.push((c, s));
+                    sweeps.rotations.push((c, s));
                 }
-                rotate_rows(u, n, m, &rotations);
+                if sweeps.rotations.len() >= Sweeps::CAPACITY {
+                    sweeps.apply(u, n);
+                }
                 p = -s * s2 * c3 * el1 * e[l] / dl1;
                 e[l] = s * p;
                 d[l] = c * p;
@@ -280,35 +302,74 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
         d[l] += f;
         e[l] = 0.0;
     }
+    sweeps.apply(u, n);
 }
 
-/// Applies one QL sweep's Givens rotations to the rows of `u`: `rotations[k]` mixes rows
-/// `i = m - 1 - k` and `i + 1` as `(row_i, row_i+1) <- (c row_i - s row_i+1, s row_i + c row_i+1)`,
-/// in that order.
+/// QL sweeps whose Givens rotations are waiting to be applied to `u`: sweep `k` starts at row
+/// `m_k` and holds `rotations[starts[k]..starts[k + 1]]` (see [`rotate_strip`]).
 ///
-/// Row `i + 1` is final after rotation `k` and row `i` only feeds rotation `k + 1`, so the sweep
-/// runs strip by strip of columns with the carried row in registers: one load and one store per
-/// element and rotation instead of two of each (each element sees the same operations in the
-/// same order as rotation after rotation over whole rows, so the same bits).
-#[inline(always)]
-fn rotate_rows(u: &mut [f64], n: usize, m: usize, rotations: &[(f64, f64)]) {
-    const STRIP: usize = 32;
-    let mut start = 0;
-    while start + STRIP <= n {
-        rotate_strip::<STRIP>(u, n, m, rotations, start);
-        start += STRIP;
+/// Applied one sweep at a time, each rotation streams two whole rows (the matrix, 430 KB at
+/// n = 232, lives in L2) for six flops an element; it was a third of CMA-ES's time. Applied
+/// strip by strip of 16 columns through every pending sweep, the strip (30 KB) stays in L1.
+/// Each element still sees the same rotations in the same order: the same bits.
+#[derive(Debug, Default)]
+struct Sweeps {
+    rows: Vec<usize>,
+    starts: Vec<usize>,
+    rotations: Vec<(f64, f64)>,
+}
+
+impl Sweeps {
+    /// Pending rotations (16 bytes each) that trigger an application: 1 MB, which bounds the
+    /// memory on matrices that need many sweeps.
+    const CAPACITY: usize = 1 << 16;
+
+    fn begin(&mut self, m: usize) {
+        self.rows.push(m);
+        self.starts.push(self.rotations.len());
     }
-    while start + 4 <= n {
-        rotate_strip::<4>(u, n, m, rotations, start);
-        start += 4;
-    }
-    while start < n {
-        rotate_strip::<1>(u, n, m, rotations, start);
-        start += 1;
+
+    #[inline(always)]
+    fn apply(&mut self, u: &mut [f64], n: usize) {
+        const STRIP: usize = 16;
+        self.starts.push(self.rotations.len());
+        let sweeps: Vec<(usize, &[(f64, f64)])> = self
+            .rows
+            .iter()
+            .zip(self.starts.windows(2))
+            .map(|(&m, range)| (m, &self.rotations[range[0]..range[1]]))
+            .collect();
+        let mut start = 0;
+        while start + STRIP <= n {
+            for &(m, rotations) in &sweeps {
+                rotate_strip::<STRIP>(u, n, m, rotations, start);
+            }
+            start += STRIP;
+        }
+        while start + 4 <= n {
+            for &(m, rotations) in &sweeps {
+                rotate_strip::<4>(u, n, m, rotations, start);
+            }
+            start += 4;
+        }
+        while start < n {
+            for &(m, rotations) in &sweeps {
+                rotate_strip::<1>(u, n, m, rotations, start);
+            }
+            start += 1;
+        }
+        self.rows.clear();
+        self.starts.clear();
+        self.rotations.clear();
     }
 }
 
-/// [`rotate_rows`] on columns `start .. start + W`.
+/// Applies one QL sweep's Givens rotations to columns `start .. start + W` of the rows of `u`:
+/// `rotations[k]` mixes rows `i = m - 1 - k` and `i + 1` as
+/// `(row_i, row_i+1) <- (c row_i - s row_i+1, s row_i + c row_i+1)`, in that order.
+///
+/// Row `i + 1` is final after rotation `k` and row `i` only feeds rotation `k + 1`, so the
+/// carried row stays in registers: one load and one store per element and rotation.
 #[inline(always)]
 fn rotate_strip<const W: usize>(
     u: &mut [f64],
@@ -325,8 +386,10 @@ fn rotate_strip<const W: usize>(
         let mut done = [0.0; W];
         for ((d, h), a) in done.iter_mut().zip(carried.iter_mut()).zip(&u[strip(i)]) {
             let b = *h;
-            *d = s * *a + c * b;
-            *h = c * *a - s * b;
+            // The carried row's chain is one fused multiply-add a rotation; the products of
+            // `a` are off it.
+            *d = c.mul_add(b, s * *a);
+            *h = (-s).mul_add(b, c * *a);
         }
         u[strip(i + 1)].copy_from_slice(&done);
     }
@@ -341,20 +404,21 @@ macro_rules! with_simd {
         pub(crate) fn $name($($arg: $ty),*) $(-> $ret)? {
             #[cfg(target_arch = "x86_64")]
             {
-                #[target_feature(enable = "avx512f")]
+                #[target_feature(enable = "avx512f,fma")]
                 unsafe fn avx512($($arg: $ty),*) $(-> $ret)? {
                     $imp($($arg),*)
                 }
-                #[target_feature(enable = "avx2")]
+                #[target_feature(enable = "avx2,fma")]
                 unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
                     $imp($($arg),*)
                 }
-                if std::arch::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the CPU supports AVX-512F (just checked).
+                let fma = std::arch::is_x86_feature_detected!("fma");
+                if fma && std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the CPU supports AVX-512F and FMA (just checked).
                     return unsafe { avx512($($arg),*) };
                 }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU supports AVX2 (just checked).
+                if fma && std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2 and FMA (just checked).
                     return unsafe { avx2($($arg),*) };
                 }
             }
@@ -366,36 +430,72 @@ macro_rules! with_simd {
 with_simd! {
     /// `y_k = sum_j scales[j] z_k[j] axis_j` for every `z_k` of `zs` (`y = B D z`, the axes being
     /// the rows of `axes`), four samples at a time so that each axis is read once per block.
-    /// Runs with AVX-512 or AVX2 where the CPU has it, with the same bits (no fused
-    /// multiply-add).
+    /// Runs with AVX-512 or AVX2 (with FMA) where the CPU has it, with the same bits (see
+    /// [`symmetric_eigen`]).
     fn scale_and_rotate(axes: &[f64], scales: &[f64], zs: &[Vec<f64>], n: usize) -> Vec<Vec<f64>>
         = scale_and_rotate_impl
 }
 
 #[inline(always)]
 fn scale_and_rotate_impl(axes: &[f64], scales: &[f64], zs: &[Vec<f64>], n: usize) -> Vec<Vec<f64>> {
+    const SAMPLES: usize = 4;
     let mut out = Vec::with_capacity(zs.len());
-    for block in zs.chunks(4) {
-        let mut ys = vec![vec![0.0; n]; block.len()];
-        for j in 0..n {
-            let axis = &axes[j * n..(j + 1) * n];
-            for (y, z) in ys.iter_mut().zip(block) {
-                let c = scales[j] * z[j];
-                for (v, a) in y.iter_mut().zip(axis) {
-                    *v += c * a;
-                }
-            }
+    let mut coefficients = vec![[0.0; SAMPLES]; n];
+    for block in zs.chunks(SAMPLES) {
+        // c_j of each sample of the block; a short last block has zero coefficients, whose
+        // products are computed and dropped.
+        for (j, c) in coefficients.iter_mut().enumerate() {
+            *c = std::array::from_fn(|s| block.get(s).map_or(0.0, |z| scales[j] * z[j]));
         }
-        out.extend(ys);
+        let mut ys = [(); SAMPLES].map(|_| vec![0.0; n]);
+        let mut start = 0;
+        while start + 16 <= n {
+            rotate_tile::<SAMPLES, 16>(axes, &coefficients, &mut ys, n, start);
+            start += 16;
+        }
+        while start + 4 <= n {
+            rotate_tile::<SAMPLES, 4>(axes, &coefficients, &mut ys, n, start);
+            start += 4;
+        }
+        while start < n {
+            rotate_tile::<SAMPLES, 1>(axes, &coefficients, &mut ys, n, start);
+            start += 1;
+        }
+        out.extend(ys.into_iter().take(block.len()));
     }
     out
 }
 
+/// Columns `start .. start + W` of [`scale_and_rotate`]'s `y` for `S` samples, with the sums in
+/// registers: each `y_k[v]` starts at 0 and adds `c_kj axis_j[v]` for `j = 0, 1, ...` in order,
+/// so the tiling does not change the bits.
+#[inline(always)]
+fn rotate_tile<const S: usize, const W: usize>(
+    axes: &[f64],
+    coefficients: &[[f64; S]],
+    ys: &mut [Vec<f64>; S],
+    n: usize,
+    start: usize,
+) {
+    let mut sums = [[0.0; W]; S];
+    for (j, c) in coefficients.iter().enumerate() {
+        let axis: &[f64; W] = axes[j * n + start..j * n + start + W].try_into().unwrap();
+        for s in 0..S {
+            for w in 0..W {
+                sums[s][w] = c[s].mul_add(axis[w], sums[s][w]);
+            }
+        }
+    }
+    for (y, sum) in ys.iter_mut().zip(&sums) {
+        y[start..start + W].copy_from_slice(sum);
+    }
+}
+
 with_simd! {
     /// The upper triangle of `C <- decay C + c1 pc pc^T + cmu sum_k w_k y_k y_k^T` (row-major
-    /// `n x n`), each row updated by the rank-one term then by the ranked samples in order.
-    /// Runs with AVX-512 or AVX2 where the CPU has it, with the same bits (no fused
-    /// multiply-add).
+    /// `n x n`), each row updated by the rank-one term then by the ranked samples in order; a
+    /// few entries below the diagonal are overwritten with scratch. Runs with AVX-512 or AVX2
+    /// (with FMA) where the CPU has it, with the same bits (see [`symmetric_eigen`]).
     fn update_covariance(
         covariance: &mut [f64],
         n: usize,
@@ -417,17 +517,83 @@ fn update_covariance_impl(
     cmu: f64,
     ranked: &[(f64, Vec<f64>)],
 ) {
+    // The samples side by side, so that the tiles read them without chasing pointers.
+    let samples: Vec<f64> = ranked.iter().flat_map(|(_, y)| y.iter().copied()).collect();
+    let mut coefficients = vec![[0.0; 1]; ranked.len()];
+    // Each row from its column rounded down to a multiple of 8, so that the tiles are whole
+    // vectors: a few entries below the diagonal are updated too, as scratch
+    // (`CmaEs::decompose` rebuilds the lower triangle from the upper one).
     for i in 0..n {
-        let row = &mut covariance[i * n + i..(i + 1) * n];
-        let pc_i = c1 * path_c[i];
-        for (c, p) in row.iter_mut().zip(&path_c[i..]) {
-            *c = decay * *c + pc_i * p;
+        for (c, (w, y)) in coefficients.iter_mut().zip(ranked) {
+            *c = [cmu * w * y[i]];
         }
-        for (w, y) in ranked {
-            let coefficient = cmu * w * y[i];
-            for (c, v) in row.iter_mut().zip(&y[i..]) {
-                *c += coefficient * v;
+        let pc = [c1 * path_c[i]];
+        let tiles = Tiles { n, decay, pc, path_c, coefficients: &coefficients, samples: &samples };
+        tiles.update_rows::<1>(covariance, i, i - i % 8);
+    }
+}
+
+/// What the tiles of [`update_covariance`] share for a pair of rows.
+struct Tiles<'a> {
+    n: usize,
+    decay: f64,
+    /// `c1 pc_i` of each row.
+    pc: [f64; 1],
+    path_c: &'a [f64],
+    /// `cmu w_k y_k[i]` of each sample and row.
+    coefficients: &'a [[f64; 1]],
+    /// Sample `k` at `samples[k * n..(k + 1) * n]`.
+    samples: &'a [f64],
+}
+
+impl Tiles<'_> {
+    /// Columns `start ..` of rows `i .. i + R` (R = 2, or 1 for the last row of an odd `n`).
+    #[inline(always)]
+    fn update_rows<const R: usize>(&self, covariance: &mut [f64], i: usize, mut start: usize) {
+        while start + 32 <= self.n {
+            self.update::<R, 32>(covariance, i, start);
+            start += 32;
+        }
+        while start + 8 <= self.n {
+            self.update::<R, 8>(covariance, i, start);
+            start += 8;
+        }
+        while start < self.n {
+            self.update::<R, 1>(covariance, i, start);
+            start += 1;
+        }
+    }
+
+    /// Columns `start .. start + W` of rows `i .. i + R`, with the sums in registers: each
+    /// entry takes the rank-one term, then adds the ranked samples' terms in order, as a
+    /// whole-row update would (so the tiling does not change the bits).
+    #[inline(always)]
+    fn update<const R: usize, const W: usize>(
+        &self,
+        covariance: &mut [f64],
+        i: usize,
+        start: usize,
+    ) {
+        let n = self.n;
+        let p: &[f64; W] = self.path_c[start..start + W].try_into().unwrap();
+        let mut sums = [[0.0; W]; R];
+        for (r, sum) in sums.iter_mut().enumerate() {
+            let entries = &covariance[(i + r) * n + start..(i + r) * n + start + W];
+            for w in 0..W {
+                sum[w] = self.decay.mul_add(entries[w], self.pc[r] * p[w]);
             }
+        }
+        for (c, y) in self.coefficients.iter().zip(self.samples.chunks_exact(n)) {
+            let y: &[f64; W] = y[start..start + W].try_into().unwrap();
+            for r in 0..R {
+                let c = c[r];
+                for w in 0..W {
+                    sums[r][w] = c.mul_add(y[w], sums[r][w]);
+                }
+            }
+        }
+        for (r, sum) in sums.iter().enumerate() {
+            covariance[(i + r) * n + start..(i + r) * n + start + W].copy_from_slice(sum);
         }
     }
 }
@@ -502,31 +668,112 @@ mod tests {
     #[test]
     fn every_instruction_set_gives_the_same_eigen_bits() {
         // `eigen` as built (SSE2 on x86-64) against the dispatched AVX-512 or AVX2 build; n = 70
-        // exercises the 32-, 4- and 1-column strips of the rotations.
+        // exercises the 16-, 4- and 1-column strips of the rotations.
         for n in [3, 9, 70] {
             let a = random_symmetric(n, n as u64);
             assert!(symmetric_eigen(&a, n) == eigen(&a, n), "n = {n}");
         }
     }
 
+    /// Random samples and weighted vectors for the sampling and covariance kernels.
+    fn random_rows(rows: usize, n: usize, seed: u64) -> Vec<Vec<f64>> {
+        let mut rng = Rng::seed_from_u64(seed);
+        (0..rows).map(|_| (0..n).map(|_| rng.gen_range(-2.0..2.0)).collect()).collect()
+    }
+
     #[test]
-    fn strip_rotations_equal_rotations_of_whole_rows() {
-        let (n, m) = (37, 9);
-        let u = random_symmetric(n, 5);
-        let rotations: Vec<(f64, f64)> =
-            (0..6).map(|k| (0.1 * k as f64).sin_cos()).map(|(s, c)| (c, s)).collect();
-        let mut expected = u.clone();
-        for (k, &(c, s)) in rotations.iter().enumerate() {
-            let i = m - 1 - k;
-            for col in 0..n {
-                let (a, h) = (expected[i * n + col], expected[(i + 1) * n + col]);
-                expected[(i + 1) * n + col] = s * a + c * h;
-                expected[i * n + col] = c * a - s * h;
+    fn tiled_sampling_gives_the_bits_of_the_plain_sum() {
+        // n = 37 and 7 samples exercise the 16-, 4- and 1-column tiles and a short last block.
+        for (n, samples) in [(37, 7), (232, 9), (3, 1)] {
+            let axes = random_symmetric(n, 1);
+            let scales: Vec<f64> = random_rows(1, n, 2)[0].iter().map(|v| v.abs()).collect();
+            let zs = random_rows(samples, n, 3);
+            let plain: Vec<Vec<f64>> = zs
+                .iter()
+                .map(|z| {
+                    let mut y = vec![0.0; n];
+                    for j in 0..n {
+                        let c = scales[j] * z[j];
+                        for (v, a) in y.iter_mut().zip(&axes[j * n..(j + 1) * n]) {
+                            *v = c.mul_add(*a, *v);
+                        }
+                    }
+                    y
+                })
+                .collect();
+            assert!(scale_and_rotate(&axes, &scales, &zs, n) == plain, "n = {n}");
+            assert!(scale_and_rotate_impl(&axes, &scales, &zs, n) == plain, "n = {n}");
+        }
+    }
+
+    #[test]
+    fn tiled_covariance_update_gives_the_bits_of_the_plain_update() {
+        for (n, samples) in [(37, 7), (232, 12), (2, 1), (3, 2)] {
+            let start = random_symmetric(n, 4);
+            let path_c = random_rows(1, n, 5).remove(0);
+            let ranked: Vec<(f64, Vec<f64>)> = random_rows(samples, n, 6)
+                .into_iter()
+                .enumerate()
+                .map(|(k, y)| (0.3 - 0.05 * k as f64, y))
+                .collect();
+            let (decay, c1, cmu): (f64, f64, f64) = (0.97, 0.01, 0.02);
+            let mut plain = start.clone();
+            for i in 0..n {
+                let row = &mut plain[i * n + i..(i + 1) * n];
+                let pc_i = c1 * path_c[i];
+                for (c, p) in row.iter_mut().zip(&path_c[i..]) {
+                    *c = decay.mul_add(*c, pc_i * p);
+                }
+                for (w, y) in &ranked {
+                    let coefficient = cmu * w * y[i];
+                    for (c, v) in row.iter_mut().zip(&y[i..]) {
+                        *c = coefficient.mul_add(*v, *c);
+                    }
+                }
             }
+            let mut dispatched = start.clone();
+            update_covariance(&mut dispatched, n, decay, c1, &path_c, cmu, &ranked);
+            let mut built = start;
+            update_covariance_impl(&mut built, n, decay, c1, &path_c, cmu, &ranked);
+            // The upper triangle only: the lower one is scratch.
+            let upper = |c: &[f64]| -> Vec<f64> {
+                (0..n).flat_map(|i| c[i * n + i..(i + 1) * n].to_vec()).collect()
+            };
+            assert!(upper(&dispatched) == upper(&plain), "n = {n}");
+            assert!(upper(&built) == upper(&plain), "n = {n}");
+        }
+    }
+
+    #[test]
+    fn deferred_strip_rotations_equal_sweeps_of_whole_rows() {
+        // Two sweeps (rows 9 down to 3, then 20 down to 14) on 37 columns: the 16-, 4- and
+        // 1-column strips.
+        let n = 37;
+        let u = random_symmetric(n, 5);
+        let angles = |from: usize| -> Vec<(f64, f64)> {
+            (from..from + 6)
+                .map(|k| (0.1 * k as f64).sin_cos())
+                .map(|(s, c): (f64, f64)| (c, s))
+                .collect()
+        };
+        let mut expected = u.clone();
+        let mut sweeps = Sweeps::default();
+        for (m, rotations) in [(9, angles(0)), (20, angles(6))] {
+            for (k, &(c, s)) in rotations.iter().enumerate() {
+                let i = m - 1 - k;
+                for col in 0..n {
+                    let (a, h) = (expected[i * n + col], expected[(i + 1) * n + col]);
+                    expected[(i + 1) * n + col] = c.mul_add(h, s * a);
+                    expected[i * n + col] = (-s).mul_add(h, c * a);
+                }
+            }
+            sweeps.begin(m);
+            sweeps.rotations.extend(rotations);
         }
         let mut actual = u;
-        rotate_rows(&mut actual, n, m, &rotations);
+        sweeps.apply(&mut actual, n);
         assert!(actual == expected);
+        assert!(sweeps.rotations.is_empty() && sweeps.rows.is_empty());
     }
 
     #[test]
