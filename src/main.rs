@@ -4,6 +4,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use shoal::commands::{self, Global};
+use shoal::data::{FormatName, UnitsName};
 use shoal::export::Format as ExportFormat;
 use shoal::stats::{Alternative, PValueMethod};
 use std::path::PathBuf;
@@ -276,13 +277,13 @@ struct TrialArgs {
     /// Frame rate (default: pipeline.toml, or the file's own).
     #[arg(long)]
     fps: Option<f64>,
-    /// long-csv, idtracker-csv, idtracker-h5, idtracker-npy, trex-csv, trex-npz, per-fish-csv, npy
-    /// or auto (guess from the file).
-    #[arg(long, default_value = "auto")]
-    format: String,
-    /// Units of the positions: m, cm or px (with --scale).
-    #[arg(long, default_value = "m")]
-    units: String,
+    /// Tracker format of the files (auto: guess from the file); the words of pipeline.toml's
+    /// `format`.
+    #[arg(long, value_enum, default_value_t = FormatName::Auto)]
+    format: FormatName,
+    /// Units of the positions (px with --scale; arena is for pipeline.toml sources only).
+    #[arg(long, value_enum, default_value_t = UnitsName::M)]
+    units: UnitsName,
     /// Pixels per metre, with --units px.
     #[arg(long, value_name = "PX_PER_M")]
     scale: Option<f64>,

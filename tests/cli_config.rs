@@ -73,5 +73,10 @@ fn unknown_source_format_is_rejected() {
     let p = Project::with_config(
         "[[control.sources]]\nname = \"lab\"\nformat = \"excel\"\nfiles = [\"a.csv\"]\nunits = \"m\"\n",
     );
-    p.shoal(&["status"]).code(2).says(&["pipeline.toml:3", "control.sources[0].format", "excel"]);
+    p.shoal(&["status"]).code(2).says(&[
+        "pipeline.toml:3",
+        "control.sources[0].format",
+        "excel",
+        "\"long-csv\", \"idtracker-csv\"",
+    ]);
 }

@@ -104,9 +104,20 @@ fn import_names_the_file_and_line_of_bad_input() {
     p.shoal(&["import", "nocol.csv", "--format", "long-csv", "--out", "o.csv"])
         .code(1)
         .says(&["nocol.csv", "y"]);
-    p.shoal(&["import", "nocol.csv", "--format", "excel", "--out", "o.csv"])
+    p.shoal(&["import", "nocol.csv", "--format", "excel", "--out", "o.csv"]).code(2).says(&[
+        "'excel'",
+        "--format",
+        "possible values: long-csv, idtracker-csv, idtracker-h5, idtracker-npy, trex-csv, \
+         trex-npz, per-fish-csv, npy, auto",
+    ]);
+    p.shoal(&["import", "nocol.csv", "--units", "mm", "--out", "o.csv"]).code(2).says(&[
+        "'mm'",
+        "--units",
+        "possible values: m, cm, px, arena",
+    ]);
+    p.shoal(&["import", "nocol.csv", "--units", "arena", "--out", "o.csv"])
         .code(2)
-        .says(&["unknown format"]);
+        .says(&["--units arena", "pipeline.toml"]);
     p.shoal(&["import", "nocol.csv", "--units", "px", "--out", "o.csv"]).code(2).says(&["--scale"]);
 }
 

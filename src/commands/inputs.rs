@@ -1,8 +1,10 @@
 //! How the tool commands (`import`, `metrics`, `score`, `report --trials`) read trial files
 //! given on the command line: format, units and arena flags turned into the library's types.
+//! `--format` and `--units` arrive parsed ([`FormatName`], [`UnitsName`]: the words that
+//! pipeline.toml accepts too); their data (`--columns`, `--scale`) is joined to them here.
 
 use crate::data::import::{self, Conversion};
-use crate::data::{readers, Arena, Format, LongColumns, Trial, Units};
+use crate::data::{readers, Arena, Format, FormatName, LongColumns, Trial, Units, UnitsName};
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
@@ -10,9 +12,9 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone)]
 pub struct TrialInput {
     /// `--format`.
-    pub format: String,
+    pub format: FormatName,
     /// `--units`.
-    pub units: String,
+    pub units: UnitsName,
     /// `--scale` (px per metre).
     pub scale: Option<f64>,
     /// `--fps`.
@@ -90,13 +92,7 @@ impl TrialInput {
             Some(c) => parse_columns(c)?,
             None => LongColumns::default(),
         };
-        let f = Format::from_name(&self.format, cols).ok_or_else(|| {
-            usage(format!(
-                "--format: unknown format `{}`; expected one of {}",
-                self.format,
-                Format::NAMES.join(", ")
-            ))
-        })?;
+        let f = self.format.with_columns(cols);
         if columns.is_some() && !matches!(f, Format::LongCsv(_)) {
             return Err(usage("--columns applies to --format long-csv only".into()));
         }
@@ -110,13 +106,23 @@ impl TrialInput {
 
     /// The units named by `--units` (and `--scale`).
     pub fn units(&self) -> Result<Units> {
-        match (self.units.as_str(), self.scale) {
-            ("m", None) => Ok(Units::Metres),
-            ("cm", None) => Ok(Units::Centimetres),
-            ("px", Some(s)) if s.is_finite() && s > 0.0 => Ok(Units::Pixels { px_per_m: s }),
-            ("px", _) => Err(usage("--units px needs --scale PX_PER_M (a positive number)".into())),
-            ("m" | "cm", Some(_)) => Err(usage("--scale applies to --units px only".into())),
-            (other, _) => Err(usage(format!("--units: expected m, cm or px, found `{other}`"))),
+        match (self.units, self.scale) {
+            (UnitsName::M, None) => Ok(Units::Metres),
+            (UnitsName::Cm, None) => Ok(Units::Centimetres),
+            (UnitsName::Px, Some(s)) if s.is_finite() && s > 0.0 => {
+                Ok(Units::Pixels { px_per_m: s })
+            }
+            (UnitsName::Px, _) => {
+                Err(usage("--units px needs --scale PX_PER_M (a positive number)".into()))
+            }
+            (UnitsName::M | UnitsName::Cm, Some(_)) => {
+                Err(usage("--scale applies to --units px only".into()))
+            }
+            (UnitsName::Arena, _) => Err(usage(
+                "--units arena applies to pipeline.toml sources (with arena_size); on the \
+                 command line use m, cm, or px with --scale"
+                    .into(),
+            )),
         }
     }
 

@@ -6,7 +6,7 @@ use super::raw::{RawBinSpec, RawConfig, RawHoldout, RawSource};
 use crate::calibrate;
 use crate::data::clean::CleanSettings;
 use crate::data::synth::{FishModelParams, SynthSettings};
-use crate::data::{Arena, Format, LongColumns, SourceSpec, Units};
+use crate::data::{Arena, Format, FormatName, LongColumns, SourceSpec, Units, UnitsName};
 use crate::error::ConfigError;
 use crate::metrics::{BinSpec, MetricsSettings};
 use crate::sim::{Precision, SimSettings};
@@ -918,7 +918,7 @@ impl Validator<'_> {
         if s.files.is_empty() {
             return Err(self.err(&key("files"), "expected at least one file or glob"));
         }
-        let name = self.one_of(&key("format"), &s.format, &Format::NAMES)?;
+        let name = self.choice::<FormatName>(&key("format"), &s.format)?;
         let columns = match &s.columns {
             Some(c) => LongColumns {
                 frame: c.frame.clone(),
@@ -928,20 +928,20 @@ impl Validator<'_> {
             },
             None => LongColumns::default(),
         };
-        let format = Format::from_name(name, columns).unwrap_or(Format::Auto);
+        let format = name.with_columns(columns);
         if s.columns.is_some() && !matches!(format, Format::LongCsv(_)) {
             return Err(self.err(&key("columns"), "`columns` applies to format \"long-csv\" only"));
         }
-        let units = match self.one_of(&key("units"), &s.units, &["m", "cm", "px", "arena"])? {
-            "m" => Units::Metres,
-            "cm" => Units::Centimetres,
-            "px" => {
+        let units = match self.choice::<UnitsName>(&key("units"), &s.units)? {
+            UnitsName::M => Units::Metres,
+            UnitsName::Cm => Units::Centimetres,
+            UnitsName::Px => {
                 let Some(px) = s.px_per_m else {
                     return Err(self.err(&key("px_per_m"), "units = \"px\" needs px_per_m"));
                 };
                 Units::Pixels { px_per_m: self.positive(&key("px_per_m"), px)? }
             }
-            _ => {
+            UnitsName::Arena => {
                 let Some([w, h]) = s.arena_size else {
                     return Err(self.err(&key("arena_size"), "units = \"arena\" needs arena_size"));
                 };

@@ -9,5 +9,5 @@ pub mod source;
 pub mod synth;
 pub mod trial;
 
-pub use source::{Format, LongColumns, SourceSpec, Units};
+pub use source::{Format, FormatName, LongColumns, SourceSpec, Units, UnitsName};
 pub use trial::{Arena, Trial};

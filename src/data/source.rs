@@ -46,53 +46,83 @@ pub enum Format {
     Auto,
 }
 
-impl Format {
-    /// Every format name, as accepted by [`Format::from_name`].
-    pub const NAMES: [&'static str; 9] = [
-        "long-csv",
-        "idtracker-csv",
-        "idtracker-h5",
-        "idtracker-npy",
-        "trex-csv",
-        "trex-npz",
-        "per-fish-csv",
-        "npy",
-        "auto",
-    ];
+/// The name of a [`Format`], without the data some formats carry (a long CSV's columns): the
+/// words of `--format` and of pipeline.toml's `format`, one table read by both through
+/// [`clap::ValueEnum`] (so an unknown word is refused with the list of accepted ones).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FormatName {
+    /// [`Format::LongCsv`].
+    LongCsv,
+    /// [`Format::IdtrackerCsv`].
+    IdtrackerCsv,
+    /// [`Format::IdtrackerH5`].
+    IdtrackerH5,
+    /// [`Format::IdtrackerNpy`].
+    IdtrackerNpy,
+    /// [`Format::TrexCsv`].
+    TrexCsv,
+    /// [`Format::TrexNpz`].
+    TrexNpz,
+    /// [`Format::PerFishCsv`].
+    PerFishCsv,
+    /// [`Format::Npy`].
+    Npy,
+    /// [`Format::Auto`].
+    Auto,
+}
 
-    /// The format named `name` (`columns` are used by `long-csv`), `None` for an unknown name.
-    pub fn from_name(name: &str, columns: LongColumns) -> Option<Format> {
-        Some(match name {
-            "long-csv" => Format::LongCsv(columns),
-            "idtracker-csv" => Format::IdtrackerCsv,
-            "idtracker-h5" => Format::IdtrackerH5,
-            "idtracker-npy" => Format::IdtrackerNpy,
-            "trex-csv" => Format::TrexCsv,
-            "trex-npz" => Format::TrexNpz,
-            "per-fish-csv" => Format::PerFishCsv,
-            "npy" => Format::Npy,
-            "auto" => Format::Auto,
-            _ => return None,
-        })
+impl FormatName {
+    /// The format, with `columns` for a long CSV (ignored by the others).
+    pub fn with_columns(self, columns: LongColumns) -> Format {
+        match self {
+            FormatName::LongCsv => Format::LongCsv(columns),
+            FormatName::IdtrackerCsv => Format::IdtrackerCsv,
+            FormatName::IdtrackerH5 => Format::IdtrackerH5,
+            FormatName::IdtrackerNpy => Format::IdtrackerNpy,
+            FormatName::TrexCsv => Format::TrexCsv,
+            FormatName::TrexNpz => Format::TrexNpz,
+            FormatName::PerFishCsv => Format::PerFishCsv,
+            FormatName::Npy => Format::Npy,
+            FormatName::Auto => Format::Auto,
+        }
     }
+}
 
+impl std::fmt::Display for FormatName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write_value_name(self, f)
+    }
+}
+
+/// Writes the name that `--format` / `--units` and pipeline.toml accept for `value`.
+fn write_value_name(
+    value: &impl clap::ValueEnum,
+    f: &mut std::fmt::Formatter<'_>,
+) -> std::fmt::Result {
+    match value.to_possible_value() {
+        Some(v) => f.write_str(v.get_name()),
+        None => Ok(()),
+    }
+}
+
+impl Format {
     /// Whether one trial is made of one file per individual.
     pub fn is_per_individual(&self) -> bool {
         matches!(self, Format::TrexCsv | Format::TrexNpz | Format::PerFishCsv)
     }
 
     /// The format's name as used on the command line and in pipeline.toml.
-    pub fn name(&self) -> &'static str {
+    pub fn name(&self) -> FormatName {
         match self {
-            Format::LongCsv(_) => "long-csv",
-            Format::IdtrackerCsv => "idtracker-csv",
-            Format::IdtrackerH5 => "idtracker-h5",
-            Format::IdtrackerNpy => "idtracker-npy",
-            Format::TrexCsv => "trex-csv",
-            Format::TrexNpz => "trex-npz",
-            Format::PerFishCsv => "per-fish-csv",
-            Format::Npy => "npy",
-            Format::Auto => "auto",
+            Format::LongCsv(_) => FormatName::LongCsv,
+            Format::IdtrackerCsv => FormatName::IdtrackerCsv,
+            Format::IdtrackerH5 => FormatName::IdtrackerH5,
+            Format::IdtrackerNpy => FormatName::IdtrackerNpy,
+            Format::TrexCsv => FormatName::TrexCsv,
+            Format::TrexNpz => FormatName::TrexNpz,
+            Format::PerFishCsv => FormatName::PerFishCsv,
+            Format::Npy => FormatName::Npy,
+            Format::Auto => FormatName::Auto,
         }
     }
 }
@@ -117,6 +147,27 @@ pub enum Units {
         /// Arena height in source units.
         height: f64,
     },
+}
+
+/// The name of a [`Units`], without its scale: the words of `--units` and of pipeline.toml's
+/// `units` (one table, as [`FormatName`]). The scale comes from each side's own keys: `--scale`
+/// or `px_per_m` for `px`, `arena_size` for `arena`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum UnitsName {
+    /// [`Units::Metres`].
+    M,
+    /// [`Units::Centimetres`].
+    Cm,
+    /// [`Units::Pixels`].
+    Px,
+    /// [`Units::ArenaSize`].
+    Arena,
+}
+
+impl std::fmt::Display for UnitsName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write_value_name(self, f)
+    }
 }
 
 /// How to turn one source's files into trials in metres.
@@ -170,11 +221,30 @@ mod tests {
     use super::*;
 
     #[test]
-    fn every_format_name_round_trips() {
-        for name in Format::NAMES {
-            let format = Format::from_name(name, LongColumns::default()).unwrap();
-            assert_eq!(format.name(), name);
+    fn format_and_units_names_are_the_documented_words() {
+        use clap::ValueEnum;
+        let names: Vec<String> =
+            FormatName::value_variants().iter().map(|f| f.to_string()).collect();
+        assert_eq!(
+            names,
+            [
+                "long-csv",
+                "idtracker-csv",
+                "idtracker-h5",
+                "idtracker-npy",
+                "trex-csv",
+                "trex-npz",
+                "per-fish-csv",
+                "npy",
+                "auto"
+            ]
+        );
+        for name in FormatName::value_variants() {
+            assert_eq!(name.with_columns(LongColumns::default()).name(), *name);
+            assert_eq!(FormatName::from_str(&name.to_string(), false), Ok(*name));
         }
-        assert_eq!(Format::from_name("excel", LongColumns::default()), None);
+        let units: Vec<String> =
+            UnitsName::value_variants().iter().map(|u| u.to_string()).collect();
+        assert_eq!(units, ["m", "cm", "px", "arena"]);
     }
 }
