@@ -49,7 +49,7 @@ fn run_with(
         for (id, reasons) in &summary.would_run {
             println!("would run {id:<28} {}", reasons.join("; "));
         }
-        let ids: Vec<String> = summary.would_run.iter().map(|(id, _)| id.clone()).collect();
+        let ids: Vec<pipeline::UnitId> = summary.would_run.iter().map(|(id, _)| *id).collect();
         if ids.iter().any(|id| pipeline::estimate::agent_steps(settings, id).is_some()) {
             let rate = crate::parallel::install(global.jobs, || {
                 pipeline::estimate::measure_rate(settings)

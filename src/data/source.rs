@@ -51,23 +51,23 @@ pub enum Format {
 /// [`clap::ValueEnum`] (so an unknown word is refused with the list of accepted ones).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum FormatName {
-    /// [`Format::LongCsv`].
+    /// One row per frame and individual (column names from --columns / `columns`).
     LongCsv,
-    /// [`Format::IdtrackerCsv`].
+    /// idtracker.ai wide CSV.
     IdtrackerCsv,
-    /// [`Format::IdtrackerH5`].
+    /// idtracker.ai trajectories.h5.
     IdtrackerH5,
-    /// [`Format::IdtrackerNpy`].
+    /// idtracker.ai trajectories.npy.
     IdtrackerNpy,
-    /// [`Format::TrexCsv`].
+    /// TRex CSV, one file per individual.
     TrexCsv,
-    /// [`Format::TrexNpz`].
+    /// TRex NPZ, one file per individual.
     TrexNpz,
-    /// [`Format::PerFishCsv`].
+    /// Frame,X,Y CSV, one file per individual.
     PerFishCsv,
-    /// [`Format::Npy`].
+    /// NumPy array (frames, individuals, 2).
     Npy,
-    /// [`Format::Auto`].
+    /// Guess from the file name and contents.
     Auto,
 }
 
@@ -154,13 +154,13 @@ pub enum Units {
 /// or `px_per_m` for `px`, `arena_size` for `arena`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum UnitsName {
-    /// [`Units::Metres`].
+    /// Metres.
     M,
-    /// [`Units::Centimetres`].
+    /// Centimetres.
     Cm,
-    /// [`Units::Pixels`].
+    /// Pixels (with --scale / `px_per_m`).
     Px,
-    /// [`Units::ArenaSize`].
+    /// Units in which the arena measures `arena_size` (pipeline.toml only).
     Arena,
 }
 

@@ -9,6 +9,7 @@
 
 use crate::config::Settings;
 use crate::error::Result;
+use crate::pipeline::UnitId;
 
 /// Genomes the quick benchmark evaluates per thread.
 const BENCH_EVALS_PER_JOB: usize = 2;
@@ -35,9 +36,9 @@ pub fn measure_rate(settings: &Settings) -> Result<f64> {
 /// Agent steps of the listed unit (an id such as `calibrate/cma-es/run-3`) or of a whole stage
 /// (`calibrate`, when a dry run lists only the stage because its upstream will re-run first);
 /// `None` for the stages that are not simulation-bound.
-pub fn agent_steps(settings: &Settings, id: &str) -> Option<f64> {
-    let stage = id.split('/').next().unwrap_or(id);
-    let whole_stage = !id.contains('/');
+pub fn agent_steps(settings: &Settings, id: &UnitId) -> Option<f64> {
+    let stage = id.stage;
+    let whole_stage = *id == UnitId::whole(id.stage);
     let units = |per_method_runs: bool| -> f64 {
         if !whole_stage {
             return 1.0;
@@ -63,11 +64,11 @@ pub fn agent_steps(settings: &Settings, id: &str) -> Option<f64> {
 
 /// Estimated seconds per stage for the ids a dry run lists, in their order, at `rate` agent
 /// steps per second; stages without an estimate are left out.
-pub fn stage_seconds(settings: &Settings, ids: &[String], rate: f64) -> Vec<(String, f64)> {
-    let mut out: Vec<(String, f64)> = Vec::new();
+pub fn stage_seconds(settings: &Settings, ids: &[UnitId], rate: f64) -> Vec<(&'static str, f64)> {
+    let mut out: Vec<(&'static str, f64)> = Vec::new();
     for id in ids {
         let Some(steps) = agent_steps(settings, id) else { continue };
-        let stage = id.split('/').next().unwrap_or(id).to_string();
+        let stage = id.stage;
         let seconds = steps / rate.max(f64::MIN_POSITIVE);
         match out.iter_mut().find(|(s, _)| *s == stage) {
             Some((_, total)) => *total += seconds,
@@ -97,13 +98,14 @@ mod tests {
     #[test]
     fn calibration_steps_scale_with_budget_frames_and_units() {
         let s = Settings::embedded("paper").unwrap();
-        let one = agent_steps(&s, "calibrate/cma-es/run-0").unwrap();
+        let id = |text: &str| text.parse::<UnitId>().unwrap();
+        let one = agent_steps(&s, &id("calibrate/cma-es/run-0")).unwrap();
         assert_eq!(one, 60000.0 * 5.0 * 26999.0);
-        let all = agent_steps(&s, "calibrate").unwrap();
+        let all = agent_steps(&s, &id("calibrate")).unwrap();
         assert_eq!(all, one * 4.0 * 10.0);
-        assert_eq!(agent_steps(&s, "metrics"), None);
-        let ids = vec!["calibrate/cma-es/run-0".to_string(), "calibrate/random/run-1".into()];
-        assert_eq!(stage_seconds(&s, &ids, one), vec![("calibrate".to_string(), 2.0)]);
+        assert_eq!(agent_steps(&s, &id("metrics")), None);
+        let ids = [id("calibrate/cma-es/run-0"), id("calibrate/random/run-1")];
+        assert_eq!(stage_seconds(&s, &ids, one), vec![("calibrate", 2.0)]);
     }
 
     #[test]

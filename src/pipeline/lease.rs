@@ -9,6 +9,7 @@
 //!   not been touched for [`EXPIRY`] (a thread of the holder touches it every [`HEARTBEAT`]),
 //!   because a pid cannot be checked from another node.
 
+use super::UnitId;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::fs::File;
@@ -181,9 +182,9 @@ pub enum Acquired {
 /// Takes the lease of `unit` unless a live process holds it. `lock_path` is the project's
 /// `derived/shoal.lock`; the lease goes to `derived/leases/`. A dead holder's lease is taken over
 /// (with a message), so that the unit resumes from its checkpoint.
-pub fn try_acquire(lock_path: &Path, unit: &str) -> Result<Acquired> {
+pub fn try_acquire(lock_path: &Path, unit: &UnitId) -> Result<Acquired> {
     let derived = lock_path.parent().unwrap_or(Path::new("."));
-    let path = lease_path(derived, unit);
+    let path = lease_path(derived, &unit.to_string());
     let _lock = exclusive(lock_path)?;
     if let Some(holder) = live_holder(&path) {
         return Ok(Acquired::HeldBy(holder));
@@ -202,15 +203,15 @@ pub fn try_acquire(lock_path: &Path, unit: &str) -> Result<Acquired> {
 }
 
 /// The live holder of `unit`'s lease, if any (for `shoal status` and `shoal slurm status`).
-pub fn holder(lock_path: &Path, unit: &str) -> Option<Holder> {
+pub fn holder(lock_path: &Path, unit: &UnitId) -> Option<Holder> {
     let derived = lock_path.parent().unwrap_or(Path::new("."));
-    live_holder(&lease_path(derived, unit))
+    live_holder(&lease_path(derived, &unit.to_string()))
 }
 
 /// Waits until no live process holds `unit`'s lease.
-pub fn wait_until_free(lock_path: &Path, unit: &str) {
+pub fn wait_until_free(lock_path: &Path, unit: &UnitId) {
     let derived = lock_path.parent().unwrap_or(Path::new("."));
-    let path = lease_path(derived, unit);
+    let path = lease_path(derived, &unit.to_string());
     let mut delay = Duration::from_millis(50);
     while live_holder(&path).is_some() {
         std::thread::sleep(delay);
@@ -252,26 +253,30 @@ pub fn release_all_held() {
 mod tests {
     use super::*;
 
+    fn id(text: &str) -> UnitId {
+        text.parse().unwrap()
+    }
+
     #[test]
     fn a_held_lease_is_refused_and_free_again_after_release() {
         let dir = tempfile::tempdir().unwrap();
         let lock = dir.path().join("derived").join("shoal.lock");
-        let first = match try_acquire(&lock, "calibrate/cma-es/run-1").unwrap() {
+        let first = match try_acquire(&lock, &id("calibrate/cma-es/run-1")).unwrap() {
             Acquired::Taken(l) => l,
             Acquired::HeldBy(h) => panic!("held by {h}"),
         };
-        match try_acquire(&lock, "calibrate/cma-es/run-1").unwrap() {
+        match try_acquire(&lock, &id("calibrate/cma-es/run-1")).unwrap() {
             Acquired::HeldBy(h) => assert_eq!(h.pid, std::process::id()),
             Acquired::Taken(_) => panic!("a held lease was given twice"),
         }
         assert!(matches!(
-            try_acquire(&lock, "calibrate/cma-es/run-10").unwrap(),
+            try_acquire(&lock, &id("calibrate/cma-es/run-10")).unwrap(),
             Acquired::Taken(_)
         ));
         drop(first);
-        assert!(holder(&lock, "calibrate/cma-es/run-1").is_none());
+        assert!(holder(&lock, &id("calibrate/cma-es/run-1")).is_none());
         assert!(matches!(
-            try_acquire(&lock, "calibrate/cma-es/run-1").unwrap(),
+            try_acquire(&lock, &id("calibrate/cma-es/run-1")).unwrap(),
             Acquired::Taken(_)
         ));
     }
@@ -288,8 +293,8 @@ mod tests {
         let path = lease_path(&dir.path().join("derived"), "clean");
         std::fs::create_dir_all(path.parent().unwrap()).unwrap();
         std::fs::write(&path, serde_json::to_vec(&dead).unwrap()).unwrap();
-        assert!(holder(&lock, "clean").is_none());
-        assert!(matches!(try_acquire(&lock, "clean").unwrap(), Acquired::Taken(_)));
+        assert!(holder(&lock, &id("clean")).is_none());
+        assert!(matches!(try_acquire(&lock, &id("clean")).unwrap(), Acquired::Taken(_)));
     }
 
     #[test]
@@ -301,9 +306,9 @@ mod tests {
         let path = lease_path(&dir.path().join("derived"), "metrics");
         std::fs::create_dir_all(path.parent().unwrap()).unwrap();
         std::fs::write(&path, serde_json::to_vec(&other).unwrap()).unwrap();
-        assert_eq!(holder(&lock, "metrics"), Some(other));
+        assert_eq!(holder(&lock, &id("metrics")), Some(other));
         let old = SystemTime::now() - EXPIRY - Duration::from_secs(5);
         std::fs::OpenOptions::new().write(true).open(&path).unwrap().set_modified(old).unwrap();
-        assert!(holder(&lock, "metrics").is_none());
+        assert!(holder(&lock, &id("metrics")).is_none());
     }
 }

@@ -48,8 +48,9 @@ pub struct UnitRecord {
 /// The lock file.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Lock {
-    /// Units by id (`clean`, `calibrate/cma-es/run-3`, ...).
-    pub units: BTreeMap<String, UnitRecord>,
+    /// Units by id (`clean`, `calibrate/cma-es/run-3`, ...), parsed where the file is read: an
+    /// unknown id makes the lock invalid, with the id in the message.
+    pub units: BTreeMap<super::UnitId, UnitRecord>,
 }
 
 impl Lock {

@@ -11,8 +11,10 @@ pub mod lock;
 pub mod stage;
 pub mod stages;
 pub mod table;
+pub mod unit_id;
 
 pub use stage::{
     run, status, Context, Params, RunKey, RunOptions, RunSummary, Stage, Unit, UnitFilter,
     UnitState, Verbosity,
 };
+pub use unit_id::UnitId;

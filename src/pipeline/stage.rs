@@ -9,6 +9,7 @@
 
 use super::lease;
 use super::lock::{hash_file, relative, FileHash, Lock, UnitRecord};
+use super::UnitId;
 use crate::config::Settings;
 use crate::error::{Error, Result};
 use std::collections::{BTreeMap, BTreeSet};
@@ -117,8 +118,8 @@ pub struct RunKey {
 
 impl RunKey {
     /// The id of this run's unit in `stage`: `<stage>/<method>/run-<seed>`.
-    pub fn unit_id(self, stage: &str) -> String {
-        format!("{stage}/{}/run-{}", self.method, self.seed)
+    pub fn unit_id(self, stage: &'static str) -> UnitId {
+        UnitId::of_run(stage, self)
     }
 
     /// This run's folder under `stage`'s: `derived/<stage>/<method>/run-<seed>`.
@@ -128,7 +129,7 @@ impl RunKey {
 
     /// The run of `unit`, or `None` for a unit of no run (clean, stats...).
     pub fn of(unit: &Unit) -> Option<RunKey> {
-        unit.params.get(RUN_PARAM).and_then(|v| serde_json::from_value(v.clone()).ok())
+        unit.id.run_key()
     }
 }
 
@@ -142,7 +143,7 @@ impl From<Params> for BTreeMap<String, serde_json::Value> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Unit {
     /// Identifier in the lock (`clean`, `calibrate/cma-es/run-3`).
-    pub id: String,
+    pub id: UnitId,
     /// Files the unit reads.
     pub inputs: Vec<PathBuf>,
     /// The settings the unit reads, by name ([`Params`]), and values of its own such as `run`.
@@ -305,7 +306,7 @@ fn assess(ctx: &Context, stage: &dyn Stage, unit: &Unit, lock: &Lock) -> Result<
 
 /// The status of every unit of every enabled stage, in pipeline order, as printed by
 /// `shoal status`. Units downstream of a stale one are reported as waiting on it.
-pub fn status(ctx: &Context, stages: &[&dyn Stage]) -> Result<Vec<(String, UnitState)>> {
+pub fn status(ctx: &Context, stages: &[&dyn Stage]) -> Result<Vec<(UnitId, UnitState)>> {
     let lock = Lock::read(&ctx.lock_path())?;
     let mut out = Vec::new();
     let mut not_fresh: BTreeSet<&str> = BTreeSet::new();
@@ -322,7 +323,7 @@ pub fn status(ctx: &Context, stages: &[&dyn Stage]) -> Result<Vec<(String, UnitS
             } else {
                 UnitState::NeverRun
             };
-            out.push((stage.name().to_string(), state));
+            out.push((UnitId::whole(stage.name()), state));
             not_fresh.insert(stage.name());
             continue;
         }
@@ -332,7 +333,7 @@ pub fn status(ctx: &Context, stages: &[&dyn Stage]) -> Result<Vec<(String, UnitS
             if a.state != UnitState::Fresh {
                 not_fresh.insert(stage.name());
             }
-            out.push((unit.id.clone(), a.state));
+            out.push((unit.id, a.state));
         }
     }
     Ok(out)
@@ -342,11 +343,12 @@ pub fn status(ctx: &Context, stages: &[&dyn Stage]) -> Result<Vec<(String, UnitS
 #[derive(Debug, Clone, Default)]
 pub struct RunSummary {
     /// Units that ran, with their seconds.
-    pub ran: Vec<(String, f64)>,
+    pub ran: Vec<(UnitId, f64)>,
     /// Units that were fresh.
-    pub fresh: Vec<String>,
-    /// Units that would run (dry run), with reasons.
-    pub would_run: Vec<(String, Vec<String>)>,
+    pub fresh: Vec<UnitId>,
+    /// Units that would run (dry run), with reasons; a stage whose upstream will re-run first
+    /// is listed as its whole-stage id.
+    pub would_run: Vec<(UnitId, Vec<String>)>,
     /// Folders and files the run wrote into.
     pub outputs: BTreeSet<PathBuf>,
 }
@@ -495,7 +497,7 @@ pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result
             let waits: Vec<&str> =
                 stage.upstream().iter().copied().filter(|u| pending.contains(u)).collect();
             summary.would_run.push((
-                stage.name().to_string(),
+                UnitId::whole(stage.name()),
                 vec![format!("upstream {} will re-run", waits.join(", "))],
             ));
             pending.insert(stage.name());
@@ -512,9 +514,9 @@ pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result
                 continue;
             }
             match stale_reasons(ctx, *stage, &unit, &lock, is_forced)? {
-                None => summary.fresh.push(unit.id.clone()),
+                None => summary.fresh.push(unit.id),
                 Some(reasons) if options.dry_run => {
-                    summary.would_run.push((unit.id.clone(), reasons));
+                    summary.would_run.push((unit.id, reasons));
                     pending.insert(stage.name());
                 }
                 Some(reasons) => todo.push((unit, reasons)),
@@ -637,9 +639,9 @@ fn worker(ctx: &Context, stage: &dyn Stage, forced: bool, shared: &std::sync::Mu
                         s.summary.outputs.insert(dir.to_path_buf());
                     }
                 }
-                s.summary.ran.push((unit.id.clone(), seconds));
+                s.summary.ran.push((unit.id, seconds));
             }
-            Ok(Outcome::FreshNow) => lock(shared).summary.fresh.push(unit.id.clone()),
+            Ok(Outcome::FreshNow) => lock(shared).summary.fresh.push(unit.id),
             Ok(Outcome::Held(holder)) => {
                 if ctx.verbosity >= Verbosity::Normal {
                     eprintln!(
@@ -719,7 +721,7 @@ fn run_one(
             .unwrap_or(0),
     };
     Lock::update(&lock_path, |l| {
-        l.units.insert(unit.id.clone(), record);
+        l.units.insert(unit.id, record);
     })?;
     if ctx.verbosity >= Verbosity::Normal {
         eprintln!("{:<28} done in {seconds:.2} s ({} files)", unit.id, outputs.len());
@@ -766,10 +768,9 @@ mod tests {
     #[test]
     fn a_unit_of_one_run_carries_its_run_key() {
         let run = RunKey { method: MethodName::CmaEs, seed: 3 };
-        let unit =
-            |params: Params| Unit { id: "u".into(), inputs: Vec::new(), params: params.into() };
-        assert_eq!(RunKey::of(&unit(Params::new().with_run(run))), Some(run));
-        assert_eq!(RunKey::of(&unit(Params::new())), None);
-        assert_eq!(run.unit_id("evaluate"), "evaluate/cma-es/run-3");
+        let unit = |id: UnitId| Unit { id, inputs: Vec::new(), params: BTreeMap::new() };
+        assert_eq!(RunKey::of(&unit(run.unit_id("evaluate"))), Some(run));
+        assert_eq!(RunKey::of(&unit(UnitId::whole("clean"))), None);
+        assert_eq!(run.unit_id("evaluate").to_string(), "evaluate/cma-es/run-3");
     }
 }

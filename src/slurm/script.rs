@@ -48,13 +48,13 @@ pub struct Task {
     /// Run seed.
     pub run: u64,
     /// Unit id in the lock (`calibrate/cma-es/run-3`).
-    pub unit: String,
+    pub unit: crate::pipeline::UnitId,
 }
 
 impl Task {
     /// The task's log and result file stem: the unit id with `-` for `/`.
     pub fn stem(&self) -> String {
-        self.unit.replace('/', "-")
+        self.unit.to_string().replace('/', "-")
     }
 }
 
@@ -246,7 +246,7 @@ mod tests {
                 index: i,
                 method: "cma-es".into(),
                 run: i as u64,
-                unit: format!("calibrate/cma-es/run-{i}"),
+                unit: format!("calibrate/cma-es/run-{i}").parse().unwrap(),
             })
             .collect();
         let text = render(Kind::Array, &inputs, &tasks);

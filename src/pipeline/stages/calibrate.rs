@@ -61,7 +61,7 @@ impl<'a> RunSettings<'a> {
 }
 
 /// The unit id of one run.
-pub fn unit_id(method: MethodName, seed: u64) -> String {
+pub fn unit_id(method: MethodName, seed: u64) -> crate::pipeline::UnitId {
     RunKey { method, seed }.unit_id("calibrate")
 }
 
@@ -457,7 +457,7 @@ impl Stage for Calibrate {
         exec_settings.stop_after_batches = ctx.stop_after_batches;
         let resumable = checkpoint.is_file()
             && std::fs::read_to_string(&key_path).map(|k| k.trim() == key).unwrap_or(false);
-        let bar = progress_bar(ctx, &unit.id, settings.calibrate.budget as u64);
+        let bar = progress_bar(ctx, &unit.id.to_string(), settings.calibrate.budget as u64);
         let started = std::time::Instant::now();
         let result = crate::parallel::install(ctx.jobs, || {
             let executor = if resumable {

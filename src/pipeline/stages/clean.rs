@@ -8,7 +8,7 @@ use crate::data::{clean, import};
 use crate::error::{Error, Result};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::trial_table;
-use crate::pipeline::{Context, Params, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
 use std::path::PathBuf;
 
 /// The clean stage.
@@ -46,7 +46,11 @@ impl Stage for Clean {
             &ctx.settings.control,
             "Control source",
         )?;
-        Ok(vec![Unit { id: "clean".into(), inputs, params: params(ctx.settings).into() }])
+        Ok(vec![Unit {
+            id: UnitId::whole(self.name()),
+            inputs,
+            params: params(ctx.settings).into(),
+        }])
     }
 
     fn run(&self, ctx: &Context, _unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {

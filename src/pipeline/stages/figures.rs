@@ -15,7 +15,7 @@ use crate::pipeline::artefacts::{
 };
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Params, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
 use std::path::{Path, PathBuf};
 
 /// The figures stage.
@@ -120,7 +120,7 @@ impl Stage for Figures {
             }
         }
         Ok(vec![Unit {
-            id: "figures".into(),
+            id: UnitId::whole(self.name()),
             inputs,
             params: Params::new()
                 .with("figures", &ctx.settings.figures)

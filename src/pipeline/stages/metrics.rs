@@ -9,7 +9,7 @@ use crate::pipeline::artefacts::{
     clean_trials, read_clean_trial, scores_table, ControlScores, HeldOutArtefact, ReferenceArtefact,
 };
 use crate::pipeline::lock::Lock;
-use crate::pipeline::{Context, Params, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
 use std::path::PathBuf;
 
 /// The metrics stage.
@@ -44,7 +44,7 @@ impl Stage for Metrics {
 
     fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
         Ok(vec![Unit {
-            id: "metrics".into(),
+            id: UnitId::whole(self.name()),
             inputs: clean_trials(ctx, lock),
             params: params(ctx.settings).into(),
         }])

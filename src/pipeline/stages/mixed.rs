@@ -25,7 +25,7 @@ use crate::pipeline::artefacts::{
 };
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{trials_table, ColumnData, Table};
-use crate::pipeline::{Context, Params, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
 use crate::sim::mixed::{self, MixedGroup};
 use std::path::PathBuf;
 
@@ -136,7 +136,7 @@ impl Stage for Mixed {
                 .with("runs", &c.runs)
                 .with(METHOD_PARAM, &method)
                 .into();
-            units.push(Unit { id: format!("mixed/{method}"), inputs, params });
+            units.push(Unit { id: UnitId::of_method(self.name(), method), inputs, params });
         }
         Ok(units)
     }
@@ -144,9 +144,8 @@ impl Stage for Mixed {
     fn run(&self, ctx: &Context, unit: &Unit, lock: &Lock) -> Result<Vec<PathBuf>> {
         let s = ctx.settings;
         let method = unit
-            .params
-            .get(METHOD_PARAM)
-            .and_then(|v| serde_json::from_value::<MethodName>(v.clone()).ok())
+            .id
+            .method
             .ok_or_else(|| Error::Other(format!("{}: no method in the unit", unit.id)))?;
         let reference = ReferenceArtefact::read(&ReferenceArtefact::path(ctx))?;
         let (run, fresh_median_s) = best_fresh_run(ctx, method)?;

@@ -8,7 +8,7 @@ use crate::pipeline::artefacts::{
     HeldOutArtefact, MixedArtefact, StatsArtefact, SummaryKind, TestKind, FIGURES, MIXED_TRACKS,
 };
 use crate::pipeline::lock::Lock;
-use crate::pipeline::{Context, Params, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
 use crate::report::{
     self, MethodRow, MixedRow, MixedSection, Protocol, Provenance, ReportData, ReportFigure,
     TestRow,
@@ -268,7 +268,7 @@ impl Stage for Report {
             );
         }
         Ok(vec![Unit {
-            id: "report".into(),
+            id: UnitId::whole(self.name()),
             inputs,
             params: Params::new()
                 .with("report_title", &ctx.settings.report_title)

@@ -11,7 +11,7 @@ use crate::pipeline::artefacts::{
 };
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Params, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
 use crate::stats::{self, Summary};
 use std::path::PathBuf;
 
@@ -47,7 +47,7 @@ impl Stage for Stats {
 
     fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
         Ok(vec![Unit {
-            id: "stats".into(),
+            id: UnitId::whole(self.name()),
             inputs: evaluated_inputs(ctx),
             params: Params::new()
                 .with("stats", &ctx.settings.stats)

@@ -6,7 +6,7 @@ use crate::config::Settings;
 use crate::data::synth;
 use crate::error::{Error, Result};
 use crate::pipeline::lock::Lock;
-use crate::pipeline::{Context, Params, Stage, Unit};
+use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
 use std::path::PathBuf;
 
 /// The synth stage.
@@ -40,7 +40,7 @@ impl Stage for Synth {
 
     fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
         Ok(vec![Unit {
-            id: "synth".into(),
+            id: UnitId::whole(self.name()),
             inputs: Vec::new(),
             params: Params::new()
                 .with("synth", &ctx.settings.synth)
