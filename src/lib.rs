@@ -13,6 +13,7 @@ pub mod atomic;
 pub mod error;
 pub mod interrupt;
 pub mod seed;
+pub mod validate;
 
 pub mod calibrate;
 pub mod commands;

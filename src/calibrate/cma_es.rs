@@ -82,6 +82,16 @@ impl CmaEsSettings {
             max_condition: 1e14,
         }
     }
+
+    /// Checks the step size and the population, with their keys in `[calibrate.cma_es]`
+    /// (`sigma0`, `population`; [`crate::validate`]).
+    pub fn validate(&self) -> crate::validate::Checked {
+        crate::validate::positive("sigma0", self.sigma0)?;
+        match self.population {
+            Some(lambda) => crate::validate::at_least("population", lambda, 2),
+            None => Ok(()),
+        }
+    }
 }
 
 impl CmaEsSettings {

@@ -35,12 +35,22 @@ pub struct MapElites {
     batches: u64,
 }
 
+impl MapElitesSettings {
+    /// Checks the batch sizes (at least 1) and the operator, with their keys in
+    /// `[calibrate.map_elites]` (`batch` is the run's, `[calibrate]`; [`crate::validate`]).
+    pub fn validate(&self) -> crate::validate::Checked {
+        crate::validate::at_least("initial_batch", self.initial_batch, 1)?;
+        crate::validate::at_least("batch", self.batch, 1)?;
+        self.mutation.validate()
+    }
+}
+
 impl MapElites {
-    /// CVT-MAP-Elites in `domain` (uniform initial genomes; bounded operators stay in it).
+    /// CVT-MAP-Elites in `domain` (uniform initial genomes; bounded operators stay in it), with
+    /// settings that pass [`MapElitesSettings::validate`] (checked here for callers of the
+    /// library; the pipeline's arrive validated).
     pub fn new(settings: MapElitesSettings, domain: Bounds) -> crate::Result<Self> {
-        if settings.initial_batch == 0 || settings.batch == 0 {
-            return Err(Error::Usage("CVT-MAP-Elites: batch sizes must be at least 1".into()));
-        }
+        settings.validate()?;
         Ok(MapElites { settings, domain, batches: 0 })
     }
 }

@@ -35,6 +35,7 @@ mod map_elites;
 mod nsga3;
 mod problem;
 mod random_search;
+mod settings;
 pub mod test_functions;
 mod variation;
 
@@ -50,6 +51,7 @@ pub use map_elites::{MapElites, MapElitesSettings};
 pub use nsga3::{das_dennis, non_dominated_fronts, Nsga3, Nsga3Settings};
 pub use problem::{Bounds, Evaluation, FnProblem, Problem};
 pub use random_search::RandomSearch;
+pub use settings::{CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings};
 pub use variation::{polynomial_bounded, sbx_bounded, Mutation};
 
 use crate::seed::Rng;

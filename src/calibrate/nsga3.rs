@@ -50,6 +50,22 @@ impl Default for Nsga3Settings {
     }
 }
 
+impl Nsga3Settings {
+    /// Checks every setting, with its key in `[calibrate.nsga3]` ([`crate::validate`]).
+    pub fn validate(&self) -> crate::validate::Checked {
+        use crate::validate::{at_least, fraction, positive};
+        at_least("population", self.population, 4)?;
+        at_least("divisions", self.divisions, 1)?;
+        fraction("crossover_prob", self.crossover_probability)?;
+        positive("crossover_eta", self.eta_crossover)?;
+        positive("mutation_eta", self.eta_mutation)?;
+        match self.mutation_probability {
+            Some(p) => fraction("mutation_prob", p),
+            None => Ok(()),
+        }
+    }
+}
+
 /// The Das-Dennis reference points: every vector of `n_objectives` multiples of `1 / divisions`
 /// that sum to 1 (`C(divisions + n_objectives - 1, n_objectives - 1)` points).
 pub fn das_dennis(n_objectives: usize, divisions: usize) -> Vec<Vec<f64>> {
@@ -135,9 +151,7 @@ impl Nsga3 {
                 "NSGA-III needs at least 2 objectives (the problem's features), got {n_objectives}"
             )));
         }
-        if settings.population < 2 || settings.divisions == 0 {
-            return Err(Error::Usage("NSGA-III: population >= 2 and divisions >= 1".into()));
-        }
+        settings.validate()?;
         let reference_points = das_dennis(n_objectives, settings.divisions);
         Ok(Nsga3 { settings, domain, reference_points, population: Vec::new(), started: false })
     }

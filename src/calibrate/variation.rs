@@ -49,6 +49,23 @@ impl Mutation {
     /// The paper's operator: polynomial bounded mutation, eta 20, per-gene probability 0.2.
     pub const PAPER: Mutation = Mutation::Polynomial { eta: 20.0, probability: 0.2 };
 
+    /// Checks the operator's parameters, with their keys in `[calibrate.map_elites]` (`eta`,
+    /// `mutation_prob`, `sigma`, `sigma_iso`, `sigma_line`; [`crate::validate`]).
+    pub fn validate(&self) -> crate::validate::Checked {
+        use crate::validate::{fraction, non_negative, positive};
+        match *self {
+            Mutation::Polynomial { eta, probability } => {
+                positive("eta", eta)?;
+                fraction("mutation_prob", probability)
+            }
+            Mutation::Gaussian { sigma, .. } => positive("sigma", sigma),
+            Mutation::IsoLineDd { sigma_iso, sigma_line } => {
+                non_negative("sigma_iso", sigma_iso)?;
+                non_negative("sigma_line", sigma_line)
+            }
+        }
+    }
+
     /// Whether the operator needs a second parent.
     pub fn needs_second_parent(&self) -> bool {
         matches!(self, Mutation::IsoLineDd { .. })

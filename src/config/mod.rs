@@ -8,8 +8,7 @@ pub mod load;
 pub mod raw;
 pub mod settings;
 
+pub use crate::calibrate::{CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings};
+pub use crate::stats::StatsSettings;
 pub use load::{DEFAULT_CONFIG, DEFAULT_PROFILE};
-pub use settings::{
-    CalibrateSettings, CentroidSettings, ControlSource, EvaluateSettings, FigureSettings, Holdout,
-    MethodName, ReevaluateSettings, Settings, StatsSettings,
-};
+pub use settings::{ControlSource, EvaluateSettings, FigureSettings, Holdout, Settings};

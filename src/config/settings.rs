@@ -1,15 +1,25 @@
 //! Validated, typed settings: what the stages receive. Built once from the merged raw
 //! configuration; every out-of-range value is reported with its key path and line.
+//!
+//! Validation happens once, in the library ([`crate::validate`]): this module turns the raw
+//! values into the typed settings (names into enums, whole numbers into counts held to
+//! [`LIMITS`]), then calls each module's `validate` (metrics, clean, sim, calibrate with every
+//! method's settings, stats, slurm) and adds the file, the line and the full key to its error.
+//! It checks itself only what no one module owns: the arena, the sources, the synthetic model,
+//! rules across tables (`mixed.robots < sim.agents`) and the memory estimates. The stages and
+//! commands trust the settings they receive and do not check them again.
 
 use super::load::MergedConfig;
 use super::raw::{RawBinSpec, RawConfig, RawHoldout, RawSource};
-use crate::calibrate;
+use crate::calibrate::{self, CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings};
 use crate::data::clean::CleanSettings;
 use crate::data::synth::{FishModelParams, SynthSettings};
 use crate::data::{Arena, Format, FormatName, LongColumns, SourceSpec, Units, UnitsName};
 use crate::error::ConfigError;
 use crate::metrics::{BinSpec, MetricsSettings};
 use crate::sim::{Precision, SimSettings};
+use crate::stats::StatsSettings;
+use crate::validate::{self, Checked, SettingsError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -74,110 +84,6 @@ pub fn is_plain_identifier(name: &str) -> bool {
     chars.next().is_some_and(|c| c.is_ascii_alphanumeric())
         && chars.all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
         && name.len() <= 64
-}
-
-/// A calibration method (MODEL.md section 7).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-pub enum MethodName {
-    /// CVT-MAP-Elites (quality diversity).
-    #[serde(rename = "cvt-map-elites")]
-    CvtMapElites,
-    /// CMA-ES with IPOP restarts.
-    #[serde(rename = "cma-es")]
-    CmaEs,
-    /// NSGA-III on the four similarity scores.
-    #[serde(rename = "nsga3")]
-    Nsga3,
-    /// Uniform random search (the floor).
-    #[serde(rename = "random")]
-    Random,
-}
-
-impl MethodName {
-    /// Every method, in the order of the report.
-    pub const ALL: [MethodName; 4] =
-        [MethodName::CvtMapElites, MethodName::CmaEs, MethodName::Nsga3, MethodName::Random];
-
-    /// The name used in pipeline.toml, on the command line and in artefact paths.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            MethodName::CvtMapElites => "cvt-map-elites",
-            MethodName::CmaEs => "cma-es",
-            MethodName::Nsga3 => "nsga3",
-            MethodName::Random => "random",
-        }
-    }
-
-    /// Parses a method name.
-    pub fn parse(name: &str) -> Option<MethodName> {
-        MethodName::ALL.into_iter().find(|m| m.as_str() == name)
-    }
-}
-
-impl std::fmt::Display for MethodName {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-/// The CVT of CVT-MAP-Elites: seeded k-means centroids of the feature space `[0, 1]^4`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CentroidSettings {
-    /// Number of cells K.
-    pub cells: usize,
-    /// Uniform samples of the feature space for k-means (Lloyd).
-    pub samples: usize,
-    /// Seed of the samples.
-    pub seed: u64,
-}
-
-/// Calibration settings (pipeline.toml `[calibrate]`), with each method's settings in the
-/// optimiser library's own types.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CalibrateSettings {
-    /// Methods to run.
-    pub methods: Vec<MethodName>,
-    /// Runs per method (seeds 0 .. runs - 1).
-    pub runs: u64,
-    /// Evaluations per run.
-    pub budget: usize,
-    /// Genomes per batch.
-    pub batch: usize,
-    /// Genome domain `[lo, hi]` for every weight.
-    pub domain: (f64, f64),
-    /// Seconds between checkpoints.
-    pub checkpoint_every_s: f64,
-    /// Simulations k per evaluation, from k initial states, scored on their pooled histograms
-    /// (1: the paper). The budget counts evaluations (genomes): a run simulates budget x k trials.
-    pub simulations_per_eval: usize,
-    /// Re-evaluation of the final candidates on fresh seeds.
-    pub reevaluate: ReevaluateSettings,
-    /// CVT-MAP-Elites.
-    pub map_elites: calibrate::MapElitesSettings,
-    /// Its centroids.
-    pub centroids: CentroidSettings,
-    /// CMA-ES (the start is uniform in the domain).
-    pub cma_es: calibrate::CmaEsSettings,
-    /// NSGA-III.
-    pub nsga3: calibrate::Nsga3Settings,
-}
-
-/// Re-evaluation at the end of a calibration run (`[calibrate.reevaluate]`): the best genomes
-/// re-simulated on fresh seeds, and the run's best chosen by that score.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ReevaluateSettings {
-    /// Genomes of the final population re-evaluated, best first (with the run's best); for
-    /// CVT-MAP-Elites every elite of the archive is.
-    pub top: usize,
-    /// Fresh evaluations per genome (each of `simulations_per_eval` simulations); 0 = off.
-    pub repeats: usize,
-}
-
-impl ReevaluateSettings {
-    /// Whether re-evaluation is on.
-    pub fn enabled(&self) -> bool {
-        self.repeats > 0
-    }
 }
 
 /// Which Control trials are held out of the reference that calibration fits (`control.holdout`).
@@ -278,19 +184,6 @@ impl MixedSettings {
     pub fn enabled(&self) -> bool {
         self.robots > 0
     }
-}
-
-/// Statistics settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct StatsSettings {
-    /// The alternative hypothesis of every test.
-    pub alternative: crate::stats::Alternative,
-    /// How p-values are computed.
-    pub method: crate::stats::PValueMethod,
-    /// Significance level of the marks.
-    pub alpha: f64,
-    /// Correction for multiple comparisons within each family of tests.
-    pub correction: crate::stats::Correction,
 }
 
 /// Figure settings.
@@ -459,30 +352,27 @@ impl Validator<'_> {
         self.merged.error(key, message)
     }
 
+    /// A rule of [`crate::validate`] applied to a key the configuration checks itself.
+    fn check(&self, key: &str, v: f64, rule: fn(&str, f64) -> Checked) -> Result<f64, ConfigError> {
+        rule(key, v).map_err(|e| self.err(&e.key, e.message))?;
+        Ok(v)
+    }
+
     fn positive(&self, key: &str, v: f64) -> Result<f64, ConfigError> {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            Err(self.err(key, format!("expected a positive finite number, found {v}")))
-        }
+        self.check(key, v, validate::positive)
     }
 
     fn non_negative(&self, key: &str, v: f64) -> Result<f64, ConfigError> {
-        if v.is_finite() && v >= 0.0 {
-            Ok(v)
-        } else {
-            Err(self.err(key, format!("expected a finite number >= 0, found {v}")))
-        }
+        self.check(key, v, validate::non_negative)
     }
 
-    fn fraction(&self, key: &str, v: f64) -> Result<f64, ConfigError> {
-        if (0.0..=1.0).contains(&v) {
-            Ok(v)
-        } else {
-            Err(self.err(key, format!("expected a number in [0, 1], found {v}")))
-        }
+    /// A module's validation error, its key inside `table`, located in the file.
+    fn delegated(&self, table: &str, e: SettingsError) -> ConfigError {
+        let e = e.within(table);
+        self.err(&e.key, e.message)
     }
 
+    /// A whole number, at least `min` and at most shoal's limit for `key` ([`LIMITS`]).
     fn count(&self, key: &str, v: i64, min: i64) -> Result<usize, ConfigError> {
         if v < min {
             return Err(self.err(key, format!("expected a whole number >= {min}, found {v}")));
@@ -491,12 +381,17 @@ impl Validator<'_> {
             Some(max) if v > max => Err(self.err(
                 key,
                 format!(
-                    "expected a whole number in [{min}, {max}], found {v}; {max} is shoal's \
-                     upper limit for this key (see README, Limits)"
+                    "expected a whole number <= {max}, found {v}; {max} is shoal's upper \
+                     limit for this key (see README, Limits)"
                 ),
             )),
             _ => Ok(v as usize),
         }
+    }
+
+    /// A whole number whose rules are its module's `validate` (held to shoal's limits here).
+    fn whole(&self, key: &str, v: i64) -> Result<usize, ConfigError> {
+        self.count(key, v, 0)
     }
 
     /// Refuses an estimate of memory above [`MAX_MEMORY_BYTES`] at `key`.
@@ -549,17 +444,12 @@ impl Validator<'_> {
         })
     }
 
+    /// A bin spec as written; its rules are [`BinSpec::validate`]'s.
     fn bin_spec(&self, key: &str, raw: &RawBinSpec) -> Result<BinSpec, ConfigError> {
-        let bins = self.count(&format!("{key}.bins"), raw.bins, 1)?;
+        let bins = self.whole(&format!("{key}.bins"), raw.bins)?;
         let Some([lo, hi]) = raw.range else {
             return Err(self.err(&format!("{key}.range"), "expected a range [lo, hi]"));
         };
-        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-            return Err(self.err(
-                &format!("{key}.range"),
-                format!("expected [lo, hi] with lo < hi, found [{lo}, {hi}]"),
-            ));
-        }
         Ok(BinSpec { bins, lo, hi })
     }
 
@@ -660,39 +550,34 @@ impl Validator<'_> {
         self.trial_size("synth.frames", synth.frames, synth.agents)?;
 
         let c = &raw.clean;
-        let smoothing_window = self.count("clean.smoothing_window", c.smoothing_window, 0)?;
-        if smoothing_window > 1 && smoothing_window % 2 == 0 {
-            return Err(self.err(
-                "clean.smoothing_window",
-                format!("expected 0 (off) or an odd window, found {smoothing_window}"),
-            ));
-        }
         let clean = CleanSettings {
-            max_speed: self.positive("clean.max_speed", c.max_speed)?,
-            max_gap: self.count("clean.max_gap", c.max_gap, 0)?,
-            min_trial_frames: self.count("clean.min_trial_frames", c.min_trial_frames, 2)?,
-            smoothing_window,
+            max_speed: c.max_speed,
+            max_gap: self.whole("clean.max_gap", c.max_gap)?,
+            min_trial_frames: self.whole("clean.min_trial_frames", c.min_trial_frames)?,
+            smoothing_window: self.whole("clean.smoothing_window", c.smoothing_window)?,
         };
+        clean.validate().map_err(|e| self.delegated("clean", e))?;
 
         let b = &raw.metrics.bins;
         let metrics = MetricsSettings {
-            s_min: self.non_negative("metrics.s_min", raw.metrics.s_min)?,
+            s_min: raw.metrics.s_min,
             distance: self.bin_spec("metrics.bins.D", &b.D)?,
             speed: self.bin_spec("metrics.bins.L", &b.L)?,
             polarisation: self.bin_spec("metrics.bins.P", &b.P)?,
-            presence_x: self.count("metrics.bins.E.bins", b.E.bins[0], 1)?,
-            presence_y: self.count("metrics.bins.E.bins", b.E.bins[1], 1)?,
+            presence_x: self.whole("metrics.bins.E.bins", b.E.bins[0])?,
+            presence_y: self.whole("metrics.bins.E.bins", b.E.bins[1])?,
             angular_speed: self.bin_spec("metrics.bins.A", &b.A)?,
             wall: match b.W.range {
                 Some(_) => self.bin_spec("metrics.bins.W", &b.W)?,
                 None => BinSpec {
-                    bins: self.count("metrics.bins.W.bins", b.W.bins, 1)?,
+                    bins: self.whole("metrics.bins.W.bins", b.W.bins)?,
                     lo: 0.0,
                     hi: default_wall_hi(arena),
                 },
             },
             leave_one_out: raw.control.leave_one_out,
         };
+        metrics.validate().map_err(|e| self.delegated("metrics", e))?;
 
         let sm = &raw.sim;
         // Whole numbers are converted (and held to shoal's limits) here; the simulator's own
@@ -723,19 +608,13 @@ impl Validator<'_> {
         let stats = StatsSettings {
             alternative: self.choice("stats.alternative", &st.alternative)?,
             method: self.choice("stats.method", &st.method)?,
-            alpha: {
-                let v = st.alpha;
-                if v > 0.0 && v < 1.0 {
-                    v
-                } else {
-                    return Err(self.err("stats.alpha", "expected a level in (0, 1)"));
-                }
-            },
+            alpha: st.alpha,
             correction: self
                 .one_of("stats.correction", &st.correction, &crate::stats::Correction::NAMES)?
                 .parse()
                 .map_err(|e: crate::Error| self.err("stats.correction", e.to_string()))?,
         };
+        stats.validate().map_err(|e| self.delegated("stats", e))?;
         let f = &raw.figures;
         let figures = FigureSettings {
             trajectory_seconds: self
@@ -789,56 +668,25 @@ impl Validator<'_> {
         })
     }
 
+    /// The Slurm settings as written; their rules are [`crate::slurm::SlurmSettings::validate`]'s.
     fn slurm(&self, r: &super::raw::RawSlurm) -> Result<crate::slurm::SlurmSettings, ConfigError> {
-        let one_line = |key: &str, v: &str| {
-            if v.contains(['\n', '\r']) {
-                Err(self.err(&format!("slurm.{key}"), "expected a single line"))
-            } else {
-                Ok(v.to_string())
-            }
+        let grace = self.whole("slurm.signal_grace_s", r.signal_grace_s)?;
+        let slurm = crate::slurm::SlurmSettings {
+            partition: r.partition.clone(),
+            account: r.account.clone(),
+            qos: r.qos.clone(),
+            time: r.time.clone(),
+            cpus_per_task: self.whole("slurm.cpus_per_task", r.cpus_per_task)?,
+            mem: r.mem.clone(),
+            array_parallelism: self.whole("slurm.array_parallelism", r.array_parallelism)?,
+            // Beyond u32, the value is refused by validate as above 65535 all the same.
+            signal_grace_s: u32::try_from(grace).unwrap_or(u32::MAX),
+            sbatch: r.sbatch.clone(),
+            setup: r.setup.clone(),
+            shoal: r.shoal.clone(),
         };
-        let word = |key: &str, v: &str| {
-            if v.chars().any(char::is_whitespace) {
-                Err(self.err(&format!("slurm.{key}"), format!("expected one word, found \"{v}\"")))
-            } else {
-                Ok(v.to_string())
-            }
-        };
-        let time = word("time", &r.time)?;
-        if !crate::slurm::valid_time(&time) {
-            return Err(self.err(
-                "slurm.time",
-                format!(
-                    "expected a Slurm time such as \"4:00:00\" or \"1-12:00:00\", found \"{time}\""
-                ),
-            ));
-        }
-        let mem = word("mem", &r.mem)?;
-        if !mem.is_empty() && !crate::slurm::valid_mem(&mem) {
-            return Err(self.err(
-                "slurm.mem",
-                format!("expected a size such as \"4G\" or \"500M\", found \"{mem}\""),
-            ));
-        }
-        let grace = self.count("slurm.signal_grace_s", r.signal_grace_s, 1)?;
-        if grace > 65535 {
-            return Err(
-                self.err("slurm.signal_grace_s", format!("expected at most 65535, found {grace}"))
-            );
-        }
-        Ok(crate::slurm::SlurmSettings {
-            partition: word("partition", &r.partition)?,
-            account: word("account", &r.account)?,
-            qos: word("qos", &r.qos)?,
-            time,
-            cpus_per_task: self.count("slurm.cpus_per_task", r.cpus_per_task, 1)?,
-            mem,
-            array_parallelism: self.count("slurm.array_parallelism", r.array_parallelism, 0)?,
-            signal_grace_s: grace as u32,
-            sbatch: r.sbatch.iter().map(|l| one_line("sbatch", l)).collect::<Result<_, _>>()?,
-            setup: r.setup.iter().map(|l| one_line("setup", l)).collect::<Result<_, _>>()?,
-            shoal: one_line("shoal", &r.shoal)?,
-        })
+        slurm.validate().map_err(|e| self.delegated("slurm", e))?;
+        Ok(slurm)
     }
 
     fn holdout(&self) -> Result<Holdout, ConfigError> {
@@ -974,76 +822,92 @@ impl Validator<'_> {
         })
     }
 
+    /// The calibrate settings as written (method names and operators into their enums, whole
+    /// numbers held to shoal's limits); their rules are [`CalibrateSettings::validate`]'s, and
+    /// the memory estimates are checked here, on validated values.
     fn calibrate(&self, genome_len: usize) -> Result<CalibrateSettings, ConfigError> {
         let c = &self.merged.raw.calibrate;
         let mut methods = Vec::new();
         for (i, m) in c.methods.iter().enumerate() {
-            let key = format!("calibrate.methods[{i}]");
             let Some(method) = MethodName::parse(m) else {
                 let names: Vec<&str> = MethodName::ALL.iter().map(|m| m.as_str()).collect();
-                return Err(self.err(&key, format!("expected one of {names:?}, found \"{m}\"")));
+                return Err(self.err(
+                    &format!("calibrate.methods[{i}]"),
+                    format!("expected one of {names:?}, found \"{m}\""),
+                ));
             };
-            if methods.contains(&method) {
-                return Err(self.err(&key, format!("method \"{m}\" is listed twice")));
-            }
             methods.push(method);
         }
-        if methods.is_empty() {
-            return Err(self.err("calibrate.methods", "expected at least one method"));
-        }
-        let batch = self.count("calibrate.batch", c.batch, 1)?;
-        let budget = self.count("calibrate.budget", c.budget, 1)?;
-        if budget < batch {
-            return Err(self.err(
-                "calibrate.budget",
-                format!("expected a budget of at least one batch ({batch}), found {budget}"),
-            ));
-        }
-        let [lo, hi] = c.domain;
-        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-            return Err(self.err("calibrate.domain", "expected [lo, hi] with lo < hi"));
-        }
-        let domain = calibrate::Bounds::uniform(genome_len, lo, hi)
-            .map_err(|e| self.err("calibrate.domain", e.to_string()))?;
+        let batch = self.whole("calibrate.batch", c.batch)?;
         let me = &c.map_elites;
-        let initial_batch =
-            self.count("calibrate.map_elites.initial_batch", me.initial_batch, 1)?;
-        if initial_batch > budget {
-            return Err(self.err(
-                "calibrate.map_elites.initial_batch",
-                format!("expected at most the budget ({budget}), found {initial_batch}"),
-            ));
-        }
         let mutation = match self.one_of(
             "calibrate.map_elites.operator",
             &me.operator,
             &["polynomial", "gaussian", "iso-line-dd"],
         )? {
-            "polynomial" => calibrate::Mutation::Polynomial {
-                eta: self.positive("calibrate.map_elites.eta", me.eta)?,
-                probability: self
-                    .fraction("calibrate.map_elites.mutation_prob", me.mutation_prob)?,
-            },
+            "polynomial" => {
+                calibrate::Mutation::Polynomial { eta: me.eta, probability: me.mutation_prob }
+            }
             // The genome domain bounds the weights, so Gaussian offspring are clamped into it.
-            "gaussian" => calibrate::Mutation::Gaussian {
-                sigma: self.positive("calibrate.map_elites.sigma", me.sigma)?,
-                clip: true,
-            },
+            "gaussian" => calibrate::Mutation::Gaussian { sigma: me.sigma, clip: true },
             _ => calibrate::Mutation::IsoLineDd {
-                sigma_iso: self.non_negative("calibrate.map_elites.sigma_iso", me.sigma_iso)?,
-                sigma_line: self.non_negative("calibrate.map_elites.sigma_line", me.sigma_line)?,
+                sigma_iso: me.sigma_iso,
+                sigma_line: me.sigma_line,
             },
         };
-        let cells = self.count("calibrate.map_elites.centroids", me.centroids, 1)?;
-        let samples = self.count("calibrate.map_elites.kmeans_samples", me.kmeans_samples, 1)?;
-        if samples < cells {
-            return Err(self.err(
-                "calibrate.map_elites.kmeans_samples",
-                format!("expected at least as many samples as centroids ({cells})"),
-            ));
+        let cm = &c.cma_es;
+        let mut cma_es = calibrate::CmaEsSettings::new(calibrate::Start::Uniform, cm.sigma0);
+        cma_es.population = Some(self.whole("calibrate.cma_es.population", cm.population)?);
+        cma_es.reflect_into_domain = cm.bounded;
+        if !cm.ipop {
+            cma_es.max_restarts = Some(0);
         }
+        let ns = &c.nsga3;
+        let mut settings = CalibrateSettings {
+            methods,
+            runs: self.whole("calibrate.runs", c.runs)? as u64,
+            budget: self.whole("calibrate.budget", c.budget)?,
+            batch,
+            domain: (c.domain[0], c.domain[1]),
+            checkpoint_every_s: c.checkpoint_every_s,
+            simulations_per_eval: self
+                .whole("calibrate.simulations_per_eval", c.simulations_per_eval)?,
+            reevaluate: ReevaluateSettings {
+                top: self.whole("calibrate.reevaluate.top", c.reevaluate.top)?,
+                repeats: self.whole("calibrate.reevaluate.repeats", c.reevaluate.repeats)?,
+            },
+            map_elites: calibrate::MapElitesSettings {
+                initial_batch: self
+                    .whole("calibrate.map_elites.initial_batch", me.initial_batch)?,
+                batch,
+                mutation,
+            },
+            centroids: CentroidSettings {
+                cells: self.whole("calibrate.map_elites.centroids", me.centroids)?,
+                samples: self.whole("calibrate.map_elites.kmeans_samples", me.kmeans_samples)?,
+                seed: self.whole("calibrate.map_elites.kmeans_seed", me.kmeans_seed)? as u64,
+            },
+            cma_es,
+            nsga3: calibrate::Nsga3Settings {
+                population: self.whole("calibrate.nsga3.population", ns.population)?,
+                divisions: self.whole("calibrate.nsga3.divisions", ns.divisions)?,
+                crossover_probability: ns.crossover_prob,
+                eta_crossover: ns.crossover_eta,
+                eta_mutation: ns.mutation_eta,
+                mutation_probability: match ns.mutation_prob {
+                    0.0 => None,
+                    p => Some(p),
+                },
+            },
+        };
+        settings.validate().map_err(|e| self.delegated("calibrate", e))?;
+        let (lo, hi) = settings.domain;
+        let domain = calibrate::Bounds::uniform(genome_len, lo, hi)
+            .map_err(|e| self.err("calibrate.domain", e.to_string()))?;
+        settings.cma_es.domain = Some(domain);
+
         // CMA-ES keeps the covariance, its eigenvectors and a work matrix: 3 n^2 f64.
-        if methods.contains(&MethodName::CmaEs) {
+        if settings.methods.contains(&MethodName::CmaEs) {
             let n = genome_len as u64;
             self.memory(
                 "sim.hidden",
@@ -1051,25 +915,12 @@ impl Validator<'_> {
                 &format!("CMA-ES on a genome of {genome_len} weights (3 matrices of n^2)"),
             )?;
         }
-        let cm = &c.cma_es;
-        let mut cma_es = calibrate::CmaEsSettings::new(
-            calibrate::Start::Uniform,
-            self.positive("calibrate.cma_es.sigma0", cm.sigma0)?,
-        );
-        cma_es.population = Some(self.count("calibrate.cma_es.population", cm.population, 2)?);
-        cma_es.domain = Some(domain.clone());
-        cma_es.reflect_into_domain = cm.bounded;
-        if !cm.ipop {
-            cma_es.max_restarts = Some(0);
-        }
-        let ns = &c.nsga3;
-        let divisions = self.count("calibrate.nsga3.divisions", ns.divisions, 1)?;
-        if methods.contains(&MethodName::Nsga3) {
+        if settings.methods.contains(&MethodName::Nsga3) {
             // Das-Dennis points on the 4-objective simplex: C(divisions + 3, 3), each kept with
             // its niche counts and distances to the population.
-            let d = divisions as u64;
+            let d = settings.nsga3.divisions as u64;
             let points = (d + 3) * (d + 2) * (d + 1) / 6;
-            let pop = self.count("calibrate.nsga3.population", ns.population, 4)? as u64;
+            let pop = settings.nsga3.population as u64;
             self.memory(
                 "calibrate.nsga3.divisions",
                 points * (4 * 8 + 2 * pop * 8),
@@ -1078,50 +929,13 @@ impl Validator<'_> {
         }
         let pop_bytes = |p: usize| p as u64 * genome_len as u64 * 8 * 2;
         self.memory("calibrate.batch", pop_bytes(batch), "a batch of genomes")?;
+        let CentroidSettings { cells, samples, .. } = settings.centroids;
         self.memory(
             "calibrate.map_elites.kmeans_samples",
             samples as u64 * 4 * 8 + cells as u64 * genome_len as u64 * 8,
             "the CVT and archive",
         )?;
-        Ok(CalibrateSettings {
-            methods,
-            runs: self.count("calibrate.runs", c.runs, 1)? as u64,
-            budget,
-            batch,
-            domain: (lo, hi),
-            checkpoint_every_s: self
-                .positive("calibrate.checkpoint_every_s", c.checkpoint_every_s)?,
-            simulations_per_eval: self.count(
-                "calibrate.simulations_per_eval",
-                c.simulations_per_eval,
-                1,
-            )?,
-            reevaluate: ReevaluateSettings {
-                top: self.count("calibrate.reevaluate.top", c.reevaluate.top, 1)?,
-                repeats: self.count("calibrate.reevaluate.repeats", c.reevaluate.repeats, 0)?,
-            },
-            map_elites: calibrate::MapElitesSettings { initial_batch, batch, mutation },
-            centroids: CentroidSettings {
-                cells,
-                samples,
-                seed: self.count("calibrate.map_elites.kmeans_seed", me.kmeans_seed, 0)? as u64,
-            },
-            cma_es,
-            nsga3: calibrate::Nsga3Settings {
-                population: self.count("calibrate.nsga3.population", ns.population, 4)?,
-                divisions,
-                crossover_probability: self
-                    .fraction("calibrate.nsga3.crossover_prob", ns.crossover_prob)?,
-                eta_crossover: self.positive("calibrate.nsga3.crossover_eta", ns.crossover_eta)?,
-                eta_mutation: self.positive("calibrate.nsga3.mutation_eta", ns.mutation_eta)?,
-                mutation_probability: match self
-                    .fraction("calibrate.nsga3.mutation_prob", ns.mutation_prob)?
-                {
-                    0.0 => None,
-                    p => Some(p),
-                },
-            },
-        })
+        Ok(settings)
     }
 }
 

@@ -38,6 +38,23 @@ pub struct CleanSettings {
     pub smoothing_window: usize,
 }
 
+impl CleanSettings {
+    /// Checks every setting, with its key in `[clean]` ([`crate::validate`]); cleaning trusts
+    /// settings that passed.
+    pub fn validate(&self) -> crate::validate::Checked {
+        crate::validate::positive("max_speed", self.max_speed)?;
+        crate::validate::at_least("min_trial_frames", self.min_trial_frames, 2)?;
+        let window = self.smoothing_window;
+        if window > 1 && window % 2 == 0 {
+            return Err(crate::validate::SettingsError::new(
+                "smoothing_window",
+                format!("expected 0 (off) or an odd window, found {window}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Relative difference between source and target fps below which no resampling is done.
 pub const SAME_FPS_TOLERANCE: f64 = 1e-4;
 
@@ -170,15 +187,16 @@ impl CleanReport {
 }
 
 /// Cleans one trial (metres, `source_fps`, NaN gaps) into complete trials at `target_fps`
-/// (MODEL.md section 6). Errors only for invalid arguments; a trial with nothing worth keeping
-/// gives an outcome with no trials and the reasons in the report.
+/// (MODEL.md section 6), with `settings` that passed [`CleanSettings::validate`]. Errors only for
+/// invalid arguments; a trial with nothing worth keeping gives an outcome with no trials and the
+/// reasons in the report.
 pub fn clean_trial(
     trial: &Trial,
     source_fps: f64,
     target_fps: f64,
     settings: &CleanSettings,
 ) -> Result<CleanOutcome> {
-    check_arguments(trial, source_fps, target_fps, settings)?;
+    check_arguments(trial, source_fps, target_fps)?;
     let n = trial.n_agents;
     let resampled = ((source_fps - target_fps) / target_fps).abs() > SAME_FPS_TOLERANCE;
     let mut agents: Vec<AgentCleanReport> =
@@ -292,13 +310,9 @@ pub fn clean_trial(
     Ok(CleanOutcome { trials, report: CleanReport { trials: vec![report] } })
 }
 
-/// Refuses arguments no cleaning can honour.
-fn check_arguments(
-    trial: &Trial,
-    source_fps: f64,
-    target_fps: f64,
-    settings: &CleanSettings,
-) -> Result<()> {
+/// Refuses arguments no cleaning can honour (the settings arrive validated:
+/// [`CleanSettings::validate`]).
+fn check_arguments(trial: &Trial, source_fps: f64, target_fps: f64) -> Result<()> {
     for (what, fps) in [("source fps", source_fps), ("target fps", target_fps)] {
         if !(fps.is_finite() && fps > 0.0) {
             return Err(Error::Other(format!(
@@ -306,18 +320,6 @@ fn check_arguments(
                 trial.name
             )));
         }
-    }
-    if settings.max_speed.is_nan() || settings.max_speed <= 0.0 {
-        return Err(Error::Other(format!(
-            "clean.max_speed is {}, expected a positive number of m/s",
-            settings.max_speed
-        )));
-    }
-    if settings.smoothing_window > 1 && settings.smoothing_window % 2 == 0 {
-        return Err(Error::Other(format!(
-            "clean.smoothing_window is {}, expected an odd number (or 0 / 1 for none)",
-            settings.smoothing_window
-        )));
     }
     if trial.n_agents == 0 || trial.x.len() != trial.y.len() || trial.x.len() % trial.n_agents != 0
     {
@@ -731,7 +733,10 @@ mod tests {
     fn clean_refuses_even_smoothing_window_and_bad_fps() {
         let t = with_gaps(10, &[]);
         let s = CleanSettings { smoothing_window: 4, ..settings() };
-        assert!(clean_trial(&t, 15.0, 15.0, &s).is_err());
+        assert_eq!(s.validate().unwrap_err().key, "smoothing_window");
+        let s = CleanSettings { max_speed: f64::NAN, ..settings() };
+        assert_eq!(s.validate().unwrap_err().key, "max_speed");
+        assert!(settings().validate().is_ok());
         assert!(clean_trial(&t, 0.0, 15.0, &settings()).is_err());
         assert!(clean_trial(&t, 15.0, f64::NAN, &settings()).is_err());
     }

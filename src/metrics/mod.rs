@@ -59,3 +59,52 @@ pub struct MetricsSettings {
     /// Score each control trial against the mean of the other control trials.
     pub leave_one_out: bool,
 }
+
+impl BinSpec {
+    /// Checks the bins (at least 1) and the range (finite, `lo < hi`); keys `bins` and `range`.
+    pub fn validate(&self) -> crate::validate::Checked {
+        crate::validate::at_least("bins", self.bins, 1)?;
+        crate::validate::range("range", self.lo, self.hi)
+    }
+}
+
+impl MetricsSettings {
+    /// Checks every setting, with its key in `[metrics]` (`s_min`, `bins.D.range`...): the
+    /// one place these rules live ([`crate::validate`]).
+    pub fn validate(&self) -> crate::validate::Checked {
+        crate::validate::non_negative("s_min", self.s_min)?;
+        let bins = |key: &str, spec: &BinSpec| spec.validate().map_err(|e| e.within(key));
+        bins("bins.D", &self.distance)?;
+        bins("bins.L", &self.speed)?;
+        bins("bins.P", &self.polarisation)?;
+        for cells in [self.presence_x, self.presence_y] {
+            crate::validate::at_least("bins.E.bins", cells, 1)?;
+        }
+        bins("bins.A", &self.angular_speed)?;
+        bins("bins.W", &self.wall)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn validate_names_the_key_in_the_metrics_table() {
+        let good = crate::config::Settings::embedded("paper").unwrap().metrics;
+        assert!(good.validate().is_ok());
+        type Spoil = fn(&mut MetricsSettings);
+        let cases: [(Spoil, &str); 5] = [
+            (|m| m.s_min = -1.0, "s_min"),
+            (|m| m.distance.bins = 0, "bins.D.bins"),
+            (|m| m.speed.hi = m.speed.lo, "bins.L.range"),
+            (|m| m.presence_y = 0, "bins.E.bins"),
+            (|m| m.wall.lo = f64::NAN, "bins.W.range"),
+        ];
+        for (spoil, key) in cases {
+            let mut m = good.clone();
+            spoil(&mut m);
+            assert_eq!(m.validate().unwrap_err().key, key);
+        }
+    }
+}

@@ -53,6 +53,55 @@ pub struct SlurmSettings {
     pub shoal: String,
 }
 
+impl SlurmSettings {
+    /// Checks every setting, with its key in `[slurm]` ([`crate::validate`]): the words that go
+    /// into `#SBATCH` lines (one word, one line), the time and memory formats, the CPUs and the
+    /// warning signal's lead. `shoal slurm submit` checks its flags by the same rules.
+    pub fn validate(&self) -> crate::validate::Checked {
+        use crate::validate::{at_least, SettingsError};
+        for (key, v) in
+            [("partition", &self.partition), ("account", &self.account), ("qos", &self.qos)]
+        {
+            if v.chars().any(char::is_whitespace) {
+                return Err(SettingsError::new(key, format!("expected one word, found \"{v}\"")));
+            }
+        }
+        let t = &self.time;
+        if !valid_time(t) {
+            return Err(SettingsError::new(
+                "time",
+                format!(
+                    "expected a Slurm time such as \"4:00:00\" or \"1-12:00:00\", found \"{t}\""
+                ),
+            ));
+        }
+        let m = &self.mem;
+        if !m.is_empty() && !valid_mem(m) {
+            return Err(SettingsError::new(
+                "mem",
+                format!("expected a size such as \"4G\" or \"500M\", found \"{m}\""),
+            ));
+        }
+        at_least("cpus_per_task", self.cpus_per_task, 1)?;
+        at_least("signal_grace_s", self.signal_grace_s as usize, 1)?;
+        if self.signal_grace_s > 65535 {
+            return Err(SettingsError::new(
+                "signal_grace_s",
+                format!("expected at most 65535, found {}", self.signal_grace_s),
+            ));
+        }
+        for (key, lines) in [("sbatch", &self.sbatch), ("setup", &self.setup)] {
+            if lines.iter().any(|l| l.contains(['\n', '\r'])) {
+                return Err(SettingsError::new(key, "expected a single line"));
+            }
+        }
+        if self.shoal.contains(['\n', '\r']) {
+            return Err(SettingsError::new("shoal", "expected a single line"));
+        }
+        Ok(())
+    }
+}
+
 /// Whether `t` is a Slurm time: `M`, `M:S`, `H:M:S`, `D-H`, `D-H:M`, `D-H:M:S`, or `UNLIMITED`.
 pub fn valid_time(t: &str) -> bool {
     if t.eq_ignore_ascii_case("unlimited") || t.eq_ignore_ascii_case("infinite") {
@@ -108,7 +157,8 @@ pub struct SubmitOptions {
 }
 
 impl SubmitOptions {
-    /// `settings` with these flags applied, checked as the configuration is.
+    /// `settings` with these flags applied, checked as the configuration is
+    /// ([`SlurmSettings::validate`], with the flag's name in the error).
     pub fn apply(&self, mut s: SlurmSettings) -> Result<SlurmSettings> {
         let set = |target: &mut String, v: &Option<String>| {
             if let Some(v) = v {
@@ -132,29 +182,14 @@ impl SubmitOptions {
         }
         s.sbatch.extend(self.sbatch.iter().cloned());
         s.setup.extend(self.setup.iter().cloned());
-        if !valid_time(&s.time) {
-            return Err(Error::Usage(format!(
-                "--time {}: expected a Slurm time such as 4:00:00 or 1-12:00:00",
-                s.time
-            )));
-        }
-        if !s.mem.is_empty() && !valid_mem(&s.mem) {
-            return Err(Error::Usage(format!(
-                "--mem {}: expected a size such as 4G or 500M",
-                s.mem
-            )));
-        }
-        if s.cpus_per_task == 0 {
-            return Err(Error::Usage("--cpus-per-task: expected at least 1".into()));
-        }
-        for v in [&s.partition, &s.account, &s.qos] {
-            if v.chars().any(char::is_whitespace) {
-                return Err(Error::Usage(format!("\"{v}\": expected one word")));
-            }
-        }
-        if s.sbatch.iter().chain(&s.setup).any(|l| l.contains(['\n', '\r'])) {
-            return Err(Error::Usage("--sbatch / --setup: expected single lines".into()));
-        }
+        s.validate().map_err(|e| {
+            // The configuration's values passed already: the flag is at fault.
+            let flag = match e.key.as_str() {
+                "signal_grace_s" => "signal-grace".to_string(),
+                key => key.replace('_', "-"),
+            };
+            Error::Usage(format!("--{flag}: {}", e.message))
+        })?;
         Ok(s)
     }
 }
@@ -653,6 +688,24 @@ mod tests {
         }
         for m in ["", "G", "4GB", "1.5G"] {
             assert!(!valid_mem(m), "{m}");
+        }
+    }
+
+    #[test]
+    fn a_bad_flag_is_refused_by_the_settings_rules_naming_the_flag() {
+        let settings = crate::config::Settings::embedded("paper").unwrap().slurm;
+        assert!(settings.validate().is_ok());
+        for (options, flag) in [
+            (SubmitOptions { time: Some("4h".into()), ..Default::default() }, "--time: "),
+            (SubmitOptions { cpus_per_task: Some(0), ..Default::default() }, "--cpus-per-task: "),
+            (
+                SubmitOptions { signal_grace_s: Some(70_000), ..Default::default() },
+                "--signal-grace: ",
+            ),
+            (SubmitOptions { qos: Some("a b".into()), ..Default::default() }, "--qos: "),
+        ] {
+            let message = options.apply(settings.clone()).unwrap_err().to_string();
+            assert!(message.contains(flag), "{message}");
         }
     }
 

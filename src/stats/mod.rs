@@ -14,6 +14,31 @@ pub use mann_whitney::{mann_whitney, Alternative, MannWhitney, PValueMethod};
 pub use sample::read_sample;
 pub use summary::Summary;
 
+/// Statistics settings (pipeline.toml `[stats]`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StatsSettings {
+    /// The alternative hypothesis of every test.
+    pub alternative: Alternative,
+    /// How p-values are computed.
+    pub method: PValueMethod,
+    /// Significance level of the marks.
+    pub alpha: f64,
+    /// Correction for multiple comparisons within each family of tests.
+    pub correction: Correction,
+}
+
+impl StatsSettings {
+    /// Checks the level, with its key in `[stats]` ([`crate::validate`]); the enums are valid
+    /// by their type.
+    pub fn validate(&self) -> crate::validate::Checked {
+        if self.alpha > 0.0 && self.alpha < 1.0 {
+            Ok(())
+        } else {
+            Err(crate::validate::SettingsError::new("alpha", "expected a level in (0, 1)"))
+        }
+    }
+}
+
 /// Median of a sample; NaN when it is empty or holds a NaN (as [`Summary::of`] refuses it).
 pub fn median(values: &[f64]) -> f64 {
     Summary::of(values).map_or(f64::NAN, |s| s.median)
