@@ -118,7 +118,10 @@ impl serde::Serialize for UnitId {
 impl<'de> serde::Deserialize<'de> for UnitId {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<UnitId, D::Error> {
         let text = String::deserialize(d)?;
-        text.parse().map_err(serde::de::Error::custom)
+        text.parse().map_err(|e| match e {
+            Error::Usage(message) => serde::de::Error::custom(message),
+            other => serde::de::Error::custom(other),
+        })
     }
 }
 
@@ -158,10 +161,22 @@ mod tests {
     }
 
     #[test]
+    fn a_lock_with_an_unknown_unit_is_refused_naming_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("shoal.lock");
+        std::fs::write(&path, r#"{"units": {"calibrat/cma-es/run-1": {}}}"#).unwrap();
+        let e = super::super::lock::Lock::read(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("unknown unit `calibrat/cma-es/run-1`: `calibrat` is not a stage"),
+            "{e}"
+        );
+        assert!(e.contains("delete it to rebuild"), "{e}");
+    }
+
+    #[test]
     fn unit_ids_sort_as_their_text() {
         let id = |t: &str| t.parse::<UnitId>().unwrap();
-        let mut ids =
-            vec![id("calibrate/cma-es/run-2"), id("calibrate/cma-es/run-10"), id("clean")];
+        let mut ids = [id("calibrate/cma-es/run-2"), id("calibrate/cma-es/run-10"), id("clean")];
         ids.sort();
         let texts: Vec<String> = ids.iter().map(|i| i.to_string()).collect();
         assert_eq!(texts, ["calibrate/cma-es/run-10", "calibrate/cma-es/run-2", "clean"]);
