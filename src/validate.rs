@@ -93,6 +93,26 @@ pub fn range(key: &str, lo: f64, hi: f64) -> Checked {
     }
 }
 
+/// A change that makes valid settings invalid, for the validation tests.
+#[cfg(test)]
+pub(crate) type Spoil<T> = fn(&mut T);
+
+/// Asserts that `validate` accepts `good` and that each spoiled copy of it is refused at its
+/// key: the shape of every module's validation test.
+#[cfg(test)]
+pub(crate) fn assert_spoils_name_their_keys<T: Clone>(
+    good: &T,
+    validate: fn(&T) -> Checked,
+    cases: &[(Spoil<T>, &str)],
+) {
+    assert_eq!(validate(good), Ok(()));
+    for (spoil, key) in cases {
+        let mut spoiled = good.clone();
+        spoil(&mut spoiled);
+        assert_eq!(validate(&spoiled).map_err(|e| e.key), Err(key.to_string()));
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

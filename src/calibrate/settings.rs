@@ -173,9 +173,7 @@ mod tests {
     #[test]
     fn validate_names_the_key_in_the_calibrate_table() {
         let good = crate::config::Settings::embedded("paper").unwrap().calibrate;
-        assert!(good.validate().is_ok());
-        type Spoil = fn(&mut CalibrateSettings);
-        let cases: [(Spoil, &str); 9] = [
+        let cases: [(crate::validate::Spoil<CalibrateSettings>, &str); 9] = [
             (|c| c.methods.clear(), "methods"),
             (|c| c.methods.push(MethodName::CmaEs), "methods[4]"),
             (|c| c.budget = c.batch - 1, "budget"),
@@ -192,11 +190,7 @@ mod tests {
             (|c| c.cma_es.sigma0 = f64::INFINITY, "cma_es.sigma0"),
             (|c| c.nsga3.mutation_probability = Some(1.5), "nsga3.mutation_prob"),
         ];
-        for (spoil, key) in cases {
-            let mut c = good.clone();
-            spoil(&mut c);
-            assert_eq!(c.validate().unwrap_err().key, key);
-        }
+        crate::validate::assert_spoils_name_their_keys(&good, CalibrateSettings::validate, &cases);
     }
 
     #[test]

@@ -92,19 +92,13 @@ mod tests {
     #[test]
     fn validate_names_the_key_in_the_metrics_table() {
         let good = crate::config::Settings::embedded("paper").unwrap().metrics;
-        assert!(good.validate().is_ok());
-        type Spoil = fn(&mut MetricsSettings);
-        let cases: [(Spoil, &str); 5] = [
+        let cases: [(crate::validate::Spoil<MetricsSettings>, &str); 5] = [
             (|m| m.s_min = -1.0, "s_min"),
             (|m| m.distance.bins = 0, "bins.D.bins"),
             (|m| m.speed.hi = m.speed.lo, "bins.L.range"),
             (|m| m.presence_y = 0, "bins.E.bins"),
             (|m| m.wall.lo = f64::NAN, "bins.W.range"),
         ];
-        for (spoil, key) in cases {
-            let mut m = good.clone();
-            spoil(&mut m);
-            assert_eq!(m.validate().unwrap_err().key, key);
-        }
+        crate::validate::assert_spoils_name_their_keys(&good, MetricsSettings::validate, &cases);
     }
 }
