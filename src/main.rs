@@ -365,8 +365,8 @@ struct SimulateArgs {
 #[derive(Args)]
 struct CalibrateArgs {
     /// Only this method.
-    #[arg(long)]
-    method: Option<String>,
+    #[arg(long, value_enum)]
+    method: Option<shoal::config::MethodName>,
     /// Only this run (seed).
     #[arg(long)]
     run: Option<u64>,
@@ -427,9 +427,9 @@ struct BenchArgs {
     /// Frames per evaluation (and of the metrics trial).
     #[arg(long, default_value_t = 27000)]
     frames: usize,
-    /// What to time: evaluation, metrics, cma-es or all.
-    #[arg(long, default_value = "evaluation", value_parser = ["evaluation", "metrics", "cma-es", "all"])]
-    component: String,
+    /// What to time.
+    #[arg(long, value_enum, default_value_t = commands::BenchSelection::Evaluation)]
+    component: commands::BenchSelection,
     /// Time the evaluations on 1, 2, ... up to the machine's cores, with the efficiency of each.
     #[arg(long)]
     scaling: bool,
@@ -512,7 +512,7 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
         ),
         Command::Calibrate(a) => {
             let options = stage_options("calibrate", &a.stage);
-            commands::calibrate(&global, a.method.as_deref(), a.run, &options)
+            commands::calibrate(&global, a.method, a.run, &options)
         }
         Command::Evaluate(a) => commands::run_pipeline(&global, &stage_options("evaluate", &a)),
         Command::Stats(a) => commands::run_pipeline(&global, &stage_options("stats", &a)),
@@ -538,7 +538,7 @@ fn dispatch(cli: Cli) -> shoal::Result<()> {
             &commands::BenchOptions {
                 evals: a.evals,
                 frames: a.frames,
-                components: commands::BenchComponent::parse_list(&a.component)?,
+                components: a.component.components(),
                 scaling: a.scaling,
                 repeats: a.repeats,
             },

@@ -42,5 +42,7 @@ fn scaling_prints_one_line_per_thread_count_starting_at_full_efficiency() {
 #[test]
 fn unknown_component_is_a_usage_error() {
     let p = Project::with_config("");
-    p.shoal(&["bench", "--component", "engine"]).code(2).says(&["engine"]);
+    p.shoal(&["bench", "--component", "engine"])
+        .code(2)
+        .says(&["'engine'", "possible values: evaluation, metrics, cma-es, all"]);
 }

@@ -114,9 +114,16 @@ fn a_run_number_selects_that_run_only_not_every_run_that_starts_with_it() {
 #[test]
 fn an_unknown_method_or_a_run_outside_calibrate_runs_is_a_usage_error_listing_the_valid_ones() {
     let p = Project::with_config(&small());
-    p.shoal(&["calibrate", "--method", "pso", "--run", "0"])
+    // Not a method at all: clap lists every method.
+    p.shoal(&["calibrate", "--method", "pso", "--run", "0"]).code(2).says(&[
+        "'pso'",
+        "--method",
+        "possible values: cvt-map-elites, cma-es, nsga3, random",
+    ]);
+    // A method that this configuration does not calibrate: the configured ones.
+    p.shoal(&["calibrate", "--method", "nsga3", "--run", "0"])
         .code(2)
-        .says(&["--method pso", "cma-es, random"]);
+        .says(&["--method nsga3", "calibrate.methods", "cma-es, random"]);
     p.shoal(&["calibrate", "--method", "random", "--run", "99"])
         .code(2)
         .says(&["--run 99", "0 to 1"]);

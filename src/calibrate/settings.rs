@@ -45,6 +45,18 @@ impl MethodName {
     }
 }
 
+/// The command line's `--method` takes the same names ([`MethodName::as_str`]), parsed once by
+/// clap, which lists them when a word is not one.
+impl clap::ValueEnum for MethodName {
+    fn value_variants<'a>() -> &'a [Self] {
+        &MethodName::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.as_str()))
+    }
+}
+
 impl std::fmt::Display for MethodName {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.as_str())

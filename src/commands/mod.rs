@@ -11,7 +11,7 @@ pub use pipeline_cmds::{calibrate, run_pipeline, status};
 pub use robots::{export_controller, mixed_groups, ExportOptions, MixedOptions};
 pub use tools::{
     batch_report, bench, compare, import, metrics_of_files, score_files, simulate, BatchOptions,
-    BenchComponent, BenchOptions, SimulateOptions,
+    BenchComponent, BenchOptions, BenchSelection, SimulateOptions,
 };
 
 use crate::config::Settings;

@@ -14,7 +14,7 @@ pub fn run_pipeline(global: &Global, options: &RunOptions) -> Result<()> {
 /// (both checked against `calibrate.methods` and `calibrate.runs`), and their upstream stages.
 pub fn calibrate(
     global: &Global,
-    method: Option<&str>,
+    method: Option<crate::config::MethodName>,
     run: Option<u64>,
     options: &RunOptions,
 ) -> Result<()> {

@@ -452,21 +452,29 @@ pub enum BenchComponent {
     CmaEs,
 }
 
-impl BenchComponent {
-    /// `evaluation`, `metrics`, `cma-es`, or `all` (every component, in that order).
-    pub fn parse_list(name: &str) -> Result<Vec<BenchComponent>> {
+/// What `shoal bench --component` names: one component, or all of them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchSelection {
+    /// Simulate-and-score evaluations.
+    Evaluation,
+    /// The histogram accumulator.
+    Metrics,
+    /// CMA-ES's own cost per generation.
+    CmaEs,
+    /// Every component, in that order.
+    All,
+}
+
+impl BenchSelection {
+    /// The components selected.
+    pub fn components(self) -> Vec<BenchComponent> {
         use BenchComponent::*;
-        Ok(match name {
-            "evaluation" => vec![Evaluation],
-            "metrics" => vec![Metrics],
-            "cma-es" => vec![CmaEs],
-            "all" => vec![Evaluation, Metrics, CmaEs],
-            other => {
-                return Err(Error::Usage(format!(
-                    "unknown bench component {other:?}: expected evaluation, metrics, cma-es or all"
-                )))
-            }
-        })
+        match self {
+            BenchSelection::Evaluation => vec![Evaluation],
+            BenchSelection::Metrics => vec![Metrics],
+            BenchSelection::CmaEs => vec![CmaEs],
+            BenchSelection::All => vec![Evaluation, Metrics, CmaEs],
+        }
     }
 }
 

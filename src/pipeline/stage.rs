@@ -386,21 +386,19 @@ impl UnitFilter {
     /// Checks the selection against the configuration: an unknown method, one not in
     /// `calibrate.methods`, or a run outside `0 .. calibrate.runs` is a usage error listing the
     /// valid values.
-    pub fn parse(settings: &Settings, method: Option<&str>, run: Option<u64>) -> Result<Self> {
+    pub fn parse(
+        settings: &Settings,
+        method: Option<crate::config::MethodName>,
+        run: Option<u64>,
+    ) -> Result<Self> {
         let c = &settings.calibrate;
-        let methods: Vec<&str> = c.methods.iter().map(|m| m.as_str()).collect();
-        let method = match method {
-            None => None,
-            Some(name) => match crate::config::MethodName::parse(name) {
-                Some(m) if c.methods.contains(&m) => Some(m),
-                _ => {
-                    return Err(Error::Usage(format!(
-                        "--method {name}: not a method of calibrate.methods; valid: {}",
-                        methods.join(", ")
-                    )))
-                }
-            },
-        };
+        if let Some(m) = method.filter(|m| !c.methods.contains(m)) {
+            let methods: Vec<&str> = c.methods.iter().map(|m| m.as_str()).collect();
+            return Err(Error::Usage(format!(
+                "--method {m}: not a method of calibrate.methods; valid: {}",
+                methods.join(", ")
+            )));
+        }
         if let Some(r) = run {
             if r >= c.runs {
                 let valid = match c.runs {
