@@ -121,9 +121,11 @@ fn an_unknown_method_or_a_run_outside_calibrate_runs_is_a_usage_error_listing_th
         "possible values: cvt-map-elites, cma-es, nsga3, random",
     ]);
     // A method that this configuration does not calibrate: the configured ones.
-    p.shoal(&["calibrate", "--method", "nsga3", "--run", "0"])
-        .code(2)
-        .says(&["--method nsga3", "calibrate.methods", "cma-es, random"]);
+    p.shoal(&["calibrate", "--method", "nsga3", "--run", "0"]).code(2).says(&[
+        "--method nsga3",
+        "calibrate.methods",
+        "cma-es, random",
+    ]);
     p.shoal(&["calibrate", "--method", "random", "--run", "99"])
         .code(2)
         .says(&["--run 99", "0 to 1"]);

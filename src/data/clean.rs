@@ -247,17 +247,25 @@ pub fn clean_trial(
             agents.dedup();
             let at: Vec<String> =
                 beside.iter().map(|c| format!("{}..{}", c.start, c.end)).collect();
+            // A stretch between gaps says which; a whole trial that is merely short has none.
+            let why = if beside.is_empty() {
+                "the whole trial".to_string()
+            } else {
+                format!(
+                    "cut off by gaps of agent(s) {} at frames {}",
+                    list(&agents),
+                    at.join(" and ")
+                )
+            };
             rejected.push(FrameStretch {
                 start,
                 end,
                 reason: format!(
                     "trial {}: frames {start}..{end} ({} frames) are not more than \
-                     min_trial_frames = {}; cut off by gaps of agent(s) {} at frames {}",
+                     min_trial_frames = {}; {why}",
                     trial.name,
                     end - start,
                     settings.min_trial_frames,
-                    list(&agents),
-                    at.join(" and ")
                 ),
                 agents,
             });
@@ -626,6 +634,18 @@ mod tests {
         assert_eq!(r.rejected[0].agents, vec![0]);
         assert_eq!((r.cuts[0].start, r.cuts[0].end, r.cuts[0].agents.clone()), (3, 15, vec![0]));
         assert_eq!((r.kept[0].start, r.kept[0].end), (15, 30));
+    }
+
+    #[test]
+    fn a_trial_that_is_only_short_is_rejected_as_a_whole_without_gaps_named() {
+        let out = clean_trial(&one_agent(&[0.1, 0.11, 0.12]), 15.0, 15.0, &settings()).unwrap();
+        assert!(out.trials.is_empty());
+        let why = &out.report.trials[0].rejected[0].reason;
+        assert!(
+            why.contains("frames 0..3 (3 frames)") && why.ends_with("the whole trial"),
+            "{why}"
+        );
+        assert!(!why.contains("gaps"), "{why}");
     }
 
     #[test]
