@@ -22,13 +22,13 @@ fn main() {
         if only.as_ref().is_some_and(|o| *o != name) {
             continue;
         }
-        let settings = SimSettings { frames, precision, ..paper.sim.clone() };
+        let settings = SimSettings { frames, precision, ..paper.sim.settings().clone() }
+            .check(paper.arena, paper.fps)
+            .expect("the paper's settings");
         for &jobs in &jobs {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().expect("pool");
             let report = pool
-                .install(|| {
-                    bench(&settings, &paper.metrics, paper.arena, paper.fps, evals, frames, None)
-                })
+                .install(|| bench(&settings, &paper.metrics, evals, frames, None))
                 .expect("bench");
             let cpu = report.cpu_seconds.unwrap_or(f64::NAN);
             println!(

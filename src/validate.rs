@@ -4,14 +4,19 @@
 //! in its `validate` ([`crate::metrics::MetricsSettings::validate`],
 //! [`crate::data::clean::CleanSettings::validate`], [`crate::stats::StatsSettings::validate`],
 //! [`crate::calibrate::CalibrateSettings::validate`] with each method's settings,
-//! [`crate::slurm::SlurmSettings::validate`]; [`crate::sim::SimSettings::validate`] for the
-//! simulator). It returns a [`SettingsError`] whose key is relative to the module's table in
-//! pipeline.toml. The configuration ([`crate::config`]) only turns the file's values into the
-//! types (names into enums, whole numbers into counts held to shoal's limits), delegates the
-//! rules to those `validate`s and adds the file, the line and the full key; it keeps only the
+//! [`crate::slurm::SlurmSettings::validate`]). It returns a [`SettingsError`] whose key is
+//! relative to the module's table in pipeline.toml. The simulator's settings, which are only
+//! valid in an arena and at a frame rate, are checked by [`crate::sim::SimSettings::check`]
+//! into a [`crate::sim::CheckedSim`] (settings, arena and frame rate): the only value the
+//! simulator's entry points take ([`crate::sim::simulate`], [`crate::sim::Evaluator::new`], the
+//! mixed groups, the bench, [`crate::export::Controller::new`]), so that none of them checks
+//! again. The configuration ([`crate::config`]) only turns the file's values into the types
+//! (names into enums, whole numbers into counts held to shoal's limits), delegates the rules to
+//! those `validate`s and `check`s and adds the file, the line and the full key; it keeps only the
 //! checks that span several tables (`mixed.robots < sim.agents`) and the memory estimates. Code
 //! downstream (stages, commands, emitters) receives validated settings and trusts them: it does
-//! not check the same values again.
+//! not check the same values again. Code that changes a setting (a command's `--frames`, the
+//! bench's frames) makes a new value and checks it through the same `check`.
 
 /// An invalid setting: its key relative to the table of the module that checked it
 /// (`bins.D.range` for `[metrics]`), and what was expected and found.

@@ -8,7 +8,7 @@ use shoal::config::Settings;
 use shoal::data::trial::{Arena, Trial};
 use shoal::metrics::{histograms, similarity, Histogram, Metric, MetricsSettings};
 use shoal::seed::rng_for;
-use shoal::sim::{simulate, InitialState, Precision, SimSettings};
+use shoal::sim::{simulate, CheckedSim, InitialState, Precision, SimSettings};
 
 use rand::Rng as _;
 use std::f64::consts::{PI, TAU};
@@ -17,8 +17,8 @@ const ARENA: Arena = Arena { width: 1.0, height: 1.0 };
 const FPS: f64 = 15.0;
 
 /// The MODEL.md defaults (the embedded `paper` profile) with `frames` frames in `precision`.
-fn paper_settings(frames: usize, precision: Precision) -> SimSettings {
-    SimSettings { frames, precision, ..paper().sim }
+fn paper_settings(frames: usize, precision: Precision) -> CheckedSim {
+    SimSettings { frames, precision, ..paper().sim.into_settings() }.check(ARENA, FPS).unwrap()
 }
 
 fn paper() -> Settings {
@@ -165,7 +165,7 @@ fn deviations_over(steps: usize, precision: Precision, cases: u64) -> Vec<f64> {
         .map(|k| {
             let genome = random_genome(&s, k);
             let init = InitialState::random(&s, ARENA, 10_000 + k);
-            let fast = simulate(&genome, &init, &s, ARENA, FPS).unwrap();
+            let fast = simulate(&genome, &init, &s).unwrap();
             max_deviation(&fast, &reference_simulation(&genome, &init, &s, ARENA))
         })
         .collect()
@@ -178,7 +178,7 @@ fn reference_reads_the_specification_like_the_engine_on_a_still_group() {
     let init = InitialState::random(&s, ARENA, 1);
     let genome = vec![0.0; s.genome_len()];
     let reference = reference_simulation(&genome, &init, &s, ARENA);
-    let fast = simulate(&genome, &init, &s, ARENA, FPS).unwrap();
+    let fast = simulate(&genome, &init, &s).unwrap();
     assert_eq!(fast, Trial { name: "simulation".into(), ..reference.clone() });
     assert_eq!(reference.frame(9), (init.x.as_slice(), init.y.as_slice()));
 }
@@ -246,7 +246,7 @@ fn f32_engine_histograms_match_the_reference_over_2000_steps() {
     let cases = 12;
     let engine_vs_reference = mean_similarities(&s, cases, |genome, k| {
         let init = InitialState::random(&s, ARENA, 20_000 + k);
-        let fast = simulate(genome, &init, &s, ARENA, FPS).unwrap();
+        let fast = simulate(genome, &init, &s).unwrap();
         (fast, reference_simulation(genome, &init, &s, ARENA))
     });
     let reference_vs_itself = mean_similarities(&s, cases, |genome, k| {

@@ -46,14 +46,8 @@ pub fn export_controller(global: &Global, options: &ExportOptions) -> Result<()>
     let settings = global.settings()?;
     let sim = settings.sim.clone();
     let genome = genome_for(&options.genome, sim.agents, sim.hidden, "the configuration")?;
-    let controller = Controller::new(
-        genome,
-        sim,
-        settings.arena,
-        settings.fps,
-        settings.metrics.s_min,
-        options.genome.display().to_string(),
-    )?;
+    let controller =
+        Controller::new(genome, sim, settings.metrics.s_min, options.genome.display().to_string())?;
     for path in export::export(&controller, format, &options.out)? {
         println!("wrote {}", path.display());
     }

@@ -332,7 +332,7 @@ pub fn read_initial_state(path: &Path) -> Result<sim::InitialState> {
 /// Control reference when the metrics stage has made one.
 pub fn simulate(global: &Global, options: &SimulateOptions) -> Result<()> {
     let settings = global.settings()?;
-    let mut sim_settings = settings.sim.clone();
+    let mut sim_settings = settings.sim.settings().clone();
     if let Some(f) = options.frames {
         sim_settings.frames = f;
     }
@@ -366,7 +366,13 @@ pub fn simulate(global: &Global, options: &SimulateOptions) -> Result<()> {
         Some(path) => read_initial_state(path)?,
         None => sim::InitialState::random(&sim_settings, settings.arena, options.seed.unwrap_or(0)),
     };
-    let mut trial = sim::simulate(&genome, &init, &sim_settings, settings.arena, settings.fps)?;
+    // Settings that --frames or --agents change are a new value, checked as such.
+    let sim = if sim_settings == *settings.sim.settings() {
+        settings.sim.clone()
+    } else {
+        sim_settings.check(settings.arena, settings.fps)?
+    };
+    let mut trial = sim::simulate(&genome, &init, &sim)?;
     trial.name = trial_name(&options.genome);
     if let Some(out) = &options.out {
         write_atomic_with(out, |w| crate::data::canonical::write_csv(&trial, w))?;
@@ -509,8 +515,6 @@ pub fn bench(global: &Global, options: &BenchOptions) -> Result<()> {
         Some(sim::bench::EvaluationBench::new(
             &settings.sim,
             &settings.metrics,
-            settings.arena,
-            settings.fps,
             options.evals,
             options.frames,
             reference,

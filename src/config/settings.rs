@@ -17,7 +17,7 @@ use crate::data::synth::{FishModelParams, SynthSettings};
 use crate::data::{Arena, Format, FormatName, LongColumns, SourceSpec, Units, UnitsName};
 use crate::error::ConfigError;
 use crate::metrics::{BinSpec, MetricsSettings};
-use crate::sim::{Precision, SimSettings};
+use crate::sim::{CheckedSim, Precision, SimSettings};
 use crate::stats::StatsSettings;
 use crate::validate::{self, Checked, SettingsError};
 use serde::{Deserialize, Serialize};
@@ -258,8 +258,8 @@ pub struct Settings {
     pub clean: CleanSettings,
     /// Metrics.
     pub metrics: MetricsSettings,
-    /// Simulator.
-    pub sim: SimSettings,
+    /// Simulator, checked against [`Settings::arena`] and [`Settings::fps`].
+    pub sim: CheckedSim,
     /// Calibration.
     pub calibrate: CalibrateSettings,
     /// Evaluation of the bests.
@@ -581,7 +581,7 @@ impl Validator<'_> {
 
         let sm = &raw.sim;
         // Whole numbers are converted (and held to shoal's limits) here; the simulator's own
-        // rules are SimSettings::validate's, with the file, line and key added.
+        // rules are SimSettings::check's, with the file, line and key added.
         let sim = SimSettings {
             agents: self.count("sim.agents", sm.agents, 0)?,
             hidden: self.count("sim.hidden", sm.hidden, 0)?,
@@ -594,7 +594,7 @@ impl Validator<'_> {
             frames: self.count("sim.frames", sm.frames, 3)?,
             precision: self.choice::<Precision>("sim.precision", &sm.precision)?,
         };
-        sim.validate(arena, fps).map_err(|e| self.err(e.key, e.message))?;
+        let sim = sim.check(arena, fps).map_err(|e| self.err(e.key, e.message))?;
         self.trial_size("sim.frames", sim.frames, sim.agents)?;
 
         let calibrate = self.calibrate(sim.genome_len())?;

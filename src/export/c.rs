@@ -27,7 +27,7 @@ fn header_text(c: &Controller) -> String {
     let n = s.agents;
     let lit = f32_literal;
     let mut table = String::new();
-    for row in input_table(s, c.arena) {
+    for row in input_table(s, c.sim.arena()) {
         let _ = writeln!(
             table,
             " *   in[{:>2}]  {} / {}",
@@ -112,14 +112,14 @@ void shoal_step(shoal_agent *agent, const float out[2], float width, float heigh
         source = c.source.replace("*/", "* /"),
         inputs = s.inputs(),
         hidden = s.hidden,
-        fps = lit(c.fps),
-        dt = lit(1.0 / c.fps),
+        fps = lit(c.sim.fps()),
+        dt = lit(1.0 / c.sim.fps()),
         v_max = lit(s.v_max),
         dv_max = lit(s.dv_max),
         omega_max = lit(s.omega_max),
         domega_max = lit(s.domega_max),
-        width = lit(c.arena.width),
-        height = lit(c.arena.height),
+        width = lit(c.sim.arena().width),
+        height = lit(c.sim.arena().height),
     )
 }
 
@@ -288,9 +288,8 @@ mod tests {
     fn source_holds_every_weight_once() {
         let settings = paper_settings();
         let genome: Vec<f64> = (0..232).map(|k| k as f64 / 1000.0 + 0.5).collect();
-        let c =
-            Controller::new(genome, settings, Arena { width: 1.0, height: 1.0 }, 15.0, 0.001, "t")
-                .unwrap();
+        let sim = settings.check(Arena { width: 1.0, height: 1.0 }, 15.0).unwrap();
+        let c = Controller::new(genome, sim, 0.001, "t").unwrap();
         let text = source_text(&c);
         for k in 0..232 {
             let literal = format!("{}f", f32_literal(k as f64 / 1000.0 + 0.5));

@@ -39,9 +39,9 @@ pub(super) fn document(c: &Controller) -> serde_json::Value {
         },
         "settings": {
             "agents": s.agents,
-            "arena": { "width": c.arena.width, "height": c.arena.height },
-            "fps": c.fps,
-            "dt": 1.0 / c.fps,
+            "arena": { "width": c.sim.arena().width, "height": c.sim.arena().height },
+            "fps": c.sim.fps(),
+            "dt": 1.0 / c.sim.fps(),
             "v_max": s.v_max,
             "dv_max": s.dv_max,
             "omega_max": s.omega_max,
@@ -49,7 +49,7 @@ pub(super) fn document(c: &Controller) -> serde_json::Value {
             "s_min": c.s_min,
             "precision": s.precision,
         },
-        "inputs": input_table(s, c.arena),
+        "inputs": input_table(s, c.sim.arena()),
         "neighbour_order": "by increasing distance to the focal agent, ties by index",
         "genome": c.genome,
     })
@@ -78,7 +78,8 @@ mod tests {
     fn offsets_follow_the_genome_layout() {
         let genome: Vec<f64> = (0..232).map(|k| k as f64).collect();
         let arena = Arena { width: 1.0, height: 1.0 };
-        let c = Controller::new(genome, paper_settings(), arena, 15.0, 0.001, "t").unwrap();
+        let c = Controller::new(genome, paper_settings().check(arena, 15.0).unwrap(), 0.001, "t")
+            .unwrap();
         let doc = document(&c);
         let layout = &doc["layout"];
         assert_eq!(layout["b1"]["offset"], 200);

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use crate::data::trial::Arena;
 use crate::error::{Error, Result};
-use crate::sim::{Mlp, SimSettings};
+use crate::sim::{CheckedSim, Mlp, SimSettings};
 
 /// The forms `shoal export --format` writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -33,12 +33,10 @@ pub enum Format {
 pub struct Controller {
     /// The genome (MODEL.md section 5 layout).
     pub genome: Vec<f64>,
-    /// Agents, hidden units and the motion limits.
-    pub sim: SimSettings,
-    /// The arena the controller was calibrated in (its inputs are normalised by its size).
-    pub arena: Arena,
-    /// Frame rate: one step lasts `1 / fps` s.
-    pub fps: f64,
+    /// Agents, hidden units and the motion limits, with the arena the controller was calibrated
+    /// in (its inputs are normalised by its size) and the frame rate (one step lasts `1 / fps`
+    /// s).
+    pub sim: CheckedSim,
     /// Speed below which a direction is undefined (MODEL.md section 2), for the metrics.
     pub s_min: f64,
     /// Where the genome came from, for the generated files' headers.
@@ -46,19 +44,16 @@ pub struct Controller {
 }
 
 impl Controller {
-    /// Checks the genome against `sim` (length 4N inputs and K hidden units, finite values) and
-    /// the settings against the arena and frame rate.
+    /// Checks the genome against `sim` (length 4N inputs and K hidden units, finite values; the
+    /// settings were checked by [`SimSettings::check`]).
     pub fn new(
         genome: Vec<f64>,
-        sim: SimSettings,
-        arena: Arena,
-        fps: f64,
+        sim: CheckedSim,
         s_min: f64,
         source: impl Into<String>,
     ) -> Result<Controller> {
-        sim.validate(arena, fps)?;
         Mlp::new(&genome, sim.inputs(), sim.hidden)?;
-        Ok(Controller { genome, sim, arena, fps, s_min, source: source.into() })
+        Ok(Controller { genome, sim, s_min, source: source.into() })
     }
 
     /// The MLP over the genome.

@@ -255,20 +255,20 @@ pub(super) fn model_bytes(c: &Controller) -> Vec<u8> {
 /// The `metadata_props`: what the forward pass alone does not say.
 fn metadata(c: &Controller) -> Vec<(String, String)> {
     let s = &c.sim;
-    let layout: Vec<String> = input_table(s, c.arena)
+    let layout: Vec<String> = input_table(s, c.sim.arena())
         .iter()
         .map(|r| format!("{}: {} / {} ({})", r.index, r.quantity, r.normalised_by, r.divisor))
         .collect();
     let normalisations = serde_json::json!({
         "v_max": s.v_max,
         "omega_max": s.omega_max,
-        "arena_diagonal": c.arena.diagonal(),
-        "half_min_side": c.arena.half_min_side(),
+        "arena_diagonal": c.sim.arena().diagonal(),
+        "half_min_side": c.sim.arena().half_min_side(),
         "pi": std::f64::consts::PI,
     });
     let clamps = serde_json::json!({
         "v_max": s.v_max, "dv_max": s.dv_max, "omega_max": s.omega_max,
-        "domega_max": s.domega_max, "fps": c.fps, "dt": 1.0 / c.fps,
+        "domega_max": s.domega_max, "fps": c.sim.fps(), "dt": 1.0 / c.sim.fps(),
     });
     vec![
         ("agents".into(), s.agents.to_string()),
@@ -283,7 +283,7 @@ fn metadata(c: &Controller) -> Vec<(String, String)> {
              theta', sin theta'), clamped into the arena"
                 .into(),
         ),
-        ("arena".into(), format!("{} x {} m", c.arena.width, c.arena.height)),
+        ("arena".into(), format!("{} x {} m", c.sim.arena().width, c.sim.arena().height)),
         ("units".into(), "metres, seconds, radians".into()),
         ("s_min".into(), c.s_min.to_string()),
     ]
@@ -307,7 +307,8 @@ mod tests {
     fn model_decodes_with_four_nodes_and_the_weights() {
         let genome: Vec<f64> = (0..232).map(|k| k as f64 / 232.0).collect();
         let arena = Arena { width: 1.0, height: 1.0 };
-        let c = Controller::new(genome, paper_settings(), arena, 15.0, 0.001, "t").unwrap();
+        let c = Controller::new(genome, paper_settings().check(arena, 15.0).unwrap(), 0.001, "t")
+            .unwrap();
         let model = ModelProto::decode(model_bytes(&c).as_slice()).unwrap();
         let graph = model.graph.unwrap();
         let ops: Vec<&str> = graph.node.iter().map(|n| n.op_type.as_str()).collect();

@@ -24,7 +24,7 @@ use crate::metrics::{histograms, HistogramAccumulator, MetricsSettings, Referenc
 use crate::seed::{evaluation_seed, rng_for};
 use crate::sim::evaluate::{simulate, Evaluator};
 use crate::sim::state::InitialState;
-use crate::sim::SimSettings;
+use crate::sim::{CheckedSim, SimSettings};
 
 /// Random genomes simulated to build a reference when none is given.
 const REFERENCE_TRIALS: usize = 3;
@@ -123,27 +123,25 @@ pub struct EvaluationBench {
 }
 
 impl EvaluationBench {
-    /// `evals` random genomes (uniform in [-1, 1]) of `frames` frames with `settings` otherwise,
+    /// `evals` random genomes (uniform in [-1, 1]) of `frames` frames with `sim` otherwise (its
+    /// arena and frame rate too; the settings with those frames are checked as a new value),
     /// scored against `reference`, or, when `None`, against a reference of a few simulated random
     /// genomes. Genomes and seeds come from fixed seeds, so runs are comparable.
     pub fn new(
-        settings: &SimSettings,
+        sim: &CheckedSim,
         metrics: &MetricsSettings,
-        arena: Arena,
-        fps: f64,
         evals: usize,
         frames: usize,
         reference: Option<Reference>,
     ) -> Result<EvaluationBench> {
-        let settings = SimSettings { frames, ..settings.clone() };
-        settings.validate(arena, fps)?;
+        let sim = SimSettings { frames, ..sim.settings().clone() }.check(sim.arena(), sim.fps())?;
         let reference = match reference {
             Some(reference) => reference,
-            None => random_reference(&settings, metrics, arena, fps)?,
+            None => random_reference(&sim, metrics)?,
         };
-        let genomes = (0..evals as u64).map(|k| random_genome(&settings, k)).collect();
+        let genomes = (0..evals as u64).map(|k| random_genome(&sim, k)).collect();
         let seeds = (0..evals as u64).map(|k| evaluation_seed(0, k)).collect();
-        let evaluator = Evaluator::new(settings, arena, fps, metrics.clone(), reference)?;
+        let evaluator = Evaluator::new(sim, metrics.clone(), reference)?;
         Ok(EvaluationBench { evaluator, genomes, seeds })
     }
 
@@ -216,15 +214,13 @@ pub struct ScalingPoint {
 /// Evaluates `evals` random genomes of `frames` frames once on the current rayon pool, and times
 /// it: [`EvaluationBench::new`] then [`EvaluationBench::run`].
 pub fn bench(
-    settings: &SimSettings,
+    sim: &CheckedSim,
     metrics: &MetricsSettings,
-    arena: Arena,
-    fps: f64,
     evals: usize,
     frames: usize,
     reference: Option<Reference>,
 ) -> Result<BenchReport> {
-    Ok(EvaluationBench::new(settings, metrics, arena, fps, evals, frames, reference)?.run())
+    Ok(EvaluationBench::new(sim, metrics, evals, frames, reference)?.run())
 }
 
 /// Median times of one repeated measurement of a component.
@@ -378,19 +374,16 @@ fn random_genome(settings: &SimSettings, k: u64) -> Vec<f64> {
 }
 
 /// A reference from the first random genomes whose simulations fill every histogram.
-fn random_reference(
-    settings: &SimSettings,
-    metrics: &MetricsSettings,
-    arena: Arena,
-    fps: f64,
-) -> Result<Reference> {
+fn random_reference(sim: &CheckedSim, metrics: &MetricsSettings) -> Result<Reference> {
+    let (arena, fps) = (sim.arena(), sim.fps());
     let settings =
-        &SimSettings { frames: settings.frames.min(REFERENCE_FRAMES), ..settings.clone() };
+        &SimSettings { frames: sim.frames.min(REFERENCE_FRAMES), ..sim.settings().clone() }
+            .check(arena, fps)?;
     let mut sets = Vec::with_capacity(REFERENCE_TRIALS);
     for k in 0..REFERENCE_TRIES {
         let genome = random_genome(settings, u64::MAX - k);
         let init = InitialState::random(settings, arena, evaluation_seed(u64::MAX, k));
-        let trial = simulate(&genome, &init, settings, arena, fps)?;
+        let trial = simulate(&genome, &init, settings)?;
         let set = histograms(&trial, metrics)?;
         if set.histograms.values().all(|histogram| !histogram.is_empty()) {
             sets.push(set);
@@ -410,11 +403,11 @@ fn random_reference(
 mod tests {
     use super::*;
     use crate::sim::evaluate::tests::{paper_metrics, SQUARE};
-    use crate::sim::tests::paper_settings;
+    use crate::sim::tests::{checked, paper_settings};
 
     #[test]
     fn bench_counts_agent_steps() {
-        let report = bench(&paper_settings(), &paper_metrics(), SQUARE, 15.0, 3, 40, None).unwrap();
+        let report = bench(&checked(paper_settings()), &paper_metrics(), 3, 40, None).unwrap();
         assert_eq!((report.evaluations, report.frames, report.agents), (3, 40, 5));
         let expected = report.evaluations_per_second * 5.0 * 39.0;
         assert!((report.agent_steps_per_second - expected).abs() <= 1e-9 * expected);
@@ -433,9 +426,8 @@ mod tests {
 
     #[test]
     fn scaling_starts_at_one_thread_with_efficiency_one() {
-        let bench =
-            EvaluationBench::new(&paper_settings(), &paper_metrics(), SQUARE, 15.0, 2, 30, None)
-                .unwrap();
+        let bench = EvaluationBench::new(&checked(paper_settings()), &paper_metrics(), 2, 30, None)
+            .unwrap();
         let points = bench.scaling(2, 1).unwrap();
         assert_eq!(points.iter().map(|p| p.jobs).collect::<Vec<_>>(), [1, 2]);
         assert_eq!(points[0].efficiency, 1.0);

@@ -19,7 +19,7 @@ use crate::sim::engine::{simulate_frames, Engine};
 use crate::sim::mlp::Mlp;
 use crate::sim::real::Real;
 use crate::sim::state::InitialState;
-use crate::sim::{Precision, SimSettings};
+use crate::sim::{CheckedSim, Precision, SimSettings};
 
 /// Lanes of a block, in either precision: a trip count the loop vectoriser takes (with 8 it
 /// unrolls the lane loops instead and vectorises them poorly), two (f32) or four (f64) AVX2
@@ -29,19 +29,14 @@ const F32_LANES: usize = 16;
 /// See [`F32_LANES`].
 const F64_LANES: usize = 16;
 
-/// Simulates `genome` from `init` for `settings.frames` frames (MODEL.md section 5) in the
-/// precision of `settings`, and records the trajectory as a trial named `simulation`.
+/// Simulates `genome` from `init` for `sim.frames` frames (MODEL.md section 5) in the precision,
+/// arena and frame rate of `sim`, and records the trajectory as a trial named `simulation`.
 ///
-/// Errors on invalid settings, a genome of the wrong length or with a non-finite value, and an
-/// initial state that does not fit the settings and arena.
-pub fn simulate(
-    genome: &[f64],
-    init: &InitialState,
-    settings: &SimSettings,
-    arena: Arena,
-    fps: f64,
-) -> Result<Trial> {
-    settings.validate(arena, fps)?;
+/// Errors on a genome of the wrong length or with a non-finite value, and an initial state that
+/// does not fit the settings and arena (the settings themselves were checked by
+/// [`SimSettings::check`]).
+pub fn simulate(genome: &[f64], init: &InitialState, sim: &CheckedSim) -> Result<Trial> {
+    let (settings, arena, fps) = (sim.settings(), sim.arena(), sim.fps());
     let mlp = Mlp::new(genome, settings.inputs(), settings.hidden)?;
     init.validate(settings, arena)?;
     Ok(match settings.precision {
@@ -74,26 +69,22 @@ fn record<R: Real>(
 /// Scores genomes against the Control reference: the objective and features of calibration.
 #[derive(Debug, Clone)]
 pub struct Evaluator {
-    settings: SimSettings,
-    arena: Arena,
-    fps: f64,
+    sim: CheckedSim,
     metrics: MetricsSettings,
     reference: Reference,
 }
 
 impl Evaluator {
-    /// An evaluator of trials of `settings` in `arena` at `fps`, scored with `metrics` against
-    /// `reference`. Errors on invalid settings and on a reference whose bins differ from those
-    /// of `metrics` (it must come from the same metrics settings).
+    /// An evaluator of trials of `sim` (in its arena at its frame rate), scored with `metrics`
+    /// against `reference`. Errors on a reference whose bins differ from those of `metrics` (it
+    /// must come from the same metrics settings).
     pub fn new(
-        settings: SimSettings,
-        arena: Arena,
-        fps: f64,
+        sim: CheckedSim,
         metrics: MetricsSettings,
         reference: Reference,
     ) -> Result<Evaluator> {
-        settings.validate(arena, fps)?;
-        let empty = HistogramAccumulator::new(&metrics, arena, fps, settings.agents).finish();
+        let empty =
+            HistogramAccumulator::new(&metrics, sim.arena(), sim.fps(), sim.agents).finish();
         for (key, histogram) in empty.histograms.iter() {
             let frequencies = &reference.frequencies[key];
             let bins = histogram.counts().len();
@@ -105,12 +96,13 @@ impl Evaluator {
                 )));
             }
         }
-        Ok(Evaluator { settings, arena, fps, metrics, reference })
+        Ok(Evaluator { sim, metrics, reference })
     }
 
-    /// The simulator settings (genome length: `settings().genome_len()`).
-    pub fn settings(&self) -> &SimSettings {
-        &self.settings
+    /// The simulator settings, with their arena and frame rate (genome length:
+    /// `settings().genome_len()`).
+    pub fn settings(&self) -> &CheckedSim {
+        &self.sim
     }
 
     /// The Control reference the scores are computed against.
@@ -148,11 +140,11 @@ impl Evaluator {
     /// As [`Evaluator::evaluate_batch`].
     pub fn histograms_batch(&self, genomes: &[&[f64]], seeds: &[u64]) -> Vec<Option<HistogramSet>> {
         assert_eq!(genomes.len(), seeds.len(), "evaluate_batch needs one seed per genome");
-        let expected = self.settings.genome_len();
+        let expected = self.sim.genome_len();
         if let Some(bad) = genomes.iter().position(|g| g.len() != expected) {
             panic!("genome {bad} has {} values, expected {expected}", genomes[bad].len());
         }
-        match self.settings.precision {
+        match self.sim.precision {
             Precision::F32 => self.run_blocks::<f32, F32_LANES>(genomes, seeds),
             Precision::F64 => self.run_blocks::<f64, F64_LANES>(genomes, seeds),
         }
@@ -177,25 +169,25 @@ impl Evaluator {
         genomes: &[&[f64]],
         seeds: &[u64],
     ) -> Vec<Option<HistogramSet>> {
-        let n = self.settings.agents;
+        let (n, arena, fps) = (self.sim.agents, self.sim.arena(), self.sim.fps());
         let count = genomes.len();
-        let mut engine = Engine::<R, L>::new(&self.settings, self.arena, self.fps);
+        let mut engine = Engine::<R, L>::new(&self.sim, arena, fps);
         // A genome with a non-finite value keeps the engine's zero weights (finite, unscored).
         let mut simulable: Vec<bool> = (0..L)
             .map(|lane| {
                 let g = lane.min(count - 1);
-                let mlp = Mlp::new(genomes[g], self.settings.inputs(), self.settings.hidden);
+                let mlp = Mlp::new(genomes[g], self.sim.inputs(), self.sim.hidden);
                 if let Ok(mlp) = &mlp {
-                    let init = InitialState::random(&self.settings, self.arena, seeds[g]);
+                    let init = InitialState::random(&self.sim, arena, seeds[g]);
                     engine.load(lane, mlp, &init);
                 }
                 mlp.is_ok()
             })
             .collect();
         simulable.truncate(count);
-        let accumulator = LaneAccumulator::<L>::new(&self.metrics, self.arena, self.fps, n);
+        let accumulator = LaneAccumulator::<L>::new(&self.metrics, arena, fps, n);
         let mut frames = FrameBuffer::new(n, accumulator);
-        simulate_frames(&mut engine, self.settings.frames, |e| frames.push(e));
+        simulate_frames(&mut engine, self.sim.frames, |e| frames.push(e));
         frames.flush();
         simulable
             .into_iter()
@@ -257,7 +249,7 @@ pub(crate) mod tests {
     use super::*;
     use crate::metrics::{histograms, BinSpec};
     use crate::seed::rng_for;
-    use crate::sim::tests::paper_settings;
+    use crate::sim::tests::{checked, paper_settings};
     use rand::Rng as _;
 
     pub(crate) const SQUARE: Arena = Arena { width: 1.0, height: 1.0 };
@@ -285,14 +277,14 @@ pub(crate) mod tests {
 
     /// A reference from simulations of a hand-made, always-moving genome family (biases that keep
     /// every agent swimming), so that no histogram is empty.
-    fn reference(settings: &SimSettings) -> Reference {
+    fn reference(settings: &CheckedSim) -> Reference {
         let sets: Vec<HistogramSet> = (0..3)
             .map(|k| {
                 let mut genome = random_genome(settings, 100 + k);
                 let len = genome.len();
                 genome[len - 2] = 3.0;
                 let init = InitialState::random(settings, SQUARE, k);
-                let trial = simulate(&genome, &init, settings, SQUARE, 15.0).unwrap();
+                let trial = simulate(&genome, &init, settings).unwrap();
                 histograms(&trial, &paper_metrics()).unwrap()
             })
             .collect();
@@ -300,16 +292,16 @@ pub(crate) mod tests {
     }
 
     fn evaluator(precision: Precision) -> Evaluator {
-        let settings = SimSettings { frames: 200, precision, ..paper_settings() };
+        let settings = checked(SimSettings { frames: 200, precision, ..paper_settings() });
         let reference = reference(&settings);
-        Evaluator::new(settings, SQUARE, 15.0, paper_metrics(), reference).unwrap()
+        Evaluator::new(settings, paper_metrics(), reference).unwrap()
     }
 
     #[test]
     fn simulate_records_frames_and_starts_at_the_initial_state() {
-        let settings = SimSettings { frames: 50, ..paper_settings() };
+        let settings = checked(SimSettings { frames: 50, ..paper_settings() });
         let init = InitialState::random(&settings, SQUARE, 9);
-        let trial = simulate(&random_genome(&settings, 1), &init, &settings, SQUARE, 15.0).unwrap();
+        let trial = simulate(&random_genome(&settings, 1), &init, &settings).unwrap();
         assert_eq!((trial.n_frames(), trial.n_agents), (50, 5));
         let (xs, ys) = trial.frame(0);
         let rounded = |v: &[f64]| v.iter().map(|&a| a as f32 as f64).collect::<Vec<_>>();
@@ -321,15 +313,14 @@ pub(crate) mod tests {
 
     #[test]
     fn simulate_rejects_bad_inputs() {
-        let settings = paper_settings();
+        let settings = checked(paper_settings());
         let init = InitialState::random(&settings, SQUARE, 9);
         let short = vec![0.0; 231];
-        assert!(simulate(&short, &init, &settings, SQUARE, 15.0).is_err());
+        assert!(simulate(&short, &init, &settings).is_err());
         let genome = random_genome(&settings, 1);
         let mut outside = init.clone();
         outside.x[0] = -0.1;
-        assert!(simulate(&genome, &outside, &settings, SQUARE, 15.0).is_err());
-        assert!(simulate(&genome, &init, &settings, SQUARE, -1.0).is_err());
+        assert!(simulate(&genome, &outside, &settings).is_err());
     }
 
     #[test]
@@ -338,14 +329,8 @@ pub(crate) mod tests {
             let evaluator = evaluator(precision);
             let settings = evaluator.settings().clone();
             let genome = random_genome(&settings, 5);
-            let trial = simulate(
-                &genome,
-                &InitialState::random(&settings, SQUARE, 77),
-                &settings,
-                SQUARE,
-                15.0,
-            )
-            .unwrap();
+            let trial =
+                simulate(&genome, &InitialState::random(&settings, SQUARE, 77), &settings).unwrap();
             let expected =
                 score(&histograms(&trial, &paper_metrics()).unwrap(), &evaluator.reference);
             assert_eq!(evaluator.evaluate(&genome, 77), expected, "{precision:?}");
@@ -396,12 +381,11 @@ pub(crate) mod tests {
 
     #[test]
     fn evaluator_rejects_a_reference_with_other_bins() {
-        let settings = SimSettings { frames: 50, ..paper_settings() };
+        let settings = checked(SimSettings { frames: 50, ..paper_settings() });
         let reference = reference(&settings);
         let mut metrics = paper_metrics();
         metrics.speed.bins = 25;
-        let message =
-            Evaluator::new(settings, SQUARE, 15.0, metrics, reference).unwrap_err().to_string();
+        let message = Evaluator::new(settings, metrics, reference).unwrap_err().to_string();
         assert!(message.contains("30 bins for L, the metrics settings 25"), "{message}");
     }
 

@@ -24,7 +24,7 @@ use crate::sim::engine::Engine;
 use crate::sim::mlp::Mlp;
 use crate::sim::real::Real;
 use crate::sim::state::InitialState;
-use crate::sim::{Precision, SimSettings};
+use crate::sim::{CheckedSim, Precision, SimSettings};
 
 /// A recorded trial with K fish replaced by robots.
 #[derive(Debug, Clone, PartialEq)]
@@ -90,16 +90,17 @@ pub fn check_trial(recording: &Trial, robots: usize) -> Result<()> {
 }
 
 /// Replaces the first `robots` fish of `recording` by robots driven by `genome` (see the module
-/// documentation), in the precision of `settings`, whose `agents` and `frames` are taken from
-/// the recording. The recording must be complete (no NaN; the clean stage makes it so).
+/// documentation), in the precision of `sim`, whose `agents` and `frames` (and the arena and
+/// frame rate) are taken from the recording: those settings are checked as a new value
+/// ([`SimSettings::check`]). The recording must be complete (no NaN; the clean stage makes it so).
 pub fn mixed_group(
     genome: &[f64],
     recording: &Trial,
     robots: usize,
-    settings: &SimSettings,
+    sim: &CheckedSim,
     s_min: f64,
 ) -> Result<MixedGroup> {
-    check(genome, recording, robots, settings)?;
+    check(genome, recording, robots, sim)?;
     if recording.x.iter().chain(&recording.y).any(|v| !v.is_finite()) {
         return Err(Error::Data(DataError::file(
             &recording.name,
@@ -107,8 +108,9 @@ pub fn mixed_group(
         )));
     }
     let n = recording.n_agents;
-    let settings = SimSettings { agents: n, frames: recording.n_frames(), ..settings.clone() };
-    settings.validate(recording.arena, recording.fps)?;
+    let settings =
+        SimSettings { agents: n, frames: recording.n_frames(), ..sim.settings().clone() }
+            .check(recording.arena, recording.fps)?;
     let mlp = Mlp::new(genome, settings.inputs(), settings.hidden)?;
     let replay = Replay::new(recording, s_min);
     let mut init = InitialState {
@@ -373,7 +375,7 @@ pub fn arena_note(calibrated: Arena, trial: &Trial) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::tests::paper_settings;
+    use crate::sim::tests::{checked, paper_settings};
 
     const SQUARE: Arena = Arena { width: 1.0, height: 1.0 };
 
@@ -399,7 +401,7 @@ mod tests {
 
     #[test]
     fn recorded_fish_are_replayed_exactly_and_robots_start_in_place() {
-        let settings = paper_settings();
+        let settings = checked(paper_settings());
         let rec = recording(60);
         let group = mixed_group(&genome(&settings), &rec, 2, &settings, 0.001).unwrap();
         assert_eq!(group.robots, vec![0, 1]);
@@ -447,7 +449,7 @@ mod tests {
     #[test]
     fn a_robot_that_copies_a_fish_would_score_like_it() {
         // The comparison of the recording with itself as the "mixed group": similarity 1.
-        let settings = paper_settings();
+        let settings = checked(paper_settings());
         let rec = recording(90);
         let metrics_settings = crate::sim::evaluate::tests::paper_metrics();
         let set = metrics::histograms(&rec, &metrics_settings).unwrap();

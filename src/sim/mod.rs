@@ -74,11 +74,23 @@ impl SimSettings {
         Mlp::genome_len(self.inputs(), self.hidden)
     }
 
-    /// Checks the settings, together with the arena and frame rate the simulator runs in: the
-    /// one place these rules live (the configuration delegates to it and adds the file, line and
-    /// key). At least 2 agents (the metrics need a pair) and one hidden unit, positive finite
-    /// limits and frame rate, a margin in `[0, min(W, H) / 2)`, at least one frame.
-    pub fn validate(&self, arena: Arena, fps: f64) -> std::result::Result<(), SimSettingsError> {
+    /// Checks the settings against the arena and frame rate the simulator runs in, and gives the
+    /// [`CheckedSim`] that the simulator's entry points take: the one place these rules live
+    /// (the configuration delegates to it and adds the file, line and key; code that changes a
+    /// setting, as the bench does with `frames`, checks the new value here).
+    pub fn check(
+        self,
+        arena: Arena,
+        fps: f64,
+    ) -> std::result::Result<CheckedSim, SimSettingsError> {
+        self.validate(arena, fps)?;
+        Ok(CheckedSim { settings: self, arena, fps })
+    }
+
+    /// The rules [`SimSettings::check`] applies: at least 2 agents (the metrics need a pair)
+    /// and one hidden unit, positive finite limits and frame rate, a margin in
+    /// `[0, min(W, H) / 2)`, at least one frame.
+    fn validate(&self, arena: Arena, fps: f64) -> std::result::Result<(), SimSettingsError> {
         let fail = |key: &'static str, message: String| Err(SimSettingsError { key, message });
         let positive = |v: f64| v.is_finite() && v > 0.0;
         if self.agents < 2 {
@@ -122,6 +134,58 @@ impl SimSettings {
     }
 }
 
+/// Simulator settings checked against the arena and frame rate they run in: only
+/// [`SimSettings::check`] makes one, and the simulator's entry points ([`simulate`],
+/// [`Evaluator::new`], [`mixed::mixed_group`], [`bench::EvaluationBench::new`],
+/// [`crate::export::Controller::new`]) take one and do not check again. It reads as its
+/// [`SimSettings`] (`Deref`) and serialises as them, so fingerprints, locks and checkpoints do not
+/// see the wrapper.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckedSim {
+    settings: SimSettings,
+    arena: Arena,
+    fps: f64,
+}
+
+impl CheckedSim {
+    /// The settings.
+    pub fn settings(&self) -> &SimSettings {
+        &self.settings
+    }
+
+    /// The arena they were checked against.
+    pub fn arena(&self) -> Arena {
+        self.arena
+    }
+
+    /// The frame rate they were checked against.
+    pub fn fps(&self) -> f64 {
+        self.fps
+    }
+
+    /// The settings, to change one and check them again ([`SimSettings::check`]).
+    pub fn into_settings(self) -> SimSettings {
+        self.settings
+    }
+}
+
+impl std::ops::Deref for CheckedSim {
+    type Target = SimSettings;
+
+    fn deref(&self) -> &SimSettings {
+        &self.settings
+    }
+}
+
+impl serde::Serialize for CheckedSim {
+    fn serialize<S: serde::Serializer>(
+        &self,
+        serializer: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
+        self.settings.serialize(serializer)
+    }
+}
+
 /// Invalid simulator settings: the setting (its key in pipeline.toml) and what was expected.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{key}: {message}")]
@@ -160,17 +224,23 @@ pub(crate) mod tests {
 
     const SQUARE: Arena = Arena { width: 1.0, height: 1.0 };
 
+    /// `settings` checked in the unit square at 15 fps (the arena of the tests).
+    pub(crate) fn checked(settings: SimSettings) -> CheckedSim {
+        settings.check(SQUARE, 15.0).unwrap()
+    }
+
     #[test]
     fn paper_settings_are_valid_and_the_embedded_paper_profile() {
-        paper_settings().validate(SQUARE, 15.0).unwrap();
+        let sim = checked(paper_settings());
+        assert_eq!((sim.settings(), sim.arena(), sim.fps()), (&paper_settings(), SQUARE, 15.0));
         let paper = crate::config::Settings::embedded("paper").unwrap();
-        assert_eq!(SimSettings { frames: 300, ..paper.sim }, paper_settings());
+        assert_eq!(SimSettings { frames: 300, ..paper.sim.into_settings() }, paper_settings());
         assert_eq!((paper.arena, paper.fps), (SQUARE, 15.0));
         assert_eq!(paper.metrics, crate::sim::evaluate::tests::paper_metrics());
     }
 
     #[test]
-    fn validate_names_the_bad_key() {
+    fn check_refuses_bad_settings_naming_the_key() {
         type Spoil = fn(&mut SimSettings);
         let cases: [(Spoil, &str); 8] = [
             (|s| s.agents = 1, "sim.agents"),
@@ -185,13 +255,24 @@ pub(crate) mod tests {
         for (spoil, key) in cases {
             let mut settings = paper_settings();
             spoil(&mut settings);
-            assert_eq!(settings.validate(SQUARE, 15.0).unwrap_err().key, key);
+            assert_eq!(settings.check(SQUARE, 15.0).unwrap_err().key, key);
         }
-        assert_eq!(paper_settings().validate(SQUARE, 0.0).unwrap_err().key, "arena.fps");
+        assert_eq!(paper_settings().check(SQUARE, 0.0).unwrap_err().key, "arena.fps");
+        let err = paper_settings().check(Arena { width: 0.0, height: 1.0 }, 15.0).unwrap_err();
+        assert_eq!(err.to_string(), "arena: expected a positive size, found 0 x 1");
     }
 
     #[test]
-    fn the_configuration_refuses_what_validate_refuses_with_file_and_key() {
+    fn checked_settings_serialise_as_the_settings() {
+        let sim = checked(paper_settings());
+        assert_eq!(
+            serde_json::to_string(&sim).unwrap(),
+            serde_json::to_string(&paper_settings()).unwrap()
+        );
+    }
+
+    #[test]
+    fn the_configuration_refuses_what_check_refuses_with_file_and_key() {
         for (set, key) in [("sim.agents=1", "sim.agents"), ("sim.dv_max=0.0", "sim.dv_max")] {
             let err = crate::config::Settings::load(None, None, &[set.to_string()]).unwrap_err();
             let message = err.to_string();

@@ -61,23 +61,23 @@ impl Evaluator {
 mod tests {
     use crate::metrics::{histograms, score, HistogramSet, Reference};
     use crate::sim::evaluate::tests::{paper_metrics, random_genome, SQUARE};
-    use crate::sim::tests::paper_settings;
+    use crate::sim::tests::{checked, paper_settings};
     use crate::sim::{simulate, Evaluator, InitialState, SimSettings};
 
     fn evaluator() -> Evaluator {
-        let settings = SimSettings { frames: 120, ..paper_settings() };
+        let settings = checked(SimSettings { frames: 120, ..paper_settings() });
         let sets: Vec<HistogramSet> = (0..2)
             .map(|k| {
                 let mut genome = random_genome(&settings, 200 + k);
                 let len = genome.len();
                 genome[len - 2] = 3.0;
                 let init = InitialState::random(&settings, SQUARE, k);
-                let trial = simulate(&genome, &init, &settings, SQUARE, 15.0).unwrap();
+                let trial = simulate(&genome, &init, &settings).unwrap();
                 histograms(&trial, &paper_metrics()).unwrap()
             })
             .collect();
         let reference = Reference::from_sets(&sets).unwrap();
-        Evaluator::new(settings, SQUARE, 15.0, paper_metrics(), reference).unwrap()
+        Evaluator::new(settings, paper_metrics(), reference).unwrap()
     }
 
     #[test]
@@ -93,7 +93,7 @@ mod tests {
                 .iter()
                 .map(|&seed| {
                     let init = InitialState::random(&settings, SQUARE, seed);
-                    let trial = simulate(genome, &init, &settings, SQUARE, 15.0).unwrap();
+                    let trial = simulate(genome, &init, &settings).unwrap();
                     histograms(&trial, &paper_metrics()).unwrap()
                 })
                 .collect();

@@ -83,8 +83,8 @@ mod tests {
             (0..settings.genome_len()).map(|k| ((k * 29 % 83) as f64 / 41.0) - 1.0).collect();
         let init = InitialState::random(&settings, SQUARE, 5);
         let steps = single_step(&genome, &init, &settings, SQUARE, 15.0).unwrap();
-        let two_frames = SimSettings { frames: 2, ..settings.clone() };
-        let trial = crate::sim::simulate(&genome, &init, &two_frames, SQUARE, 15.0).unwrap();
+        let two_frames = SimSettings { frames: 2, ..settings.clone() }.check(SQUARE, 15.0).unwrap();
+        let trial = crate::sim::simulate(&genome, &init, &two_frames).unwrap();
         let (xs, ys) = trial.frame(1);
         for (i, step) in steps.iter().enumerate() {
             assert_eq!(step.inputs.len(), 20);

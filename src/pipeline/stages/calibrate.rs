@@ -145,10 +145,10 @@ pub struct SimProblem {
 impl SimProblem {
     /// The problem of run `run_seed` against `reference`, with the simulator of `settings`.
     pub fn new(settings: &Settings, reference: &ReferenceArtefact, run_seed: u64) -> Result<Self> {
+        // The reference was made in the arena and frame rate `settings.sim` was checked against
+        // (both are in the calibration's fingerprint).
         let evaluator = Evaluator::new(
             settings.sim.clone(),
-            reference.arena,
-            reference.fps,
             reference.metrics.clone(),
             reference.reference.clone(),
         )?;

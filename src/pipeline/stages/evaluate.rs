@@ -88,9 +88,10 @@ impl Stage for Evaluate {
                 .par_iter()
                 .enumerate()
                 .map(|(r, &seed)| {
-                    let init = InitialState::random(&s.sim, reference.arena, seed);
-                    let mut trial =
-                        sim::simulate(&best.genome, &init, &s.sim, reference.arena, reference.fps)?;
+                    // The reference was made in the configuration's arena and frame rate (both
+                    // are in this unit's fingerprint), those `s.sim` was checked against.
+                    let init = InitialState::random(&s.sim, s.sim.arena(), seed);
+                    let mut trial = sim::simulate(&best.genome, &init, &s.sim)?;
                     trial.name = format!("{}-run-{}-trial-{r}", best.method, best.run);
                     let set = metrics::histograms(&trial, &reference.metrics)?
                         .with_name(trial.name.clone());
@@ -112,8 +113,6 @@ impl Stage for Evaluate {
         let (pooled_s, heldout_pooled_s) = if k > 1 {
             let evaluator = sim::Evaluator::new(
                 s.sim.clone(),
-                reference.arena,
-                reference.fps,
                 reference.metrics.clone(),
                 reference.reference.clone(),
             )?;
