@@ -173,10 +173,11 @@ fn sphere_projection(cells: usize, seeds: u64, pyribs: (f64, f64, f64)) {
                 initial_batch: 6000,
                 batch: 120,
                 mutation: Mutation::Gaussian { sigma: 0.5, clip: false },
-            },
+            }
+            .check()
+            .unwrap(),
             Bounds::uniform(100, -5.12, 5.12).unwrap(),
-        )
-        .unwrap();
+        );
         let result = Executor::new(&problem, emitter, ExecutorSettings::new(60_000, seed))
             .with_archive(CvtArchive::new(centroids, 100, 0.0))
             .unwrap()
@@ -211,8 +212,12 @@ fn nsga3_timing() {
         );
         (-f.iter().sum::<f64>(), f.iter().map(|v| -v).collect())
     });
-    let nsga =
-        Nsga3::new(Nsga3Settings::default(), Bounds::uniform(232, -1.0, 1.0).unwrap(), 4).unwrap();
+    let nsga = Nsga3::new(
+        Nsga3Settings::default().check().unwrap(),
+        Bounds::uniform(232, -1.0, 1.0).unwrap(),
+        4,
+    )
+    .unwrap();
     let t = Instant::now();
     let result = Executor::new(&problem, nsga, ExecutorSettings::new(60_000, 0)).run().unwrap();
     println!(

@@ -55,7 +55,7 @@ fn main() -> shoal::Result<()> {
         batch: 100,
         mutation: Mutation::IsoLineDd { sigma_iso: 0.01, sigma_line: 0.2 },
     };
-    let map_elites = MapElites::new(settings, domain)?;
+    let map_elites = MapElites::new(settings.check()?, domain);
     let result = Executor::new(&problem, map_elites, ExecutorSettings::new(40_000, 1))
         .with_archive(CvtArchive::new(centroids, n, -optimum))?
         .run()?;

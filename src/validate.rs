@@ -3,9 +3,12 @@
 //! The rule (linfa's `ParamGuard`): each module's settings type checks its own values, once,
 //! in its `validate` ([`crate::metrics::MetricsSettings::validate`],
 //! [`crate::data::clean::CleanSettings::validate`], [`crate::stats::StatsSettings::validate`],
-//! [`crate::calibrate::CalibrateSettings::validate`] with each method's settings,
+//! [`crate::calibrate::CalibrateSettings::validate`] with CMA-ES's settings,
 //! [`crate::slurm::SlurmSettings::validate`]). It returns a [`SettingsError`] whose key is
-//! relative to the module's table in pipeline.toml. The simulator's settings, which are only
+//! relative to the module's table in pipeline.toml. Where the code that uses settings must not
+//! check them again, a checked type says they were: CVT-MAP-Elites' and NSGA-III's settings are
+//! checked by [`Validate::check`] into the [`Valid`] that their emitters take (and that
+//! [`crate::calibrate::CalibrateSettings`] holds); the simulator's settings, which are only
 //! valid in an arena and at a frame rate, are checked by [`crate::sim::SimSettings::check`]
 //! into a [`crate::sim::CheckedSim`] (settings, arena and frame rate): the only value the
 //! simulator's entry points take ([`crate::sim::simulate`], [`crate::sim::Evaluator::new`], the
@@ -52,6 +55,53 @@ impl From<SettingsError> for crate::Error {
 
 /// The result of a check.
 pub type Checked = Result<(), SettingsError>;
+
+/// Settings that check themselves ([`Validate::validate`]) and can be checked once into a
+/// [`Valid`] for code that takes only checked settings (the emitters: [`crate::calibrate::MapElites`],
+/// [`crate::calibrate::Nsga3`]).
+pub trait Validate: Sized {
+    /// Checks every value, with its key relative to the module's table.
+    fn validate(&self) -> Checked;
+
+    /// The settings, checked: the only way to make a [`Valid`] besides deserialising one.
+    fn check(self) -> Result<Valid<Self>, SettingsError> {
+        self.validate()?;
+        Ok(Valid(self))
+    }
+}
+
+/// Settings that passed their [`Validate::validate`] (made by [`Validate::check`], or by
+/// deserialising, which checks): code that takes one trusts it and does not check again. It
+/// reads as the settings (`Deref`) and serialises as them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Valid<T>(T);
+
+impl<T> Valid<T> {
+    /// The settings, to change one and check them again.
+    pub fn into_inner(self) -> T {
+        self.0
+    }
+}
+
+impl<T> std::ops::Deref for Valid<T> {
+    type Target = T;
+
+    fn deref(&self) -> &T {
+        &self.0
+    }
+}
+
+impl<T: serde::Serialize> serde::Serialize for Valid<T> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        self.0.serialize(serializer)
+    }
+}
+
+impl<'de, T: Validate + serde::Deserialize<'de>> serde::Deserialize<'de> for Valid<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        T::deserialize(deserializer)?.check().map_err(serde::de::Error::custom)
+    }
+}
 
 /// `v` must be finite and > 0.
 pub fn positive(key: &str, v: f64) -> Checked {

@@ -40,34 +40,34 @@ fn methods() -> Vec<(&'static str, AnyEmitter)> {
     vec![
         (
             "map_elites",
-            AnyEmitter::MapElites(
-                MapElites::new(
-                    MapElitesSettings { initial_batch: 50, batch: 13, mutation: Mutation::PAPER },
-                    domain(),
-                )
-                .unwrap(),
-            ),
+            AnyEmitter::MapElites(MapElites::new(
+                MapElitesSettings { initial_batch: 50, batch: 13, mutation: Mutation::PAPER }
+                    .check()
+                    .unwrap(),
+                domain(),
+            )),
         ),
         (
             "map_elites_iso_line",
-            AnyEmitter::MapElites(
-                MapElites::new(
-                    MapElitesSettings {
-                        initial_batch: 50,
-                        batch: 13,
-                        mutation: Mutation::IsoLineDd { sigma_iso: 0.01, sigma_line: 0.2 },
-                    },
-                    domain(),
-                )
+            AnyEmitter::MapElites(MapElites::new(
+                MapElitesSettings {
+                    initial_batch: 50,
+                    batch: 13,
+                    mutation: Mutation::IsoLineDd { sigma_iso: 0.01, sigma_line: 0.2 },
+                }
+                .check()
                 .unwrap(),
-            ),
+                domain(),
+            )),
         ),
         ("cma_es", AnyEmitter::CmaEs(Box::new(CmaEs::new(cma, 6).unwrap()))),
         (
             "nsga3",
             AnyEmitter::Nsga3(
                 Nsga3::new(
-                    Nsga3Settings { population: 12, divisions: 5, ..Default::default() },
+                    Nsga3Settings { population: 12, divisions: 5, ..Default::default() }
+                        .check()
+                        .unwrap(),
                     domain(),
                     2,
                 )

@@ -17,10 +17,11 @@ fn run_sphere(cells: usize, seed: u64) -> ArchiveStats {
             initial_batch: 6000,
             batch: 120,
             mutation: Mutation::Gaussian { sigma: 0.5, clip: false },
-        },
+        }
+        .check()
+        .unwrap(),
         Bounds::uniform(100, -5.12, 5.12).unwrap(),
-    )
-    .unwrap();
+    );
     let mut run = Executor::new(&problem, emitter, ExecutorSettings::new(60_000, seed))
         .with_archive(archive)
         .unwrap();

@@ -12,7 +12,9 @@ fn run(f: fn(&[f64], usize) -> Vec<f64>, variables: usize, generations: u64) -> 
         (-cost.iter().sum::<f64>(), cost.iter().map(|c| -c).collect())
     });
     let settings = Nsga3Settings { population: 92, divisions: 12, ..Nsga3Settings::default() };
-    let nsga = Nsga3::new(settings, Bounds::uniform(variables, 0.0, 1.0).unwrap(), 3).unwrap();
+    let nsga =
+        Nsga3::new(settings.check().unwrap(), Bounds::uniform(variables, 0.0, 1.0).unwrap(), 3)
+            .unwrap();
     assert_eq!(nsga.reference_points().len(), 91);
     let result =
         Executor::new(&problem, nsga, ExecutorSettings::new(92 * generations, 1)).run().unwrap();

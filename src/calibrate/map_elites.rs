@@ -7,6 +7,7 @@ use super::emitter::Emitter;
 use super::problem::{Bounds, Evaluation};
 use super::variation::Mutation;
 use crate::seed::Rng;
+use crate::validate::{Valid, Validate};
 use crate::Error;
 use serde::{Deserialize, Serialize};
 
@@ -30,15 +31,15 @@ impl Default for MapElitesSettings {
 /// The CVT-MAP-Elites emitter.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MapElites {
-    settings: MapElitesSettings,
+    settings: Valid<MapElitesSettings>,
     domain: Bounds,
     batches: u64,
 }
 
-impl MapElitesSettings {
+impl Validate for MapElitesSettings {
     /// Checks the batch sizes (at least 1) and the operator, with their keys in
     /// `[calibrate.map_elites]` (`batch` is the run's, `[calibrate]`; [`crate::validate`]).
-    pub fn validate(&self) -> crate::validate::Checked {
+    fn validate(&self) -> crate::validate::Checked {
         crate::validate::at_least("initial_batch", self.initial_batch, 1)?;
         crate::validate::at_least("batch", self.batch, 1)?;
         self.mutation.validate()
@@ -47,11 +48,9 @@ impl MapElitesSettings {
 
 impl MapElites {
     /// CVT-MAP-Elites in `domain` (uniform initial genomes; bounded operators stay in it), with
-    /// settings that pass [`MapElitesSettings::validate`] (checked here for callers of the
-    /// library; the pipeline's arrive validated).
-    pub fn new(settings: MapElitesSettings, domain: Bounds) -> crate::Result<Self> {
-        settings.validate()?;
-        Ok(MapElites { settings, domain, batches: 0 })
+    /// checked settings ([`Validate::check`]; the configuration's arrive checked).
+    pub fn new(settings: Valid<MapElitesSettings>, domain: Bounds) -> Self {
+        MapElites { settings, domain, batches: 0 }
     }
 }
 

@@ -39,6 +39,8 @@ mod settings;
 pub mod test_functions;
 mod variation;
 
+/// The emitters take checked settings: [`Validate::check`] makes the [`Valid`] they take.
+pub use crate::validate::{Valid, Validate};
 pub use archive::{ArchiveStats, Centroids, CvtArchive, EliteRow, InsertOutcome};
 pub use cma_es::{CmaEs, CmaEsSettings, Start, Stop, StopReason};
 pub use emitter::{Emitter, Member};

@@ -11,6 +11,7 @@ use super::exact;
 use super::problem::{Bounds, Evaluation};
 use super::variation::{polynomial_bounded, sbx_bounded};
 use crate::seed::Rng;
+use crate::validate::{Valid, Validate};
 use crate::Error;
 use rand::seq::SliceRandom;
 use rand::Rng as _;
@@ -50,9 +51,9 @@ impl Default for Nsga3Settings {
     }
 }
 
-impl Nsga3Settings {
+impl Validate for Nsga3Settings {
     /// Checks every setting, with its key in `[calibrate.nsga3]` ([`crate::validate`]).
-    pub fn validate(&self) -> crate::validate::Checked {
+    fn validate(&self) -> crate::validate::Checked {
         use crate::validate::{at_least, fraction, positive};
         at_least("population", self.population, 4)?;
         at_least("divisions", self.divisions, 1)?;
@@ -131,7 +132,7 @@ pub fn non_dominated_fronts(points: &[Vec<f64>]) -> Vec<Vec<usize>> {
 /// The NSGA-III emitter.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Nsga3 {
-    settings: Nsga3Settings,
+    settings: Valid<Nsga3Settings>,
     domain: Bounds,
     #[serde(with = "exact::float_rows")]
     reference_points: Vec<Vec<f64>>,
@@ -140,9 +141,10 @@ pub struct Nsga3 {
 }
 
 impl Nsga3 {
-    /// NSGA-III in `domain` with `n_objectives` objectives (the features of an evaluation).
+    /// NSGA-III in `domain` with `n_objectives` objectives (the features of an evaluation), with
+    /// checked settings ([`Validate::check`]; the configuration's arrive checked).
     pub fn new(
-        settings: Nsga3Settings,
+        settings: Valid<Nsga3Settings>,
         domain: Bounds,
         n_objectives: usize,
     ) -> crate::Result<Self> {
@@ -151,7 +153,6 @@ impl Nsga3 {
                 "NSGA-III needs at least 2 objectives (the problem's features), got {n_objectives}"
             )));
         }
-        settings.validate()?;
         let reference_points = das_dennis(n_objectives, settings.divisions);
         Ok(Nsga3 { settings, domain, reference_points, population: Vec::new(), started: false })
     }

@@ -1,10 +1,11 @@
 //! The calibrate stage's settings (pipeline.toml `[calibrate]`): the methods, the runs, the
 //! budget and batch shared by every method, the genome domain, checkpoints and re-evaluation,
 //! with each method's settings in the optimisers' own types. [`CalibrateSettings::validate`]
-//! checks them all, once ([`crate::validate`]).
+//! checks them, once, besides CVT-MAP-Elites' and NSGA-III's, which arrive checked
+//! ([`crate::validate::Valid`]).
 
 use super::{CmaEsSettings, MapElitesSettings, Nsga3Settings};
-use crate::validate::{at_least, positive, range, Checked, SettingsError};
+use crate::validate::{at_least, positive, range, Checked, SettingsError, Valid};
 use serde::{Deserialize, Serialize};
 
 /// A calibration method (MODEL.md section 7).
@@ -83,14 +84,14 @@ pub struct CalibrateSettings {
     pub simulations_per_eval: usize,
     /// Re-evaluation of the final candidates on fresh seeds.
     pub reevaluate: ReevaluateSettings,
-    /// CVT-MAP-Elites.
-    pub map_elites: MapElitesSettings,
+    /// CVT-MAP-Elites, checked by its own [`crate::validate::Validate`].
+    pub map_elites: Valid<MapElitesSettings>,
     /// Its centroids.
     pub centroids: CentroidSettings,
     /// CMA-ES (the start is uniform in the domain).
     pub cma_es: CmaEsSettings,
-    /// NSGA-III.
-    pub nsga3: Nsga3Settings,
+    /// NSGA-III, checked by its own [`crate::validate::Validate`].
+    pub nsga3: Valid<Nsga3Settings>,
 }
 
 /// Re-evaluation at the end of a calibration run (`[calibrate.reevaluate]`): the best genomes
@@ -113,7 +114,9 @@ impl ReevaluateSettings {
 
 impl CalibrateSettings {
     /// Checks every setting, with its key in `[calibrate]` (`budget`, `map_elites.centroids`,
-    /// `nsga3.divisions`...), each method's settings by their own `validate`.
+    /// `cma_es.sigma0`...), CMA-ES's by its own `validate`; CVT-MAP-Elites' and NSGA-III's arrive
+    /// checked ([`Valid`]), and only how they fit the run (`map_elites.initial_batch` within the
+    /// budget) is checked here.
     pub fn validate(&self) -> Checked {
         if self.methods.is_empty() {
             return Err(SettingsError::new("methods", "expected at least one method"));
@@ -142,7 +145,6 @@ impl CalibrateSettings {
         positive("checkpoint_every_s", self.checkpoint_every_s)?;
         at_least("simulations_per_eval", self.simulations_per_eval, 1)?;
         at_least("reevaluate.top", self.reevaluate.top, 1)?;
-        self.map_elites.validate().map_err(|e| e.within("map_elites"))?;
         if self.map_elites.initial_batch > self.budget {
             return Err(SettingsError::new(
                 "map_elites.initial_batch",
@@ -161,36 +163,54 @@ impl CalibrateSettings {
                 format!("expected at least as many samples as centroids ({cells})"),
             ));
         }
-        self.cma_es.validate().map_err(|e| e.within("cma_es"))?;
-        self.nsga3.validate().map_err(|e| e.within("nsga3"))
+        self.cma_es.validate().map_err(|e| e.within("cma_es"))
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::validate::{assert_spoils_name_their_keys, Spoil, Validate};
 
     #[test]
     fn validate_names_the_key_in_the_calibrate_table() {
         let good = crate::config::Settings::embedded("paper").unwrap().calibrate;
-        let cases: [(crate::validate::Spoil<CalibrateSettings>, &str); 9] = [
+        let cases: [(Spoil<CalibrateSettings>, &str); 7] = [
             (|c| c.methods.clear(), "methods"),
             (|c| c.methods.push(MethodName::CmaEs), "methods[4]"),
             (|c| c.budget = c.batch - 1, "budget"),
             (|c| c.domain = (1.0, -1.0), "domain"),
-            (|c| c.map_elites.initial_batch = c.budget + 1, "map_elites.initial_batch"),
-            (|c| c.centroids.samples = c.centroids.cells - 1, "map_elites.kmeans_samples"),
             (
                 |c| {
-                    c.map_elites.mutation =
-                        super::super::Mutation::Gaussian { sigma: 0.0, clip: true }
+                    let elites = MapElitesSettings {
+                        initial_batch: c.budget + 1,
+                        ..c.map_elites.clone().into_inner()
+                    };
+                    c.map_elites = elites.check().unwrap();
                 },
-                "map_elites.sigma",
+                "map_elites.initial_batch",
             ),
+            (|c| c.centroids.samples = c.centroids.cells - 1, "map_elites.kmeans_samples"),
             (|c| c.cma_es.sigma0 = f64::INFINITY, "cma_es.sigma0"),
-            (|c| c.nsga3.mutation_probability = Some(1.5), "nsga3.mutation_prob"),
         ];
-        crate::validate::assert_spoils_name_their_keys(&good, CalibrateSettings::validate, &cases);
+        assert_spoils_name_their_keys(&good, CalibrateSettings::validate, &cases);
+    }
+
+    #[test]
+    fn method_settings_check_names_the_key_in_their_table() {
+        let good = crate::config::Settings::embedded("paper").unwrap().calibrate;
+        let elites: [(Spoil<MapElitesSettings>, &str); 2] = [
+            (|m| m.initial_batch = 0, "initial_batch"),
+            (|m| m.mutation = super::super::Mutation::Gaussian { sigma: 0.0, clip: true }, "sigma"),
+        ];
+        let check = |m: &MapElitesSettings| m.clone().check().map(drop);
+        assert_spoils_name_their_keys(&good.map_elites.clone().into_inner(), check, &elites);
+        let nsga3: [(Spoil<Nsga3Settings>, &str); 2] = [
+            (|n| n.population = 3, "population"),
+            (|n| n.mutation_probability = Some(1.5), "mutation_prob"),
+        ];
+        let check = |n: &Nsga3Settings| n.clone().check().map(drop);
+        assert_spoils_name_their_keys(&good.nsga3.clone().into_inner(), check, &nsga3);
     }
 
     #[test]

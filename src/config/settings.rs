@@ -19,6 +19,7 @@ use crate::error::ConfigError;
 use crate::metrics::{BinSpec, MetricsSettings};
 use crate::sim::{CheckedSim, Precision, SimSettings};
 use crate::stats::StatsSettings;
+use crate::validate::Validate;
 use crate::validate::{self, Checked, SettingsError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -881,7 +882,9 @@ impl Validator<'_> {
                     .whole("calibrate.map_elites.initial_batch", me.initial_batch)?,
                 batch,
                 mutation,
-            },
+            }
+            .check()
+            .map_err(|e| self.delegated("calibrate", e.within("map_elites")))?,
             centroids: CentroidSettings {
                 cells: self.whole("calibrate.map_elites.centroids", me.centroids)?,
                 samples: self.whole("calibrate.map_elites.kmeans_samples", me.kmeans_samples)?,
@@ -898,7 +901,9 @@ impl Validator<'_> {
                     0.0 => None,
                     p => Some(p),
                 },
-            },
+            }
+            .check()
+            .map_err(|e| self.delegated("calibrate", e.within("nsga3")))?,
         };
         settings.validate().map_err(|e| self.delegated("calibrate", e))?;
         let (lo, hi) = settings.domain;

@@ -52,10 +52,10 @@ impl<'a> RunSettings<'a> {
             domain: c.domain,
             simulations_per_eval: c.simulations_per_eval,
             reevaluate: &c.reevaluate,
-            map_elites: elites.then_some(&c.map_elites),
+            map_elites: elites.then_some(&*c.map_elites),
             centroids: elites.then_some(&c.centroids),
             cma_es: (method == MethodName::CmaEs).then_some(&c.cma_es),
-            nsga3: (method == MethodName::Nsga3).then_some(&c.nsga3),
+            nsga3: (method == MethodName::Nsga3).then_some(&*c.nsga3),
         }
     }
 }
@@ -230,7 +230,7 @@ fn emitter(settings: &Settings, method: MethodName) -> Result<calibrate::AnyEmit
         MethodName::CvtMapElites => calibrate::AnyEmitter::MapElites(calibrate::MapElites::new(
             c.map_elites.clone(),
             domain,
-        )?),
+        )),
         MethodName::CmaEs => calibrate::AnyEmitter::CmaEs(Box::new(calibrate::CmaEs::new(
             c.cma_es.clone(),
             settings.sim.genome_len(),
