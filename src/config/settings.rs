@@ -17,8 +17,9 @@ use crate::data::synth::{FishModelParams, SynthSettings};
 use crate::data::{Arena, Format, FormatName, LongColumns, SourceSpec, Units, UnitsName};
 use crate::error::ConfigError;
 use crate::metrics::{BinSpec, MetricsSettings};
-use crate::sim::{Precision, SimSettings};
+use crate::sim::{CheckedSim, Precision, SimSettings};
 use crate::stats::StatsSettings;
+use crate::validate::Validate;
 use crate::validate::{self, Checked, SettingsError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -258,8 +259,8 @@ pub struct Settings {
     pub clean: CleanSettings,
     /// Metrics.
     pub metrics: MetricsSettings,
-    /// Simulator.
-    pub sim: SimSettings,
+    /// Simulator, checked against [`Settings::arena`] and [`Settings::fps`].
+    pub sim: CheckedSim,
     /// Calibration.
     pub calibrate: CalibrateSettings,
     /// Evaluation of the bests.
@@ -581,7 +582,7 @@ impl Validator<'_> {
 
         let sm = &raw.sim;
         // Whole numbers are converted (and held to shoal's limits) here; the simulator's own
-        // rules are SimSettings::validate's, with the file, line and key added.
+        // rules are SimSettings::check's, with the file, line and key added.
         let sim = SimSettings {
             agents: self.count("sim.agents", sm.agents, 0)?,
             hidden: self.count("sim.hidden", sm.hidden, 0)?,
@@ -594,7 +595,7 @@ impl Validator<'_> {
             frames: self.count("sim.frames", sm.frames, 3)?,
             precision: self.choice::<Precision>("sim.precision", &sm.precision)?,
         };
-        sim.validate(arena, fps).map_err(|e| self.err(e.key, e.message))?;
+        let sim = sim.check(arena, fps).map_err(|e| self.err(e.key, e.message))?;
         self.trial_size("sim.frames", sim.frames, sim.agents)?;
 
         let calibrate = self.calibrate(sim.genome_len())?;
@@ -881,7 +882,9 @@ impl Validator<'_> {
                     .whole("calibrate.map_elites.initial_batch", me.initial_batch)?,
                 batch,
                 mutation,
-            },
+            }
+            .check()
+            .map_err(|e| self.delegated("calibrate", e.within("map_elites")))?,
             centroids: CentroidSettings {
                 cells: self.whole("calibrate.map_elites.centroids", me.centroids)?,
                 samples: self.whole("calibrate.map_elites.kmeans_samples", me.kmeans_samples)?,
@@ -898,7 +901,9 @@ impl Validator<'_> {
                     0.0 => None,
                     p => Some(p),
                 },
-            },
+            }
+            .check()
+            .map_err(|e| self.delegated("calibrate", e.within("nsga3")))?,
         };
         settings.validate().map_err(|e| self.delegated("calibrate", e))?;
         let (lo, hi) = settings.domain;

@@ -52,10 +52,10 @@ impl<'a> RunSettings<'a> {
             domain: c.domain,
             simulations_per_eval: c.simulations_per_eval,
             reevaluate: &c.reevaluate,
-            map_elites: elites.then_some(&c.map_elites),
+            map_elites: elites.then_some(&*c.map_elites),
             centroids: elites.then_some(&c.centroids),
             cma_es: (method == MethodName::CmaEs).then_some(&c.cma_es),
-            nsga3: (method == MethodName::Nsga3).then_some(&c.nsga3),
+            nsga3: (method == MethodName::Nsga3).then_some(&*c.nsga3),
         }
     }
 }
@@ -145,10 +145,10 @@ pub struct SimProblem {
 impl SimProblem {
     /// The problem of run `run_seed` against `reference`, with the simulator of `settings`.
     pub fn new(settings: &Settings, reference: &ReferenceArtefact, run_seed: u64) -> Result<Self> {
+        // The reference was made in the arena and frame rate `settings.sim` was checked against
+        // (both are in the calibration's fingerprint).
         let evaluator = Evaluator::new(
             settings.sim.clone(),
-            reference.arena,
-            reference.fps,
             reference.metrics.clone(),
             reference.reference.clone(),
         )?;
@@ -230,7 +230,7 @@ fn emitter(settings: &Settings, method: MethodName) -> Result<calibrate::AnyEmit
         MethodName::CvtMapElites => calibrate::AnyEmitter::MapElites(calibrate::MapElites::new(
             c.map_elites.clone(),
             domain,
-        )?),
+        )),
         MethodName::CmaEs => calibrate::AnyEmitter::CmaEs(Box::new(calibrate::CmaEs::new(
             c.cma_es.clone(),
             settings.sim.genome_len(),
