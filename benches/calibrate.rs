@@ -37,7 +37,7 @@ fn overhead() {
     let mut settings = CmaEsSettings::new(Start::Point(vec![0.0; n]), 0.5);
     settings.population = Some(lambda);
     settings.max_restarts = Some(0);
-    let mut cma = CmaEs::new(settings, n).unwrap();
+    let mut cma = CmaEs::new(settings.check().unwrap(), n).unwrap();
     let mut rng: Rng = shoal::seed::rng_for("bench", &[0]);
     // Per-generation times; the median is robust to other processes on a shared machine.
     let mut times = Vec::with_capacity(generations as usize);
@@ -93,7 +93,7 @@ fn evaluations_to_target(
     let problem = FnProblem::new(n, 0, move |x: &[f64]| (-f(x), vec![]));
     let mut settings = CmaEsSettings::new(start, sigma0);
     settings.domain = domain;
-    let cma = CmaEs::new(settings, n).unwrap();
+    let cma = CmaEs::new(settings.check().unwrap(), n).unwrap();
     let mut run = ExecutorSettings::new(budget, seed);
     run.target_objective = Some(-1e-8);
     let result = Executor::new(&problem, cma, run).run().unwrap();

@@ -29,7 +29,7 @@ fn main() -> shoal::Result<()> {
     let mut cma_settings = CmaEsSettings::new(Start::Uniform, 2.0);
     cma_settings.domain = Some(domain.clone());
     cma_settings.reflect_into_domain = true;
-    let cma = CmaEs::new(cma_settings, n)?;
+    let cma = CmaEs::new(cma_settings.check()?, n)?;
     let mut run = Executor::new(&problem, cma, ExecutorSettings::new(40_000, 1)).on_progress(|p| {
         if p.batches % 200 == 0 {
             println!(

@@ -3,12 +3,13 @@
 //! The rule (linfa's `ParamGuard`): each module's settings type checks its own values, once,
 //! in its `validate` ([`crate::metrics::MetricsSettings::validate`],
 //! [`crate::data::clean::CleanSettings::validate`], [`crate::stats::StatsSettings::validate`],
-//! [`crate::calibrate::CalibrateSettings::validate`] with CMA-ES's settings,
+//! [`crate::calibrate::CalibrateSettings::validate`],
 //! [`crate::slurm::SlurmSettings::validate`]). It returns a [`SettingsError`] whose key is
 //! relative to the module's table in pipeline.toml. Where the code that uses settings must not
-//! check them again, a checked type says they were: CVT-MAP-Elites' and NSGA-III's settings are
-//! checked by [`Validate::check`] into the [`Valid`] that their emitters take (and that
-//! [`crate::calibrate::CalibrateSettings`] holds); the simulator's settings, which are only
+//! check them again, a checked type says they were: CVT-MAP-Elites', CMA-ES's and NSGA-III's
+//! settings are checked by [`Validate::check`] into the [`Valid`] that their emitters take (and
+//! that [`crate::calibrate::CalibrateSettings`] holds; an emitter's constructor checks only how
+//! the settings fit the problem, such as a start point of the genome's length); the simulator's settings, which are only
 //! valid in an arena and at a frame rate, are checked by [`crate::sim::SimSettings::check`]
 //! into a [`crate::sim::CheckedSim`] (settings, arena and frame rate): the only value the
 //! simulator's entry points take ([`crate::sim::simulate`], [`crate::sim::Evaluator::new`], the

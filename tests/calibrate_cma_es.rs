@@ -8,7 +8,8 @@ use shoal::calibrate::*;
 /// Evaluations CMA-ES needs to reach `f < 1e-8` from `x0`, for one seed.
 fn evaluations_to_target(f: fn(&[f64]) -> f64, x0: f64, n: usize, seed: u64) -> u64 {
     let problem = FnProblem::new(n, 0, move |x: &[f64]| (-f(x), vec![]));
-    let cma = CmaEs::new(CmaEsSettings::new(Start::Point(vec![x0; n]), 0.5), n).unwrap();
+    let cma =
+        CmaEs::new(CmaEsSettings::new(Start::Point(vec![x0; n]), 0.5).check().unwrap(), n).unwrap();
     let mut settings = ExecutorSettings::new(200_000, seed);
     settings.target_objective = Some(-1e-8);
     let result = Executor::new(&problem, cma, settings).run().unwrap();
@@ -57,8 +58,11 @@ fn ipop_restarts_double_the_population_and_share_the_budget() {
     let domain = Bounds::uniform(2, -5.0, 5.0).unwrap();
     let mut settings = CmaEsSettings::new(Start::Uniform, 1.0);
     settings.domain = Some(domain);
-    let mut run =
-        Executor::new(&problem, CmaEs::new(settings, 2).unwrap(), ExecutorSettings::new(5000, 3));
+    let mut run = Executor::new(
+        &problem,
+        CmaEs::new(settings.check().unwrap(), 2).unwrap(),
+        ExecutorSettings::new(5000, 3),
+    );
     let result = run.run().unwrap();
     assert_eq!((result.stop, result.evaluations), (StopCause::Budget, 5000));
     let stops = run.emitter().stops();
@@ -80,9 +84,12 @@ fn reflected_cma_es_only_evaluates_genomes_in_the_domain() {
     let mut settings = CmaEsSettings::new(Start::Uniform, 0.5);
     settings.domain = Some(domain);
     settings.reflect_into_domain = true;
-    let result =
-        Executor::new(&problem, CmaEs::new(settings, 3).unwrap(), ExecutorSettings::new(3000, 1))
-            .run()
-            .unwrap();
+    let result = Executor::new(
+        &problem,
+        CmaEs::new(settings.check().unwrap(), 3).unwrap(),
+        ExecutorSettings::new(3000, 1),
+    )
+    .run()
+    .unwrap();
     assert!(result.best_genome().unwrap().iter().all(|v| *v > 0.999), "{:?}", result.best_genome());
 }

@@ -60,7 +60,7 @@ fn methods() -> Vec<(&'static str, AnyEmitter)> {
                 domain(),
             )),
         ),
-        ("cma_es", AnyEmitter::CmaEs(Box::new(CmaEs::new(cma, 6).unwrap()))),
+        ("cma_es", AnyEmitter::CmaEs(Box::new(CmaEs::new(cma.check().unwrap(), 6).unwrap()))),
         (
             "nsga3",
             AnyEmitter::Nsga3(

@@ -15,6 +15,7 @@ use super::exact;
 use super::linalg::{scale_and_rotate, symmetric_eigen, update_covariance};
 use super::problem::{Bounds, Evaluation};
 use crate::seed::Rng;
+use crate::validate::Valid;
 use crate::Error;
 use rand::Rng as _;
 use rand_distr::StandardNormal;
@@ -82,15 +83,25 @@ impl CmaEsSettings {
             max_condition: 1e14,
         }
     }
+}
 
-    /// Checks the step size and the population, with their keys in `[calibrate.cma_es]`
-    /// (`sigma0`, `population`; [`crate::validate`]).
-    pub fn validate(&self) -> crate::validate::Checked {
+impl crate::validate::Validate for CmaEsSettings {
+    /// Checks the step size, the population and its growth at restarts, with their keys in
+    /// `[calibrate.cma_es]` (`sigma0`, `population`, `population_increase`;
+    /// [`crate::validate`]). How the settings fit a problem (a start point or domain of the
+    /// genome's length) is [`CmaEs::new`]'s to check.
+    fn validate(&self) -> crate::validate::Checked {
         crate::validate::positive("sigma0", self.sigma0)?;
-        match self.population {
-            Some(lambda) => crate::validate::at_least("population", lambda, 2),
-            None => Ok(()),
+        if let Some(lambda) = self.population {
+            crate::validate::at_least("population", lambda, 2)?;
         }
+        if self.population_increase.is_nan() || self.population_increase < 1.0 {
+            return Err(crate::validate::SettingsError::new(
+                "population_increase",
+                format!("expected a factor >= 1, found {}", self.population_increase),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -249,25 +260,17 @@ pub struct CmaEs {
 }
 
 impl CmaEs {
-    /// CMA-ES on genomes of `dimension` numbers.
-    pub fn new(settings: CmaEsSettings, dimension: usize) -> crate::Result<Self> {
+    /// CMA-ES on genomes of `dimension` numbers, with checked settings ([`Valid`]). Errors
+    /// when they do not fit the problem: a start point of another length, a uniform start or
+    /// reflection without a domain, or a domain of another dimension.
+    pub fn new(settings: Valid<CmaEsSettings>, dimension: usize) -> crate::Result<Self> {
+        let settings = settings.into_inner();
         let n = dimension;
         if n == 0 {
             return Err(Error::Usage("CMA-ES: the genome needs at least one number".into()));
         }
-        if !(settings.sigma0 > 0.0 && settings.sigma0.is_finite()) {
-            return Err(Error::Usage(format!(
-                "CMA-ES: sigma0 must be > 0, got {}",
-                settings.sigma0
-            )));
-        }
-        if settings.population_increase.is_nan() || settings.population_increase < 1.0 {
-            return Err(Error::Usage("CMA-ES: population_increase must be >= 1".into()));
-        }
+        // The default population, 4 + floor(3 ln n), is at least 4; a set one is checked.
         let lambda = settings.population.unwrap_or(4 + (3.0 * (n as f64).ln()).floor() as usize);
-        if lambda < 2 {
-            return Err(Error::Usage(format!("CMA-ES: population must be >= 2, got {lambda}")));
-        }
         match &settings.start {
             Start::Point(x) if x.len() != n => {
                 return Err(Error::Usage(format!(
@@ -690,9 +693,24 @@ mod tests {
             .collect()
     }
 
+    fn checked(settings: CmaEsSettings) -> Valid<CmaEsSettings> {
+        crate::validate::Validate::check(settings).unwrap()
+    }
+
+    #[test]
+    fn settings_that_fail_their_check_name_the_key() {
+        use crate::validate::Validate;
+        let mut s = CmaEsSettings::new(Start::Point(vec![0.0; 3]), 0.0);
+        assert_eq!(s.clone().check().unwrap_err().key, "sigma0");
+        s.sigma0 = 1.0;
+        s.population_increase = f64::NAN;
+        assert_eq!(s.check().unwrap_err().key, "population_increase");
+    }
+
     #[test]
     fn a_generation_cut_short_leaves_the_distribution_unchanged() {
-        let mut cma = CmaEs::new(CmaEsSettings::new(Start::Point(vec![1.0; 4]), 0.3), 4).unwrap();
+        let mut cma =
+            CmaEs::new(checked(CmaEsSettings::new(Start::Point(vec![1.0; 4]), 0.3)), 4).unwrap();
         let mut rng = Rng::seed_from_u64(1);
         let genomes = cma.ask(None, &mut rng).unwrap();
         let before = (cma.mean.clone(), cma.sigma, cma.covariance.clone());
@@ -703,7 +721,8 @@ mod tests {
 
     #[test]
     fn nan_evaluations_rank_last() {
-        let mut cma = CmaEs::new(CmaEsSettings::new(Start::Point(vec![0.0; 3]), 1.0), 3).unwrap();
+        let mut cma =
+            CmaEs::new(checked(CmaEsSettings::new(Start::Point(vec![0.0; 3]), 1.0)), 3).unwrap();
         let mut rng = Rng::seed_from_u64(2);
         let genomes = cma.ask(None, &mut rng).unwrap();
         let mut evaluations = sphere_evaluations(&genomes);
@@ -723,7 +742,7 @@ mod tests {
     #[test]
     fn paper_settings_start_uniformly_with_120_samples() {
         let domain = Bounds::uniform(232, -1.0, 1.0).unwrap();
-        let mut cma = CmaEs::new(CmaEsSettings::paper(domain), 232).unwrap();
+        let mut cma = CmaEs::new(checked(CmaEsSettings::paper(domain)), 232).unwrap();
         let genomes = cma.ask(None, &mut Rng::seed_from_u64(0)).unwrap();
         assert_eq!((genomes.len(), genomes[0].len()), (120, 232));
         assert!(cma.mean().iter().all(|m| (-1.0..1.0).contains(m)));
@@ -732,9 +751,10 @@ mod tests {
 
     #[test]
     fn lambda_defaults_to_four_plus_three_log_n() {
-        let cma = CmaEs::new(CmaEsSettings::new(Start::Point(vec![0.0; 40]), 1.0), 40).unwrap();
+        let cma =
+            CmaEs::new(checked(CmaEsSettings::new(Start::Point(vec![0.0; 40]), 1.0)), 40).unwrap();
         assert_eq!(cma.population_size(), 15);
-        let bad = CmaEs::new(CmaEsSettings::new(Start::Uniform, 1.0), 3);
+        let bad = CmaEs::new(checked(CmaEsSettings::new(Start::Uniform, 1.0)), 3);
         assert!(bad.is_err(), "a uniform start without a domain must be refused");
     }
 }

@@ -19,7 +19,8 @@
 //! ```
 //! use shoal::calibrate::*;
 //! let problem = FnProblem::new(5, 0, |x: &[f64]| (-test_functions::sphere(x), vec![]));
-//! let cma = CmaEs::new(CmaEsSettings::new(Start::Point(vec![0.5; 5]), 0.5), 5).unwrap();
+//! let settings = CmaEsSettings::new(Start::Point(vec![0.5; 5]), 0.5).check().unwrap();
+//! let cma = CmaEs::new(settings, 5).unwrap();
 //! let mut run = Executor::new(&problem, cma, ExecutorSettings::new(2000, 0));
 //! let result = run.run().unwrap();
 //! assert!(result.best_objective().unwrap() > -1e-6);

@@ -100,8 +100,9 @@ pub struct CalibrateSettings {
     pub map_elites: Valid<MapElitesSettings>,
     /// Its centroids.
     pub centroids: CentroidSettings,
-    /// CMA-ES (the start is uniform in the domain).
-    pub cma_es: CmaEsSettings,
+    /// CMA-ES (the start is uniform in the domain), checked by its own
+    /// [`crate::validate::Validate`].
+    pub cma_es: Valid<CmaEsSettings>,
     /// NSGA-III, checked by its own [`crate::validate::Validate`].
     pub nsga3: Valid<Nsga3Settings>,
 }
@@ -175,7 +176,7 @@ impl CalibrateSettings {
                 format!("expected at least as many samples as centroids ({cells})"),
             ));
         }
-        self.cma_es.validate().map_err(|e| e.within("cma_es"))
+        Ok(())
     }
 }
 
@@ -187,7 +188,7 @@ mod tests {
     #[test]
     fn validate_names_the_key_in_the_calibrate_table() {
         let good = crate::config::Settings::embedded("paper").unwrap().calibrate;
-        let cases: [(Spoil<CalibrateSettings>, &str); 7] = [
+        let cases: [(Spoil<CalibrateSettings>, &str); 6] = [
             (|c| c.methods.clear(), "methods"),
             (|c| c.methods.push(MethodName::CmaEs), "methods[4]"),
             (|c| c.budget = c.batch - 1, "budget"),
@@ -203,7 +204,6 @@ mod tests {
                 "map_elites.initial_batch",
             ),
             (|c| c.centroids.samples = c.centroids.cells - 1, "map_elites.kmeans_samples"),
-            (|c| c.cma_es.sigma0 = f64::INFINITY, "cma_es.sigma0"),
         ];
         assert_spoils_name_their_keys(&good, CalibrateSettings::validate, &cases);
     }
@@ -223,6 +223,13 @@ mod tests {
         ];
         let check = |n: &Nsga3Settings| n.clone().check().map(drop);
         assert_spoils_name_their_keys(&good.nsga3.clone().into_inner(), check, &nsga3);
+        let cma_es: [(Spoil<CmaEsSettings>, &str); 3] = [
+            (|c| c.sigma0 = f64::INFINITY, "sigma0"),
+            (|c| c.population = Some(1), "population"),
+            (|c| c.population_increase = 0.5, "population_increase"),
+        ];
+        let check = |c: &CmaEsSettings| c.clone().check().map(drop);
+        assert_spoils_name_their_keys(&good.cma_es.clone().into_inner(), check, &cma_es);
     }
 
     #[test]

@@ -863,8 +863,16 @@ impl Validator<'_> {
         if !cm.ipop {
             cma_es.max_restarts = Some(0);
         }
+        // The domain places CMA-ES's uniform start. A range that is not one is left for
+        // `CalibrateSettings::validate` to name (`calibrate.domain`).
+        let (lo, hi) = (c.domain[0], c.domain[1]);
+        if lo.is_finite() && hi.is_finite() && lo < hi {
+            let domain = calibrate::Bounds::uniform(genome_len, lo, hi)
+                .map_err(|e| self.err("calibrate.domain", e.to_string()))?;
+            cma_es.domain = Some(domain);
+        }
         let ns = &c.nsga3;
-        let mut settings = CalibrateSettings {
+        let settings = CalibrateSettings {
             methods,
             runs: self.whole("calibrate.runs", c.runs)? as u64,
             budget: self.whole("calibrate.budget", c.budget)?,
@@ -890,7 +898,7 @@ impl Validator<'_> {
                 samples: self.whole("calibrate.map_elites.kmeans_samples", me.kmeans_samples)?,
                 seed: self.whole("calibrate.map_elites.kmeans_seed", me.kmeans_seed)? as u64,
             },
-            cma_es,
+            cma_es: cma_es.check().map_err(|e| self.delegated("calibrate", e.within("cma_es")))?,
             nsga3: calibrate::Nsga3Settings {
                 population: self.whole("calibrate.nsga3.population", ns.population)?,
                 divisions: self.whole("calibrate.nsga3.divisions", ns.divisions)?,
@@ -906,10 +914,6 @@ impl Validator<'_> {
             .map_err(|e| self.delegated("calibrate", e.within("nsga3")))?,
         };
         settings.validate().map_err(|e| self.delegated("calibrate", e))?;
-        let (lo, hi) = settings.domain;
-        let domain = calibrate::Bounds::uniform(genome_len, lo, hi)
-            .map_err(|e| self.err("calibrate.domain", e.to_string()))?;
-        settings.cma_es.domain = Some(domain);
 
         // CMA-ES keeps the covariance, its eigenvectors and a work matrix: 3 n^2 f64.
         if settings.methods.contains(&MethodName::CmaEs) {

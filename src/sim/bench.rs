@@ -25,6 +25,7 @@ use crate::seed::{evaluation_seed, rng_for};
 use crate::sim::evaluate::{simulate, Evaluator};
 use crate::sim::state::InitialState;
 use crate::sim::{CheckedSim, SimSettings};
+use crate::validate::Validate;
 
 /// Random genomes simulated to build a reference when none is given.
 const REFERENCE_TRIALS: usize = 3;
@@ -340,6 +341,7 @@ pub fn cma_es_bench(
     let mut settings = CmaEsSettings::new(Start::Point(vec![0.0; n]), 0.5);
     settings.population = Some(lambda);
     settings.max_restarts = Some(0);
+    let settings = settings.check()?;
     // A run that stops (it cannot on a sphere this short) would time nothing: an error.
     let mut failure = None;
     let timing = time_repeats(repeats, generations, || {
