@@ -519,82 +519,73 @@ fn update_covariance_impl(
 ) {
     // The samples side by side, so that the tiles read them without chasing pointers.
     let samples: Vec<f64> = ranked.iter().flat_map(|(_, y)| y.iter().copied()).collect();
-    let mut coefficients = vec![[0.0; 1]; ranked.len()];
+    let mut coefficients = vec![0.0; ranked.len()];
     // Each row from its column rounded down to a multiple of 8, so that the tiles are whole
     // vectors: a few entries below the diagonal are updated too, as scratch
     // (`CmaEs::decompose` rebuilds the lower triangle from the upper one).
     for i in 0..n {
         for (c, (w, y)) in coefficients.iter_mut().zip(ranked) {
-            *c = [cmu * w * y[i]];
+            *c = cmu * w * y[i];
         }
-        let pc = [c1 * path_c[i]];
-        let tiles = Tiles { n, decay, pc, path_c, coefficients: &coefficients, samples: &samples };
-        tiles.update_rows::<1>(covariance, i, i - i % 8);
+        let row = CovarianceRow {
+            n,
+            i,
+            decay,
+            pc_i: c1 * path_c[i],
+            path_c,
+            coefficients: &coefficients,
+            samples: &samples,
+        };
+        let mut start = i - i % 8;
+        while start + 32 <= n {
+            row.update::<32>(covariance, start);
+            start += 32;
+        }
+        while start + 8 <= n {
+            row.update::<8>(covariance, start);
+            start += 8;
+        }
+        while start < n {
+            row.update::<1>(covariance, start);
+            start += 1;
+        }
     }
 }
 
-/// What the tiles of [`update_covariance`] share for a pair of rows.
-struct Tiles<'a> {
+/// Row `i` of [`update_covariance`], updated a tile of columns at a time.
+struct CovarianceRow<'a> {
     n: usize,
+    i: usize,
     decay: f64,
-    /// `c1 pc_i` of each row.
-    pc: [f64; 1],
+    /// `c1 pc_i`.
+    pc_i: f64,
     path_c: &'a [f64],
-    /// `cmu w_k y_k[i]` of each sample and row.
-    coefficients: &'a [[f64; 1]],
+    /// `cmu w_k y_k[i]` of each sample.
+    coefficients: &'a [f64],
     /// Sample `k` at `samples[k * n..(k + 1) * n]`.
     samples: &'a [f64],
 }
 
-impl Tiles<'_> {
-    /// Columns `start ..` of rows `i .. i + R` (R = 2, or 1 for the last row of an odd `n`).
+impl CovarianceRow<'_> {
+    /// Columns `start .. start + W`, with the sums in registers: each entry takes the rank-one
+    /// term, then adds the ranked samples' terms in order, as a whole-row update would (so the
+    /// tiling does not change the bits).
     #[inline(always)]
-    fn update_rows<const R: usize>(&self, covariance: &mut [f64], i: usize, mut start: usize) {
-        while start + 32 <= self.n {
-            self.update::<R, 32>(covariance, i, start);
-            start += 32;
-        }
-        while start + 8 <= self.n {
-            self.update::<R, 8>(covariance, i, start);
-            start += 8;
-        }
-        while start < self.n {
-            self.update::<R, 1>(covariance, i, start);
-            start += 1;
-        }
-    }
-
-    /// Columns `start .. start + W` of rows `i .. i + R`, with the sums in registers: each
-    /// entry takes the rank-one term, then adds the ranked samples' terms in order, as a
-    /// whole-row update would (so the tiling does not change the bits).
-    #[inline(always)]
-    fn update<const R: usize, const W: usize>(
-        &self,
-        covariance: &mut [f64],
-        i: usize,
-        start: usize,
-    ) {
-        let n = self.n;
+    fn update<const W: usize>(&self, covariance: &mut [f64], start: usize) {
+        let (n, i) = (self.n, self.i);
+        let entries = &mut covariance[i * n + start..i * n + start + W];
         let p: &[f64; W] = self.path_c[start..start + W].try_into().unwrap();
-        let mut sums = [[0.0; W]; R];
-        for (r, sum) in sums.iter_mut().enumerate() {
-            let entries = &covariance[(i + r) * n + start..(i + r) * n + start + W];
-            for w in 0..W {
-                sum[w] = self.decay.mul_add(entries[w], self.pc[r] * p[w]);
-            }
+        let mut sums = [0.0; W];
+        for w in 0..W {
+            sums[w] = self.decay.mul_add(entries[w], self.pc_i * p[w]);
         }
-        for (c, y) in self.coefficients.iter().zip(self.samples.chunks_exact(n)) {
+        for (&c, y) in self.coefficients.iter().zip(self.samples.chunks_exact(n)) {
             let y: &[f64; W] = y[start..start + W].try_into().unwrap();
-            for r in 0..R {
-                let c = c[r];
-                for w in 0..W {
-                    sums[r][w] = c.mul_add(y[w], sums[r][w]);
-                }
+            for w in 0..W {
+                sums[w] = c.mul_add(y[w], sums[w]);
             }
         }
-        for (r, sum) in sums.iter().enumerate() {
-            covariance[(i + r) * n + start..(i + r) * n + start + W].copy_from_slice(sum);
-        }
+        entries.copy_from_slice(&sums);
     }
 }
 
