@@ -120,6 +120,15 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// `tred2` on the transposed storage: `v(a, b) = u[b * n + a]`.
 #[inline(always)]
 fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
+    reduce(u, d, e, n);
+    accumulate(u, d, n);
+    e[0] = 0.0;
+}
+
+/// `tred2`'s first loop, the Householder reduction: leaves the off-diagonal in `e`, the
+/// reflectors in `u` and their norms in `d`, for [`accumulate`].
+#[inline(always)]
+fn reduce(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
     let at = |a: usize, b: usize| b * n + a;
     for j in 0..n {
         d[j] = u[at(n - 1, j)];
@@ -171,9 +180,9 @@ fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
             for j in 0..i {
                 f = d[j];
                 g = e[j];
-                let col = &mut u[j * n..j * n + i];
-                for k in j..i {
-                    col[k] -= f.mul_add(e[k], g * d[k]);
+                let col = &mut u[j * n + j..j * n + i];
+                for ((ck, ek), dk) in col.iter_mut().zip(&e[j..i]).zip(&d[j..i]) {
+                    *ck -= f.mul_add(*ek, g * dk);
                 }
                 d[j] = u[at(i - 1, j)];
                 u[at(i, j)] = 0.0;
@@ -181,35 +190,68 @@ fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
         }
         d[i] = h;
     }
-    // Accumulate the transformations.
-    for i in 0..n - 1 {
-        u[at(n - 1, i)] = u[at(i, i)];
-        u[at(i, i)] = 1.0;
+}
+
+/// `tred2`'s second loop: turns the reflectors left in `u` by the reduction into the
+/// transformation, and `d` into the diagonal of the tridiagonal matrix.
+///
+/// Step `i` applies the reflector held in row `i + 1` to rows `0..=i`. Each row's steps read
+/// only that row and the reflectors, which no step changes before it uses them: so the
+/// reflectors are copied out first, and the rows go through their steps a block of eight at a
+/// time (the block, 15 KB, stays in L1 while the reflectors stream past once per block, where
+/// step after step over all rows streamed the whole triangle from L2 twice). Every row sees
+/// the same operations in the same order as in `tred2`: the same bits.
+#[inline(always)]
+fn accumulate(u: &mut [f64], d: &mut [f64], n: usize) {
+    // Step i's reflector and its copy divided by h_i = d[i + 1], at i (i + 1) / 2.
+    let packed = n * n.saturating_sub(1) / 2;
+    let (mut reflectors, mut scaled) = (Vec::with_capacity(packed), Vec::with_capacity(packed));
+    for i in 0..n.saturating_sub(1) {
         let h = d[i + 1];
+        let next = &u[(i + 1) * n..(i + 1) * n + i + 1];
+        reflectors.extend_from_slice(next);
         if h != 0.0 {
-            let (head, tail) = u.split_at_mut((i + 1) * n);
-            let next = &tail[..n]; // V[.][i + 1]
-            for k in 0..=i {
-                d[k] = next[k] / h;
+            scaled.extend(next.iter().map(|v| v / h));
+        } else {
+            scaled.extend(next.iter().map(|_| 0.0));
+        }
+    }
+    // What the steps before row j's first one leave in it: step j - 1 zeroes its reflector
+    // part, step j moves the diagonal entry to the last column (where it waits for `d`) and
+    // puts a 1 in its place.
+    for j in 0..n {
+        let row = &mut u[j * n..(j + 1) * n];
+        row[..j].fill(0.0);
+        if j + 1 < n {
+            row[n - 1] = row[j];
+            row[j] = 1.0;
+        }
+    }
+    const ROWS: usize = 8;
+    for first in (0..n.saturating_sub(1)).step_by(ROWS) {
+        let rows = first..(first + ROWS).min(n - 1);
+        for i in first..n - 1 {
+            if d[i + 1] == 0.0 {
+                continue;
             }
-            for j in 0..=i {
-                let col = &mut head[j * n..j * n + i + 1];
-                let g = dot(&next[..=i], col);
-                for (c, dk) in col.iter_mut().zip(&d[..=i]) {
+            let at = i * (i + 1) / 2;
+            let (next, scaled) = (&reflectors[at..at + i + 1], &scaled[at..at + i + 1]);
+            for j in rows.start..rows.end.min(i + 1) {
+                let col = &mut u[j * n..j * n + i + 1];
+                let g = dot(next, col);
+                for (c, dk) in col.iter_mut().zip(scaled) {
                     *c = (-g).mul_add(*dk, *c);
                 }
             }
         }
-        for k in 0..=i {
-            u[at(k, i + 1)] = 0.0;
-        }
     }
     for j in 0..n {
-        d[j] = u[at(n - 1, j)];
-        u[at(n - 1, j)] = 0.0;
+        d[j] = u[j * n + n - 1];
+        u[j * n + n - 1] = 0.0;
     }
-    u[at(n - 1, n - 1)] = 1.0;
-    e[0] = 0.0;
+    if n > 0 {
+        u[n * n - 1] = 1.0;
+    }
 }
 
 /// `sqrt(a^2 + b^2)` without overflow or underflow: the plain formula where the squares are
@@ -253,8 +295,8 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
             let mut iterations = 0;
             loop {
                 iterations += 1;
-                let mut g = d[l];
-                let mut p = (d[l + 1] - g) / (2.0 * e[l]);
+                let g = d[l];
+                let p = (d[l + 1] - g) / (2.0 * e[l]);
                 let mut r = hypot(p, 1.0);
                 if p < 0.0 {
                     r = -r;
@@ -262,34 +304,20 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
                 d[l] = e[l] / (p + r);
                 d[l + 1] = e[l] * (p + r);
                 let dl1 = d[l + 1];
-                let mut h = g - d[l];
+                let h = g - d[l];
                 for di in d.iter_mut().skip(l + 2) {
                     *di -= h;
                 }
                 f += h;
-                p = d[m];
-                let (mut c, mut c2, mut c3) = (1.0, 1.0, 1.0);
                 let el1 = e[l + 1];
-                let (mut s, mut s2) = (0.0, 0.0);
                 sweeps.begin(m);
-                for i in (l..m).rev() {
-                    c3 = c2;
-                    c2 = c;
-                    s2 = s;
-                    g = c * e[i];
-                    h = c * p;
-                    r = hypot(p, e[i]);
-                    e[i + 1] = s * r;
-                    s = e[i] / r;
-                    c = p / r;
-                    p = c * d[i] - s * g;
-                    d[i + 1] = h + s * (c * g + s * d[i]);
-                    sweeps.rotations.push((c, s));
-                }
+                let first = sweeps.rotations.len();
+                sweeps.rotations.resize(first + (m - l), (0.0, 0.0));
+                let (c, s, s2, c3) = ql_sweep(d, e, l, m, &mut sweeps.rotations[first..]);
                 if sweeps.rotations.len() >= Sweeps::CAPACITY {
                     sweeps.apply(u, n);
                 }
-                p = -s * s2 * c3 * el1 * e[l] / dl1;
+                let p = -s * s2 * c3 * el1 * e[l] / dl1;
                 e[l] = s * p;
                 d[l] = c * p;
                 // EISPACK gives up after 30 iterations; twice that only guards against an
@@ -303,6 +331,44 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
         e[l] = 0.0;
     }
     sweeps.apply(u, n);
+}
+
+/// One QL sweep's chain of Givens rotations, rows `m` up to `l` of the tridiagonal matrix
+/// (`tql2`'s inner loop): updates `d` and `e`, writes rotation `k` (rows `m - 1 - k` and
+/// `m - k`) to `rotations[k]`, and returns the last `c`, `s`, the `s` and `c` before (`s2`,
+/// `c3`) for the sweep's closing step.
+///
+/// A function of its own, never inlined, on purpose: the loop is one long chain of dependent
+/// square roots and divisions, and inside the whole decomposition the compiler kept `p` and
+/// `s` on the stack, adding a store and a load to every link. It has no fused multiply-add,
+/// so it computes the same bits in every instruction set.
+#[inline(never)]
+fn ql_sweep(
+    d: &mut [f64],
+    e: &mut [f64],
+    l: usize,
+    m: usize,
+    rotations: &mut [(f64, f64)],
+) -> (f64, f64, f64, f64) {
+    let (d, e) = (&mut d[..=m], &mut e[..=m]);
+    let mut p = d[m];
+    let (mut c, mut c2, mut c3) = (1.0, 1.0, 1.0);
+    let (mut s, mut s2) = (0.0, 0.0);
+    for (slot, i) in rotations.iter_mut().zip((l..m).rev()) {
+        c3 = c2;
+        c2 = c;
+        s2 = s;
+        let g = c * e[i];
+        let h = c * p;
+        let r = hypot(p, e[i]);
+        e[i + 1] = s * r;
+        s = e[i] / r;
+        c = p / r;
+        p = c * d[i] - s * g;
+        d[i + 1] = h + s * (c * g + s * d[i]);
+        *slot = (c, s);
+    }
+    (c, s, s2, c3)
 }
 
 /// QL sweeps whose Givens rotations are waiting to be applied to `u`: sweep `k` starts at row
@@ -378,22 +444,39 @@ fn rotate_strip<const W: usize>(
     rotations: &[(f64, f64)],
     start: usize,
 ) {
-    let strip = |row: usize| row * n + start..row * n + start + W;
-    let mut carried = [0.0; W];
-    carried.copy_from_slice(&u[strip(m)]);
-    for (k, &(c, s)) in rotations.iter().enumerate() {
-        let i = m - 1 - k;
-        let mut done = [0.0; W];
-        for ((d, h), a) in done.iter_mut().zip(carried.iter_mut()).zip(&u[strip(i)]) {
-            let b = *h;
-            // The carried row's chain is one fused multiply-add a rotation; the products of
-            // `a` are off it.
-            *d = c.mul_add(b, s * *a);
-            *h = (-s).mul_add(b, c * *a);
+    // Checked once here, so that the loop's row accesses need no bounds checks: rows
+    // `m - len ..= m` exist and columns `start .. start + W` lie inside a row.
+    assert!(
+        rotations.len() <= m && m < n && start + W <= n && u.len() >= n * n,
+        "rotate_strip: sweep outside the matrix"
+    );
+    let base = u.as_mut_ptr();
+    // SAFETY: every row index below is in `m - rotations.len() ..= m` and `m < n`, every
+    // column in `start .. start + W` with `start + W <= n`, and `u` holds `n * n` values
+    // (asserted above); the strips of two different rows never overlap, and `u` is not
+    // otherwise borrowed while the pointers are used.
+    unsafe {
+        let strip = |row: usize| base.add(row * n + start);
+        let mut carried = [0.0; W];
+        std::ptr::copy_nonoverlapping(strip(m), carried.as_mut_ptr(), W);
+        let mut below = strip(m);
+        for &(c, s) in rotations {
+            let above = below.sub(n);
+            let mut row = [0.0; W];
+            std::ptr::copy_nonoverlapping(above, row.as_mut_ptr(), W);
+            let mut done = [0.0; W];
+            for ((d, h), a) in done.iter_mut().zip(carried.iter_mut()).zip(&row) {
+                let b = *h;
+                // The carried row's chain is one fused multiply-add a rotation; the products
+                // of `a` are off it.
+                *d = c.mul_add(b, s * *a);
+                *h = (-s).mul_add(b, c * *a);
+            }
+            std::ptr::copy_nonoverlapping(done.as_ptr(), below, W);
+            below = above;
         }
-        u[strip(i + 1)].copy_from_slice(&done);
+        std::ptr::copy_nonoverlapping(carried.as_ptr(), below, W);
     }
-    u[strip(m - rotations.len())].copy_from_slice(&carried);
 }
 
 /// Runs `$imp` compiled for AVX-512 or AVX2 where the CPU has it, else as built: `$name` is a
@@ -439,41 +522,53 @@ with_simd! {
 #[inline(always)]
 fn scale_and_rotate_impl(axes: &[f64], scales: &[f64], zs: &[Vec<f64>], n: usize) -> Vec<Vec<f64>> {
     const SAMPLES: usize = 4;
-    let mut out = Vec::with_capacity(zs.len());
-    let mut coefficients = vec![[0.0; SAMPLES]; n];
-    for block in zs.chunks(SAMPLES) {
-        // c_j of each sample of the block; a short last block has zero coefficients, whose
-        // products are computed and dropped.
-        for (j, c) in coefficients.iter_mut().enumerate() {
-            *c = std::array::from_fn(|s| block.get(s).map_or(0.0, |z| scales[j] * z[j]));
-        }
-        let mut ys = [(); SAMPLES].map(|_| vec![0.0; n]);
-        let mut start = 0;
-        while start + 16 <= n {
-            rotate_tile::<SAMPLES, 16>(axes, &coefficients, &mut ys, n, start);
-            start += 16;
-        }
-        while start + 4 <= n {
-            rotate_tile::<SAMPLES, 4>(axes, &coefficients, &mut ys, n, start);
-            start += 4;
-        }
-        while start < n {
-            rotate_tile::<SAMPLES, 1>(axes, &coefficients, &mut ys, n, start);
-            start += 1;
-        }
-        out.extend(ys.into_iter().take(block.len()));
+    if n == 0 {
+        return vec![vec![]; zs.len()];
     }
-    out
+    // c_j of each sample, a block of samples side by side; a short last block has zero
+    // coefficients, whose products are computed and dropped.
+    let coefficients: Vec<Vec<[f64; SAMPLES]>> = zs
+        .chunks(SAMPLES)
+        .map(|block| {
+            (0..n)
+                .map(|j| std::array::from_fn(|s| block.get(s).map_or(0.0, |z| scales[j] * z[j])))
+                .collect()
+        })
+        .collect();
+    // Block `b`'s sample `s` at `out[(b * SAMPLES + s) * n..]`.
+    let mut out = vec![0.0; coefficients.len() * SAMPLES * n];
+    // A tile of columns through every block of samples: the tile of the axes (30 KB) stays in
+    // L1 while the blocks go through it.
+    let mut start = 0;
+    while start + 16 <= n {
+        for (block, ys) in coefficients.iter().zip(out.chunks_exact_mut(SAMPLES * n)) {
+            rotate_tile::<SAMPLES, 16>(axes, block, ys, n, start);
+        }
+        start += 16;
+    }
+    while start + 4 <= n {
+        for (block, ys) in coefficients.iter().zip(out.chunks_exact_mut(SAMPLES * n)) {
+            rotate_tile::<SAMPLES, 4>(axes, block, ys, n, start);
+        }
+        start += 4;
+    }
+    while start < n {
+        for (block, ys) in coefficients.iter().zip(out.chunks_exact_mut(SAMPLES * n)) {
+            rotate_tile::<SAMPLES, 1>(axes, block, ys, n, start);
+        }
+        start += 1;
+    }
+    out.chunks_exact(n.max(1)).take(zs.len()).map(<[f64]>::to_vec).collect()
 }
 
-/// Columns `start .. start + W` of [`scale_and_rotate`]'s `y` for `S` samples, with the sums in
-/// registers: each `y_k[v]` starts at 0 and adds `c_kj axis_j[v]` for `j = 0, 1, ...` in order,
-/// so the tiling does not change the bits.
+/// Columns `start .. start + W` of [`scale_and_rotate`]'s `y` for a block of `S` samples
+/// (`ys[s * n..(s + 1) * n]`), with the sums in registers: each `y_k[v]` starts at 0 and adds `c_kj axis_j[v]` for
+/// `j = 0, 1, ...` in order, so the tiling does not change the bits.
 #[inline(always)]
 fn rotate_tile<const S: usize, const W: usize>(
     axes: &[f64],
     coefficients: &[[f64; S]],
-    ys: &mut [Vec<f64>; S],
+    ys: &mut [f64],
     n: usize,
     start: usize,
 ) {
@@ -486,7 +581,7 @@ fn rotate_tile<const S: usize, const W: usize>(
             }
         }
     }
-    for (y, sum) in ys.iter_mut().zip(&sums) {
+    for (y, sum) in ys.chunks_exact_mut(n).zip(&sums) {
         y[start..start + W].copy_from_slice(sum);
     }
 }
@@ -517,75 +612,112 @@ fn update_covariance_impl(
     cmu: f64,
     ranked: &[(f64, Vec<f64>)],
 ) {
-    // The samples side by side, so that the tiles read them without chasing pointers.
-    let samples: Vec<f64> = ranked.iter().flat_map(|(_, y)| y.iter().copied()).collect();
-    let mut coefficients = vec![0.0; ranked.len()];
-    // Each row from its column rounded down to a multiple of 8, so that the tiles are whole
-    // vectors: a few entries below the diagonal are updated too, as scratch
-    // (`CmaEs::decompose` rebuilds the lower triangle from the upper one).
-    for i in 0..n {
-        for (c, (w, y)) in coefficients.iter_mut().zip(ranked) {
+    let m = ranked.len();
+    // `cmu w_k y_k[i]`, row i's coefficients side by side.
+    let mut coefficients = vec![0.0; n * m];
+    for (i, row) in coefficients.chunks_exact_mut(m.max(1)).enumerate().take(n) {
+        for (c, (w, y)) in row.iter_mut().zip(ranked) {
             *c = cmu * w * y[i];
         }
-        let row = CovarianceRow {
-            n,
-            i,
-            decay,
-            pc_i: c1 * path_c[i],
-            path_c,
-            coefficients: &coefficients,
-            samples: &samples,
-        };
-        let mut start = i - i % 8;
-        while start + 32 <= n {
-            row.update::<32>(covariance, start);
-            start += 32;
-        }
-        while start + 8 <= n {
-            row.update::<8>(covariance, start);
-            start += 8;
-        }
-        while start < n {
-            row.update::<1>(covariance, start);
-            start += 1;
-        }
+    }
+    let pc: Vec<f64> = path_c.iter().map(|p| c1 * p).collect();
+    let mut update = CovarianceTiles {
+        n,
+        m,
+        decay,
+        pc: &pc,
+        path_c,
+        coefficients: &coefficients,
+        ranked,
+        packed: Vec::with_capacity(m * 32),
+    };
+    // Tiles of whole columns, each through every row that has entries of the upper triangle
+    // in it; the tile's entries below the diagonal are updated too, as scratch
+    // (`CmaEs::decompose` rebuilds the lower triangle from the upper one).
+    let mut start = 0;
+    while start + 32 <= n {
+        update.tile::<32>(covariance, start);
+        start += 32;
+    }
+    while start + 8 <= n {
+        update.tile::<8>(covariance, start);
+        start += 8;
+    }
+    while start < n {
+        update.tile::<1>(covariance, start);
+        start += 1;
     }
 }
 
-/// Row `i` of [`update_covariance`], updated a tile of columns at a time.
-struct CovarianceRow<'a> {
+/// [`update_covariance`] a tile of columns at a time: the tile's part of the samples is packed
+/// once (32 columns of 120 samples: 30 KB, which stays in L1 while every row goes through it),
+/// and two rows are updated at once, so that eight chains of fused multiply-adds overlap.
+struct CovarianceTiles<'a> {
     n: usize,
-    i: usize,
+    /// Number of ranked samples.
+    m: usize,
     decay: f64,
-    /// `c1 pc_i`.
-    pc_i: f64,
+    /// `c1 pc_i` of each row.
+    pc: &'a [f64],
     path_c: &'a [f64],
-    /// `cmu w_k y_k[i]` of each sample.
+    /// `cmu w_k y_k[i]` of row `i` at `coefficients[i * m..(i + 1) * m]`.
     coefficients: &'a [f64],
-    /// Sample `k` at `samples[k * n..(k + 1) * n]`.
-    samples: &'a [f64],
+    ranked: &'a [(f64, Vec<f64>)],
+    /// The tile's columns of sample `k` at `packed[k * W..(k + 1) * W]`.
+    packed: Vec<f64>,
 }
 
-impl CovarianceRow<'_> {
-    /// Columns `start .. start + W`, with the sums in registers: each entry takes the rank-one
-    /// term, then adds the ranked samples' terms in order, as a whole-row update would (so the
-    /// tiling does not change the bits).
+impl CovarianceTiles<'_> {
+    /// Columns `start .. start + W` of rows `0 ..= start + W - 1`. Each entry takes the
+    /// rank-one term, then adds the ranked samples' terms in order, with the sum in a register,
+    /// as a whole-row update would: the tiling does not change the bits.
     #[inline(always)]
-    fn update<const W: usize>(&self, covariance: &mut [f64], start: usize) {
-        let (n, i) = (self.n, self.i);
-        let entries = &mut covariance[i * n + start..i * n + start + W];
+    fn tile<const W: usize>(&mut self, covariance: &mut [f64], start: usize) {
+        let (n, m) = (self.n, self.m);
+        self.packed.clear();
+        for (_, y) in self.ranked {
+            self.packed.extend_from_slice(&y[start..start + W]);
+        }
         let p: &[f64; W] = self.path_c[start..start + W].try_into().unwrap();
-        let mut sums = [0.0; W];
-        for w in 0..W {
-            sums[w] = self.decay.mul_add(entries[w], self.pc_i * p[w]);
-        }
-        for (&c, y) in self.coefficients.iter().zip(self.samples.chunks_exact(n)) {
-            let y: &[f64; W] = y[start..start + W].try_into().unwrap();
+        let rows = (start + W).min(n);
+        let mut i = 0;
+        while i + 2 <= rows {
+            let (upper, lower) = covariance[i * n..(i + 2) * n].split_at_mut(n);
+            let (entries_a, entries_b) =
+                (&mut upper[start..start + W], &mut lower[start..start + W]);
+            let (mut a, mut b) = ([0.0; W], [0.0; W]);
             for w in 0..W {
-                sums[w] = c.mul_add(y[w], sums[w]);
+                a[w] = self.decay.mul_add(entries_a[w], self.pc[i] * p[w]);
+                b[w] = self.decay.mul_add(entries_b[w], self.pc[i + 1] * p[w]);
             }
+            let ca = &self.coefficients[i * m..(i + 1) * m];
+            let cb = &self.coefficients[(i + 1) * m..(i + 2) * m];
+            for ((&ca, &cb), y) in ca.iter().zip(cb).zip(self.packed.chunks_exact(W)) {
+                let y: &[f64; W] = y.try_into().unwrap();
+                for w in 0..W {
+                    a[w] = ca.mul_add(y[w], a[w]);
+                    b[w] = cb.mul_add(y[w], b[w]);
+                }
+            }
+            entries_a.copy_from_slice(&a);
+            entries_b.copy_from_slice(&b);
+            i += 2;
         }
-        entries.copy_from_slice(&sums);
+        if i < rows {
+            let entries = &mut covariance[i * n + start..i * n + start + W];
+            let mut a = [0.0; W];
+            for w in 0..W {
+                a[w] = self.decay.mul_add(entries[w], self.pc[i] * p[w]);
+            }
+            let ca = &self.coefficients[i * m..(i + 1) * m];
+            for (&ca, y) in ca.iter().zip(self.packed.chunks_exact(W)) {
+                let y: &[f64; W] = y.try_into().unwrap();
+                for w in 0..W {
+                    a[w] = ca.mul_add(y[w], a[w]);
+                }
+            }
+            entries.copy_from_slice(&a);
+        }
     }
 }
 
@@ -654,6 +786,61 @@ mod tests {
             }
         }
         a
+    }
+
+    /// `tred2`'s accumulation as written in JAMA (on the transposed storage), step after step
+    /// over all rows: the reference of the blocked [`accumulate`].
+    fn accumulate_step_by_step(u: &mut [f64], d: &mut [f64], n: usize) {
+        let at = |a: usize, b: usize| b * n + a;
+        for i in 0..n - 1 {
+            u[at(n - 1, i)] = u[at(i, i)];
+            u[at(i, i)] = 1.0;
+            let h = d[i + 1];
+            if h != 0.0 {
+                let (head, tail) = u.split_at_mut((i + 1) * n);
+                let next = &tail[..n];
+                for k in 0..=i {
+                    d[k] = next[k] / h;
+                }
+                for j in 0..=i {
+                    let col = &mut head[j * n..j * n + i + 1];
+                    let g = dot(&next[..=i], col);
+                    for (c, dk) in col.iter_mut().zip(&d[..=i]) {
+                        *c = (-g).mul_add(*dk, *c);
+                    }
+                }
+            }
+            for k in 0..=i {
+                u[at(k, i + 1)] = 0.0;
+            }
+        }
+        for j in 0..n {
+            d[j] = u[at(n - 1, j)];
+            u[at(n - 1, j)] = 0.0;
+        }
+        u[at(n - 1, n - 1)] = 1.0;
+    }
+
+    #[test]
+    fn blocked_accumulation_gives_the_bits_of_the_step_by_step_one() {
+        // 1 and 2 rows, a block and a bit, several blocks with a short last one; and a matrix
+        // with a zero reflector (h = 0: the block of zeros decouples the first rows).
+        let mut zero_block = random_symmetric(12, 3);
+        for j in 0..4 {
+            for k in 4..12 {
+                zero_block[j * 12 + k] = 0.0;
+                zero_block[k * 12 + j] = 0.0;
+            }
+        }
+        let cases = [1, 2, 9, 40, 70].map(|n| (random_symmetric(n, 7 + n as u64), n));
+        for (a, n) in cases.into_iter().chain([(zero_block, 12)]) {
+            let (mut u, mut d, mut e) = (a.clone(), vec![0.0; n], vec![0.0; n]);
+            reduce(&mut u, &mut d, &mut e, n);
+            let (mut u_ref, mut d_ref) = (u.clone(), d.clone());
+            accumulate_step_by_step(&mut u_ref, &mut d_ref, n);
+            accumulate(&mut u, &mut d, n);
+            assert!(u == u_ref && d == d_ref, "n = {n}");
+        }
     }
 
     #[test]
