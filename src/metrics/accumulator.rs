@@ -220,6 +220,16 @@ impl LaneCounts {
         self.counts.chunks_exact_mut(self.bins.max(1))
     }
 
+    /// Counts one sample of every lane: lane `l`'s in its bin `k[l]` (a bin of this
+    /// histogram, which [`BinCounter::lane_bins`] and the grid's cells give).
+    #[inline(always)]
+    fn count_bins<const L: usize>(&mut self, k: &[u32; L]) {
+        let stride = self.bins;
+        for (lane, &k) in self.counts.chunks_exact_mut(stride.max(1)).zip(k) {
+            count_in(lane, k as usize);
+        }
+    }
+
     fn of_lane(&self, lane: usize) -> Vec<u64> {
         self.counts[lane * self.bins..(lane + 1) * self.bins].to_vec()
     }
@@ -246,18 +256,19 @@ fn count_in(counts: &mut [u64], k: usize) {
     }
 }
 
-/// Counts every lane's `values` in their bins of `bins`, from the guesses `bits`
-/// ([`BinCounter::guess_bits`]), checked against the exact edges.
+/// Counts every lane's `values` in their bins of `bins`: from their positions in bins
+/// ([`BinCounter::lane_bins`]), or, when a value lies too near an edge for that, from guesses
+/// checked against the exact edges.
 #[inline(always)]
-fn count_lanes<const L: usize>(
-    bins: &BinCounter,
-    counts: &mut LaneCounts,
-    values: &[f64; L],
-    bits: &[f64; L],
-) {
-    let slots = bins.slots();
-    for ((lane, &value), &bits) in counts.lanes_mut().zip(values).zip(bits) {
-        count_in(lane, correct_bin(slots, guess_index(bits), value));
+fn count_lanes<const L: usize>(bins: &BinCounter, counts: &mut LaneCounts, values: &[f64; L]) {
+    match bins.lane_bins(values) {
+        Some(k) => counts.count_bins(&k),
+        None => {
+            let (slots, bits) = (bins.slots(), guesses(bins, values));
+            for ((lane, &value), &bits) in counts.lanes_mut().zip(values).zip(&bits) {
+                count_in(lane, correct_bin(slots, guess_index(bits), value));
+            }
+        }
     }
 }
 
@@ -428,30 +439,38 @@ impl<const L: usize> LaneAccumulator<L> {
         let (width, height) = (self.arena.width, self.arena.height);
         for (i, (xi, yi)) in x.iter().zip(y).enumerate() {
             for (xj, yj) in x[i + 1..].iter().zip(&y[i + 1..]) {
-                let mut distance = [0.0; L];
+                let mut squares = [0.0; L];
                 for l in 0..L {
                     let (dx, dy) = (xi[l] - xj[l], yi[l] - yj[l]);
-                    distance[l] = (dx * dx + dy * dy).sqrt();
+                    squares[l] = dx * dx + dy * dy;
                 }
-                count_lanes(
-                    &b.distance,
-                    &mut c.distance,
-                    &distance,
-                    &guesses(&b.distance, &distance),
-                );
+                match b.distance.lane_bins_of_roots(&squares, 1.0) {
+                    Some(k) => c.distance.count_bins(&k),
+                    None => count_lanes(&b.distance, &mut c.distance, &squares.map(f64::sqrt)),
+                }
             }
             let mut wall = [0.0; L];
             for l in 0..L {
                 wall[l] = wall_distance(width, height, xi[l], yi[l]);
             }
-            count_lanes(&b.wall, &mut c.wall, &wall, &guesses(&b.wall, &wall));
-            let (gx, gy) = (guesses(&b.presence_x, xi), guesses(&b.presence_y, yi));
+            count_lanes(&b.wall, &mut c.wall, &wall);
             let columns = b.presence_x.len();
-            let (slots_x, slots_y) = (b.presence_x.slots(), b.presence_y.slots());
-            for (l, lane) in c.presence.lanes_mut().enumerate() {
-                let column = correct_bin(slots_x, guess_index(gx[l]), xi[l]);
-                let row = correct_bin(slots_y, guess_index(gy[l]), yi[l]);
-                count_in(lane, row * columns + column);
+            if let (Some(column), Some(row)) =
+                (b.presence_x.lane_bins(xi), b.presence_y.lane_bins(yi))
+            {
+                let mut cells = [0u32; L];
+                for l in 0..L {
+                    cells[l] = row[l] * columns as u32 + column[l];
+                }
+                c.presence.count_bins(&cells);
+            } else {
+                let (gx, gy) = (guesses(&b.presence_x, xi), guesses(&b.presence_y, yi));
+                let (slots_x, slots_y) = (b.presence_x.slots(), b.presence_y.slots());
+                for (l, lane) in c.presence.lanes_mut().enumerate() {
+                    let column = correct_bin(slots_x, guess_index(gx[l]), xi[l]);
+                    let row = correct_bin(slots_y, guess_index(gy[l]), yi[l]);
+                    count_in(lane, row * columns + column);
+                }
             }
         }
     }
@@ -491,16 +510,17 @@ impl<const L: usize> LaneAccumulator<L> {
                 } else {
                     2
                 };
-                if moving {
-                    (dir_x[l], dir_y[l]) = (ux, uy);
-                }
+                // A select and a plain store: a conditional store (a masked one, vectorised)
+                // cannot forward to the load of the sums, which then waits for it.
+                let (nx, ny) = if moving { (ux, uy) } else { (px, py) };
+                (dir_x[l], dir_y[l]) = (nx, ny);
                 has_dir[l] |= moving;
-                sum_x[l] += dir_x[l];
-                sum_y[l] += dir_y[l];
+                sum_x[l] += nx;
+                sum_y[l] += ny;
             }
             prev_x.copy_from_slice(&x[i]);
             prev_y.copy_from_slice(&y[i]);
-            count_lanes(&b.speed, &mut c.speed, &speed, &guesses(&b.speed, &speed));
+            count_lanes(&b.speed, &mut c.speed, &speed);
             for (l, lane) in c.turn.lanes_mut().enumerate() {
                 match turn[l] {
                     0 => {}
@@ -516,16 +536,29 @@ impl<const L: usize> LaneAccumulator<L> {
         if n == 0 {
             return;
         }
-        let mut p = [0.0; L];
+        let mut squares = [0.0; L];
         for l in 0..L {
-            let v = (sum_x[l] * sum_x[l] + sum_y[l] * sum_y[l]).sqrt() / n as f64;
-            p[l] = if v < 1.0 { v } else { 1.0 };
+            squares[l] = sum_x[l] * sum_x[l] + sum_y[l] * sum_y[l];
         }
-        let bits = guesses(&b.polarisation, &p);
-        let slots = b.polarisation.slots();
+        // The clamp to 1 needs no care: p near 1 is near the last edge, hi, not an inner one.
+        let bins: [usize; L] = match b.polarisation.lane_bins_of_roots(&squares, n as f64) {
+            Some(k) => k.map(|k| k as usize),
+            None => {
+                let p = squares.map(|square| {
+                    let v = square.sqrt() / n as f64;
+                    if v < 1.0 {
+                        v
+                    } else {
+                        1.0
+                    }
+                });
+                let (slots, bits) = (b.polarisation.slots(), guesses(&b.polarisation, &p));
+                std::array::from_fn(|l| correct_bin(slots, guess_index(bits[l]), p[l]))
+            }
+        };
         for (l, lane) in c.polarisation.lanes_mut().enumerate() {
             if self.with_dir[l] == n {
-                count_in(lane, correct_bin(slots, guess_index(bits[l]), p[l]));
+                count_in(lane, bins[l]);
             }
         }
     }

@@ -96,9 +96,11 @@ pub(crate) fn guess_index(bits: f64) -> usize {
     bits.to_bits() as u32 as usize
 }
 
-/// A [`BinSpec`] prepared for the hot loop: the bin of a value is guessed by a
-/// multiply-add, a clamp and a rounding, then checked against the exact edges, so that it agrees
-/// with [`BinSpec::bin_of`] bit for bit.
+/// A [`BinSpec`] prepared for the hot loop, with two ways to the bin of a value that both
+/// agree with [`BinSpec::bin_of`] exactly: a guess (a multiply-add, a clamp and a rounding)
+/// checked against the exact edges, one value at a time; and, for many lanes at once,
+/// [`BinCounter::lane_bins`], which decides from the value's position in bins alone unless it
+/// lies within a margin of an edge, and then leaves the lanes to the first way.
 #[derive(Debug, Clone)]
 pub(crate) struct BinCounter {
     /// `bins / (hi - lo)`.
@@ -108,6 +110,16 @@ pub(crate) struct BinCounter {
     offset: f64,
     /// Index of the last bin, as a float for the clamp.
     last: f64,
+    /// `-lo * scale`: `value * scale + origin` is the value's position in bins, whose whole
+    /// numbers are the edges.
+    origin: f64,
+    /// How near a whole number a position must be for [`BinCounter::lane_bins`] to leave the
+    /// side of the edge to the exact check: far wider than the rounding of the position and
+    /// of the edges (a few ulps of the range's ends, in bins).
+    margin: f64,
+    /// The same for [`BinCounter::lane_bins_of_roots`], whose square roots are single
+    /// precision (within 2^-23 of the value): far wider than their error, in bins.
+    root_margin: f64,
     slots: Box<[Slot]>,
 }
 
@@ -119,10 +131,14 @@ impl BinCounter {
         debug_assert!(spec.bins < 1 << 31, "too many bins {spec:?}");
         let bins = spec.bins.max(1);
         let scale = bins as f64 / (spec.hi - spec.lo);
+        let reach = spec.lo.abs().max(spec.hi.abs()) * scale + bins as f64;
         BinCounter {
             scale,
             offset: -spec.lo * scale - 0.5,
             last: (bins - 1) as f64,
+            origin: -spec.lo * scale,
+            margin: 1e-9 + 64.0 * f64::EPSILON * reach,
+            root_margin: 1e-9 + 1e-6 * reach,
             slots: slots(&spec.edges()),
         }
     }
@@ -141,6 +157,70 @@ impl BinCounter {
         let v = if v > 0.0 { v } else { 0.0 };
         let v = if v < self.last { v } else { self.last };
         v + ROUNDING_MAGIC
+    }
+
+    /// The bin of each lane's value, as [`BinSpec::bin_of`] gives it, from its position in bins
+    /// alone: a loop of comparisons and roundings that vectorises, with no lookup per lane.
+    /// `None` when some value lies within [`BinCounter::margin`] of an inner edge, where only
+    /// the exact edges can tell its side (the caller then checks every lane, as
+    /// [`correct_bin`] does); that is about one value in 10^9 that are not on an edge exactly.
+    #[inline(always)]
+    pub(crate) fn lane_bins<const L: usize>(&self, values: &[f64; L]) -> Option<[u32; L]> {
+        let mut bins = [0u32; L];
+        let mut near = false;
+        for l in 0..L {
+            let t = values[l] * self.scale + self.origin;
+            // The nearest whole number (for |t| < 2^51; beyond, the clamp decides alone).
+            let r = (t + ROUNDING_MAGIC) - ROUNDING_MAGIC;
+            let d = t - r;
+            let d = if d < 0.0 { -d } else { d };
+            // Only inner edges, 1 to last, can be on the wrong side.
+            near |= (d < self.margin) & (r >= 1.0) & (r <= self.last);
+            let k = if r > t { r - 1.0 } else { r };
+            let k = if k > 0.0 { k } else { 0.0 };
+            let k = if k < self.last { k } else { self.last };
+            bins[l] = (k + ROUNDING_MAGIC).to_bits() as u32;
+        }
+        if near {
+            None
+        } else {
+            Some(bins)
+        }
+    }
+
+    /// [`BinCounter::lane_bins`] of the values `sqrt(squares[l]) / divisor`, from square
+    /// roots taken in single precision (four times the throughput of double-precision ones,
+    /// which were the metrics' bottleneck): `None` when a value lies within
+    /// [`BinCounter::root_margin`] of an inner edge, or when a square is outside the range where
+    /// single precision holds it to 2^-24 (`0`, exact in both, aside); the caller then takes
+    /// the double-precision roots and bins them exactly.
+    #[inline(always)]
+    pub(crate) fn lane_bins_of_roots<const L: usize>(
+        &self,
+        squares: &[f64; L],
+        divisor: f64,
+    ) -> Option<[u32; L]> {
+        let scale = self.scale / divisor;
+        let mut bins = [0u32; L];
+        let mut unsure = false;
+        for l in 0..L {
+            let square = squares[l];
+            unsure |= !((square > 1e-30) & (square < 1e30)) & (square != 0.0);
+            let t = ((square as f32).sqrt() as f64) * scale + self.origin;
+            let r = (t + ROUNDING_MAGIC) - ROUNDING_MAGIC;
+            let d = t - r;
+            let d = if d < 0.0 { -d } else { d };
+            unsure |= (d < self.root_margin) & (r >= 1.0) & (r <= self.last);
+            let k = if r > t { r - 1.0 } else { r };
+            let k = if k > 0.0 { k } else { 0.0 };
+            let k = if k < self.last { k } else { self.last };
+            bins[l] = (k + ROUNDING_MAGIC).to_bits() as u32;
+        }
+        if unsure {
+            None
+        } else {
+            Some(bins)
+        }
     }
 
     /// The bounds of the bins (their counts unused when the caller counts elsewhere).
@@ -325,8 +405,74 @@ mod tests {
         assert_eq!(h.edges(), Edges::TwoD { x: vec![0.0, 0.5, 1.0], y: vec![0.0, 1.0, 2.0, 3.0] });
     }
 
+    /// What the lane paths must give: the plain definition, lane by lane; `None` is allowed
+    /// (the caller then checks every lane exactly) but only where some value is near an edge.
+    fn check_lanes(s: &BinSpec, values: [f64; 4]) {
+        let b = BinCounter::new(s);
+        let plain = values.map(|v| s.bin_of(v) as u32);
+        let near = |v: f64, margin: f64| {
+            let t = (v - s.lo) * s.bins as f64 / (s.hi - s.lo);
+            (t - t.round()).abs() < 2.0 * margin + 1e-12
+        };
+        match b.lane_bins(&values) {
+            Some(k) => assert_eq!(k, plain, "{s:?} {values:?}"),
+            None => assert!(values.iter().any(|&v| near(v, b.margin)), "{s:?} {values:?}"),
+        }
+        if values.iter().all(|&v| v >= 0.0) {
+            let squares = values.map(|v| v * v);
+            let roots = plain_of_roots(s, &squares, 1.0);
+            match b.lane_bins_of_roots(&squares, 1.0) {
+                Some(k) => assert_eq!(k, roots, "{s:?} {values:?}"),
+                None => assert!(
+                    squares.iter().any(|&q| near(q.sqrt(), b.root_margin) || q < 1e-30),
+                    "{s:?} {values:?}"
+                ),
+            }
+        }
+    }
+
+    fn plain_of_roots(s: &BinSpec, squares: &[f64; 4], divisor: f64) -> [u32; 4] {
+        squares.map(|q| s.bin_of(q.sqrt() / divisor) as u32)
+    }
+
+    #[test]
+    fn lane_bins_agree_with_the_plain_definition_at_and_beside_every_edge() {
+        for s in [spec(30, 0.0, 1.5), spec(7, -3.0, 4.0), spec(1, 0.0, 1.0), spec(12, 2.5, 2.6)] {
+            for (k, &e) in s.edges().iter().enumerate() {
+                let below = f64::from_bits(e.to_bits() - 1);
+                let above = f64::from_bits(e.to_bits() + 1);
+                check_lanes(&s, [e, below, above, s.lo + 0.37 * (s.hi - s.lo)]);
+                // Lanes far from every edge take the vectorised path.
+                let middle = s.lo + (k as f64 + 0.5) * (s.hi - s.lo) / s.bins as f64;
+                let far = [middle, s.lo - 1.0, s.hi + 1.0, s.hi * 1e6];
+                check_lanes(&s, far);
+                assert!(BinCounter::new(&s).lane_bins(&far).is_some(), "{s:?} {far:?}");
+            }
+        }
+        // A zero value (an agent at a wall, two agents on one spot) is exact on both paths.
+        let s = spec(30, 0.0, 1.5);
+        assert_eq!(BinCounter::new(&s).lane_bins(&[0.0; 4]), Some([0; 4]));
+        assert_eq!(BinCounter::new(&s).lane_bins_of_roots(&[0.0; 4], 1.0), Some([0; 4]));
+        // Polarisation: the root of the sum over n unit vectors, divided by n.
+        let p = spec(10, 0.0, 1.0);
+        let squares = [25.0, 0.0, 6.5, 12.96];
+        assert_eq!(
+            BinCounter::new(&p).lane_bins_of_roots(&squares, 5.0),
+            Some(plain_of_roots(&p, &squares, 5.0))
+        );
+    }
+
     proptest::proptest! {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(200))]
+        #[test]
+        fn lane_bins_agree_with_the_plain_definition(
+            bins in 1usize..50, lo in -10.0f64..10.0, width in 1e-3f64..10.0,
+            t in proptest::array::uniform4(-0.2f64..1.2)
+        ) {
+            let s = spec(bins, lo, lo + width);
+            check_lanes(&s, t.map(|t| lo + t * width));
+        }
+
         #[test]
         fn binner_agrees_with_the_plain_definition(
             bins in 1usize..50, lo in -10.0f64..10.0, width in 1e-3f64..10.0, t in -0.2f64..1.2
