@@ -376,7 +376,8 @@ fn ql_sweep(
 ///
 /// Applied one sweep at a time, each rotation streams two whole rows (the matrix, 430 KB at
 /// n = 232, lives in L2) for six flops an element; it was a third of CMA-ES's time. Applied
-/// strip by strip of 16 columns through every pending sweep, the strip (30 KB) stays in L1.
+/// strip by strip of 16 columns (then 8, 4, 1) through every pending sweep, the strip (30 KB)
+/// stays in L1 (24 columns measured slower: 45 KB is about all of L1).
 /// Each element still sees the same rotations in the same order: the same bits.
 #[derive(Debug, Default)]
 struct Sweeps {
@@ -411,6 +412,12 @@ impl Sweeps {
                 rotate_strip::<STRIP>(u, n, m, rotations, start);
             }
             start += STRIP;
+        }
+        while start + 8 <= n {
+            for &(m, rotations) in &sweeps {
+                rotate_strip::<8>(u, n, m, rotations, start);
+            }
+            start += 8;
         }
         while start + 4 <= n {
             for &(m, rotations) in &sweeps {
@@ -924,9 +931,9 @@ mod tests {
 
     #[test]
     fn deferred_strip_rotations_equal_sweeps_of_whole_rows() {
-        // Two sweeps (rows 9 down to 3, then 20 down to 14) on 37 columns: the 16-, 4- and
+        // Two sweeps (rows 9 down to 3, then 20 down to 14) on 45 columns: the 16-, 8-, 4- and
         // 1-column strips.
-        let n = 37;
+        let n = 45;
         let u = random_symmetric(n, 5);
         let angles = |from: usize| -> Vec<(f64, f64)> {
             (from..from + 6)
