@@ -169,23 +169,32 @@ impl BinCounter {
         let mut bins = [0u32; L];
         let mut near = false;
         for l in 0..L {
-            let t = values[l] * self.scale + self.origin;
-            // The nearest whole number (for |t| < 2^51; beyond, the clamp decides alone).
-            let r = (t + ROUNDING_MAGIC) - ROUNDING_MAGIC;
-            let d = t - r;
-            let d = if d < 0.0 { -d } else { d };
-            // Only inner edges, 1 to last, can be on the wrong side.
-            near |= (d < self.margin) & (r >= 1.0) & (r <= self.last);
-            let k = if r > t { r - 1.0 } else { r };
-            let k = if k > 0.0 { k } else { 0.0 };
-            let k = if k < self.last { k } else { self.last };
-            bins[l] = (k + ROUNDING_MAGIC).to_bits() as u32;
+            let (k, unsure) = self.bin_at(values[l] * self.scale + self.origin, self.margin);
+            bins[l] = k;
+            near |= unsure;
         }
         if near {
             None
         } else {
             Some(bins)
         }
+    }
+
+    /// The bin of the position `t` in bins (`floor(t)`, clamped to the bins), and whether `t`
+    /// lies within `margin` of an inner edge (a whole number from 1 to the last bin), where the
+    /// side needs the exact edges: comparisons and roundings only, which loops over lanes
+    /// vectorise.
+    #[inline(always)]
+    fn bin_at(&self, t: f64, margin: f64) -> (u32, bool) {
+        // The nearest whole number (for |t| < 2^51; beyond, the clamp decides alone).
+        let r = (t + ROUNDING_MAGIC) - ROUNDING_MAGIC;
+        let d = t - r;
+        let d = if d < 0.0 { -d } else { d };
+        let near = (d < margin) & (r >= 1.0) & (r <= self.last);
+        let k = if r > t { r - 1.0 } else { r };
+        let k = if k > 0.0 { k } else { 0.0 };
+        let k = if k < self.last { k } else { self.last };
+        ((k + ROUNDING_MAGIC).to_bits() as u32, near)
     }
 
     /// [`BinCounter::lane_bins`] of the values `sqrt(squares[l]) / divisor`, from square
@@ -207,14 +216,9 @@ impl BinCounter {
             let square = squares[l];
             unsure |= !((square > 1e-30) & (square < 1e30)) & (square != 0.0);
             let t = ((square as f32).sqrt() as f64) * scale + self.origin;
-            let r = (t + ROUNDING_MAGIC) - ROUNDING_MAGIC;
-            let d = t - r;
-            let d = if d < 0.0 { -d } else { d };
-            unsure |= (d < self.root_margin) & (r >= 1.0) & (r <= self.last);
-            let k = if r > t { r - 1.0 } else { r };
-            let k = if k > 0.0 { k } else { 0.0 };
-            let k = if k < self.last { k } else { self.last };
-            bins[l] = (k + ROUNDING_MAGIC).to_bits() as u32;
+            let (k, near) = self.bin_at(t, self.root_margin);
+            bins[l] = k;
+            unsure |= near;
         }
         if unsure {
             None
