@@ -310,10 +310,7 @@ fn diagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
                 }
                 f += h;
                 let el1 = e[l + 1];
-                sweeps.begin(m);
-                let first = sweeps.rotations.len();
-                sweeps.rotations.resize(first + (m - l), (0.0, 0.0));
-                let (c, s, s2, c3) = ql_sweep(d, e, l, m, &mut sweeps.rotations[first..]);
+                let (c, s, s2, c3) = ql_sweep(d, e, l, m, sweeps.begin(m, m - l));
                 if sweeps.rotations.len() >= Sweeps::CAPACITY {
                     sweeps.apply(u, n);
                 }
@@ -391,9 +388,14 @@ impl Sweeps {
     /// memory on matrices that need many sweeps.
     const CAPACITY: usize = 1 << 16;
 
-    fn begin(&mut self, m: usize) {
+    /// A new sweep from row `m`: its `len` rotations' slots, to fill in place (a `push` in the
+    /// sweep's loop would put a call in it).
+    fn begin(&mut self, m: usize, len: usize) -> &mut [(f64, f64)] {
+        let first = self.rotations.len();
         self.rows.push(m);
-        self.starts.push(self.rotations.len());
+        self.starts.push(first);
+        self.rotations.resize(first + len, (0.0, 0.0));
+        &mut self.rotations[first..]
     }
 
     #[inline(always)]
@@ -565,12 +567,12 @@ fn scale_and_rotate_impl(axes: &[f64], scales: &[f64], zs: &[Vec<f64>], n: usize
         }
         start += 1;
     }
-    out.chunks_exact(n.max(1)).take(zs.len()).map(<[f64]>::to_vec).collect()
+    out.chunks_exact(n).take(zs.len()).map(<[f64]>::to_vec).collect()
 }
 
 /// Columns `start .. start + W` of [`scale_and_rotate`]'s `y` for a block of `S` samples
-/// (`ys[s * n..(s + 1) * n]`), with the sums in registers: each `y_k[v]` starts at 0 and adds `c_kj axis_j[v]` for
-/// `j = 0, 1, ...` in order, so the tiling does not change the bits.
+/// (`ys[s * n..(s + 1) * n]`), with the sums in registers: each `y_k[v]` starts at 0 and adds
+/// `c_kj axis_j[v]` for `j = 0, 1, ...` in order, so the tiling does not change the bits.
 #[inline(always)]
 fn rotate_tile<const S: usize, const W: usize>(
     axes: &[f64],
@@ -687,6 +689,8 @@ impl CovarianceTiles<'_> {
         }
         let p: &[f64; W] = self.path_c[start..start + W].try_into().unwrap();
         let rows = (start + W).min(n);
+        // Two rows, then a last odd one, written out: the same loop generic in its row count
+        // measured 20 % slower for the whole of CMA-ES (its sums did not stay in registers).
         let mut i = 0;
         while i + 2 <= rows {
             let (upper, lower) = covariance[i * n..(i + 2) * n].split_at_mut(n);
@@ -952,8 +956,7 @@ mod tests {
                     expected[i * n + col] = (-s).mul_add(h, c * a);
                 }
             }
-            sweeps.begin(m);
-            sweeps.rotations.extend(rotations);
+            sweeps.begin(m, rotations.len()).copy_from_slice(&rotations);
         }
         let mut actual = u;
         sweeps.apply(&mut actual, n);

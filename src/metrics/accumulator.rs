@@ -256,32 +256,6 @@ fn count_in(counts: &mut [u64], k: usize) {
     }
 }
 
-/// Counts every lane's `values` in their bins of `bins`: from their positions in bins
-/// ([`BinCounter::lane_bins`]), or, when a value lies too near an edge for that, from guesses
-/// checked against the exact edges.
-#[inline(always)]
-fn count_lanes<const L: usize>(bins: &BinCounter, counts: &mut LaneCounts, values: &[f64; L]) {
-    match bins.lane_bins(values) {
-        Some(k) => counts.count_bins(&k),
-        None => {
-            let (slots, bits) = (bins.slots(), guesses(bins, values));
-            for ((lane, &value), &bits) in counts.lanes_mut().zip(values).zip(&bits) {
-                count_in(lane, correct_bin(slots, guess_index(bits), value));
-            }
-        }
-    }
-}
-
-/// The guesses of [`BinCounter::guess_bits`] for every lane: a loop that vectorises.
-#[inline(always)]
-fn guesses<const L: usize>(bins: &BinCounter, values: &[f64; L]) -> [f64; L] {
-    let mut bits = [0.0; L];
-    for l in 0..L {
-        bits[l] = bins.guess_bits(values[l]);
-    }
-    bits
-}
-
 /// Accumulates the six histograms of `L` trials of the same agents, arena and frame rate at
 /// once, one frame of every trial (lane) at a time: the form of the simulator's hot loop, whose
 /// engine advances `L` simulations in lockstep.
@@ -444,34 +418,23 @@ impl<const L: usize> LaneAccumulator<L> {
                     let (dx, dy) = (xi[l] - xj[l], yi[l] - yj[l]);
                     squares[l] = dx * dx + dy * dy;
                 }
-                match b.distance.lane_bins_of_roots(&squares, 1.0) {
-                    Some(k) => c.distance.count_bins(&k),
-                    None => count_lanes(&b.distance, &mut c.distance, &squares.map(f64::sqrt)),
-                }
+                let bins = b.distance.lane_bins_of_roots(&squares, 1.0);
+                c.distance.count_bins(
+                    &bins.unwrap_or_else(|| b.distance.lane_bins(&squares.map(f64::sqrt))),
+                );
             }
             let mut wall = [0.0; L];
             for l in 0..L {
                 wall[l] = wall_distance(width, height, xi[l], yi[l]);
             }
-            count_lanes(&b.wall, &mut c.wall, &wall);
+            c.wall.count_bins(&b.wall.lane_bins(&wall));
             let columns = b.presence_x.len();
-            if let (Some(column), Some(row)) =
-                (b.presence_x.lane_bins(xi), b.presence_y.lane_bins(yi))
-            {
-                let mut cells = [0u32; L];
-                for l in 0..L {
-                    cells[l] = row[l] * columns as u32 + column[l];
-                }
-                c.presence.count_bins(&cells);
-            } else {
-                let (gx, gy) = (guesses(&b.presence_x, xi), guesses(&b.presence_y, yi));
-                let (slots_x, slots_y) = (b.presence_x.slots(), b.presence_y.slots());
-                for (l, lane) in c.presence.lanes_mut().enumerate() {
-                    let column = correct_bin(slots_x, guess_index(gx[l]), xi[l]);
-                    let row = correct_bin(slots_y, guess_index(gy[l]), yi[l]);
-                    count_in(lane, row * columns + column);
-                }
+            let (column, row) = (b.presence_x.lane_bins(xi), b.presence_y.lane_bins(yi));
+            let mut cells = [0u32; L];
+            for l in 0..L {
+                cells[l] = row[l] * columns as u32 + column[l];
             }
+            c.presence.count_bins(&cells);
         }
     }
 
@@ -520,7 +483,7 @@ impl<const L: usize> LaneAccumulator<L> {
             }
             prev_x.copy_from_slice(&x[i]);
             prev_y.copy_from_slice(&y[i]);
-            count_lanes(&b.speed, &mut c.speed, &speed);
+            c.speed.count_bins(&b.speed.lane_bins(&speed));
             for (l, lane) in c.turn.lanes_mut().enumerate() {
                 match turn[l] {
                     0 => {}
@@ -541,24 +504,19 @@ impl<const L: usize> LaneAccumulator<L> {
             squares[l] = sum_x[l] * sum_x[l] + sum_y[l] * sum_y[l];
         }
         // The clamp to 1 needs no care: p near 1 is near the last edge, hi, not an inner one.
-        let bins: [usize; L] = match b.polarisation.lane_bins_of_roots(&squares, n as f64) {
-            Some(k) => k.map(|k| k as usize),
-            None => {
-                let p = squares.map(|square| {
-                    let v = square.sqrt() / n as f64;
-                    if v < 1.0 {
-                        v
-                    } else {
-                        1.0
-                    }
-                });
-                let (slots, bits) = (b.polarisation.slots(), guesses(&b.polarisation, &p));
-                std::array::from_fn(|l| correct_bin(slots, guess_index(bits[l]), p[l]))
-            }
-        };
+        let bins = b.polarisation.lane_bins_of_roots(&squares, n as f64).unwrap_or_else(|| {
+            b.polarisation.lane_bins(&squares.map(|square| {
+                let v = square.sqrt() / n as f64;
+                if v < 1.0 {
+                    v
+                } else {
+                    1.0
+                }
+            }))
+        });
         for (l, lane) in c.polarisation.lanes_mut().enumerate() {
             if self.with_dir[l] == n {
-                count_in(lane, bins[l]);
+                count_in(lane, bins[l] as usize);
             }
         }
     }

@@ -113,7 +113,7 @@ pub(crate) struct BinCounter {
     /// `-lo * scale`: `value * scale + origin` is the value's position in bins, whose whole
     /// numbers are the edges.
     origin: f64,
-    /// How near a whole number a position must be for [`BinCounter::lane_bins`] to leave the
+    /// How near a whole number a position must be for [`BinCounter::positional_bins`] to leave the
     /// side of the edge to the exact check: far wider than the rounding of the position and
     /// of the edges (a few ulps of the range's ends, in bins).
     margin: f64,
@@ -159,13 +159,20 @@ impl BinCounter {
         v + ROUNDING_MAGIC
     }
 
-    /// The bin of each lane's value, as [`BinSpec::bin_of`] gives it, from its position in bins
-    /// alone: a loop of comparisons and roundings that vectorises, with no lookup per lane.
-    /// `None` when some value lies within [`BinCounter::margin`] of an inner edge, where only
-    /// the exact edges can tell its side (the caller then checks every lane, as
-    /// [`correct_bin`] does); that is about one value in 10^9 that are not on an edge exactly.
+    /// The bin of each lane's value, as [`BinSpec::bin_of`] gives it: from the values' positions
+    /// in bins ([`BinCounter::positional_bins`]), or, when some value lies too near an edge for
+    /// that, from guesses checked against the exact edges.
     #[inline(always)]
-    pub(crate) fn lane_bins<const L: usize>(&self, values: &[f64; L]) -> Option<[u32; L]> {
+    pub(crate) fn lane_bins<const L: usize>(&self, values: &[f64; L]) -> [u32; L] {
+        self.positional_bins(values).unwrap_or_else(|| self.checked_bins(values))
+    }
+
+    /// The bin of each lane's value from its position in bins alone: comparisons and roundings
+    /// that vectorise, with no lookup per lane. `None` when some value lies within
+    /// [`BinCounter::margin`] of an inner edge, where only the exact edges can tell its side;
+    /// that is about one value in 10^9 that are not on an edge exactly.
+    #[inline(always)]
+    fn positional_bins<const L: usize>(&self, values: &[f64; L]) -> Option<[u32; L]> {
         let mut bins = [0u32; L];
         let mut near = false;
         for l in 0..L {
@@ -178,6 +185,17 @@ impl BinCounter {
         } else {
             Some(bins)
         }
+    }
+
+    /// The bin of each lane's value from its guess ([`BinCounter::guess_bits`], in a loop that
+    /// vectorises), checked against the exact edges lane by lane.
+    #[inline(always)]
+    fn checked_bins<const L: usize>(&self, values: &[f64; L]) -> [u32; L] {
+        let mut bits = [0.0; L];
+        for l in 0..L {
+            bits[l] = self.guess_bits(values[l]);
+        }
+        std::array::from_fn(|l| correct_bin(&self.slots, guess_index(bits[l]), values[l]) as u32)
     }
 
     /// The bin of the position `t` in bins (`floor(t)`, clamped to the bins), and whether `t`
@@ -197,9 +215,9 @@ impl BinCounter {
         ((k + ROUNDING_MAGIC).to_bits() as u32, near)
     }
 
-    /// [`BinCounter::lane_bins`] of the values `sqrt(squares[l]) / divisor`, from square
-    /// roots taken in single precision (four times the throughput of double-precision ones,
-    /// which were the metrics' bottleneck): `None` when a value lies within
+    /// The bins of the values `sqrt(squares[l]) / divisor`, as [`BinCounter::lane_bins`] gives
+    /// them, from square roots taken in single precision (four times the throughput of
+    /// double-precision ones, which were the metrics' bottleneck): `None` when a value lies within
     /// [`BinCounter::root_margin`] of an inner edge, or when a square is outside the range where
     /// single precision holds it to 2^-24 (`0`, exact in both, aside); the caller then takes
     /// the double-precision roots and bins them exactly.
@@ -225,11 +243,6 @@ impl BinCounter {
         } else {
             Some(bins)
         }
-    }
-
-    /// The bounds of the bins (their counts unused when the caller counts elsewhere).
-    pub(crate) fn slots(&self) -> &[Slot] {
-        &self.slots
     }
 
     /// The bin of `value`, as [`BinSpec::bin_of`] (the accumulator does the same in two steps).
@@ -418,7 +431,8 @@ mod tests {
             let t = (v - s.lo) * s.bins as f64 / (s.hi - s.lo);
             (t - t.round()).abs() < 2.0 * margin + 1e-12
         };
-        match b.lane_bins(&values) {
+        assert_eq!(b.lane_bins(&values), plain, "{s:?} {values:?}");
+        match b.positional_bins(&values) {
             Some(k) => assert_eq!(k, plain, "{s:?} {values:?}"),
             None => assert!(values.iter().any(|&v| near(v, b.margin)), "{s:?} {values:?}"),
         }
@@ -450,12 +464,12 @@ mod tests {
                 let middle = s.lo + (k as f64 + 0.5) * (s.hi - s.lo) / s.bins as f64;
                 let far = [middle, s.lo - 1.0, s.hi + 1.0, s.hi * 1e6];
                 check_lanes(&s, far);
-                assert!(BinCounter::new(&s).lane_bins(&far).is_some(), "{s:?} {far:?}");
+                assert!(BinCounter::new(&s).positional_bins(&far).is_some(), "{s:?} {far:?}");
             }
         }
         // A zero value (an agent at a wall, two agents on one spot) is exact on both paths.
         let s = spec(30, 0.0, 1.5);
-        assert_eq!(BinCounter::new(&s).lane_bins(&[0.0; 4]), Some([0; 4]));
+        assert_eq!(BinCounter::new(&s).positional_bins(&[0.0; 4]), Some([0; 4]));
         assert_eq!(BinCounter::new(&s).lane_bins_of_roots(&[0.0; 4], 1.0), Some([0; 4]));
         // Polarisation: the root of the sum over n unit vectors, divided by n.
         let p = spec(10, 0.0, 1.0);
