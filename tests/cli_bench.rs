@@ -46,3 +46,19 @@ fn unknown_component_is_a_usage_error() {
         .code(2)
         .says(&["'engine'", "possible values: evaluation, metrics, cma-es, all"]);
 }
+
+#[test]
+fn absurd_frame_counts_are_refused_before_anything_is_allocated() {
+    let p = Project::with_config("");
+    p.shoal(&["bench", "--component", "metrics", "--frames", "0"])
+        .code(2)
+        .says(&["--frames: expected at least 1 frame, found 0"]);
+    // Far beyond memory: refused at once (the run would otherwise grow without end).
+    p.shoal(&["bench", "--component", "evaluation", "--frames", "99999999999"])
+        .code(2)
+        .says(&["--frames 99999999999 x 5 agents", "above shoal's limit of 10000000"]);
+    // Within one trial's limit, but the metrics benchmark holds 16 trials.
+    p.shoal(&["bench", "--component", "metrics", "--frames", "200000"])
+        .code(2)
+        .says(&["x 16 trials of the metrics benchmark is 16000000 positions"]);
+}

@@ -328,6 +328,19 @@ pub fn read_initial_state(path: &Path) -> Result<sim::InitialState> {
     })
 }
 
+/// Refuses a trial of `frames` x `agents` positions (named `what`, as the user gave them) above
+/// shoal's limit per trial, before anything is allocated for it.
+fn check_trial_size(what: &str, frames: usize, agents: usize) -> Result<()> {
+    let positions = frames as u64 * agents as u64;
+    let limit = crate::config::settings::MAX_TRIAL_POSITIONS;
+    if positions > limit {
+        return Err(Error::Usage(format!(
+            "{what} is {positions} positions, above shoal's limit of {limit} per trial"
+        )));
+    }
+    Ok(())
+}
+
 /// `shoal simulate`: simulates a genome and writes the trajectory; prints its scores against the
 /// Control reference when the metrics stage has made one.
 pub fn simulate(global: &Global, options: &SimulateOptions) -> Result<()> {
@@ -339,16 +352,11 @@ pub fn simulate(global: &Global, options: &SimulateOptions) -> Result<()> {
     if let Some(n) = options.agents {
         sim_settings.agents = n;
     }
-    let positions = sim_settings.frames as u64 * sim_settings.agents as u64;
-    if positions > crate::config::settings::MAX_TRIAL_POSITIONS {
-        return Err(Error::Usage(format!(
-            "--frames {} x --agents {} is {positions} positions, above shoal's limit of {} per \
-             trial",
-            sim_settings.frames,
-            sim_settings.agents,
-            crate::config::settings::MAX_TRIAL_POSITIONS
-        )));
-    }
+    check_trial_size(
+        &format!("--frames {} x --agents {}", sim_settings.frames, sim_settings.agents),
+        sim_settings.frames,
+        sim_settings.agents,
+    )?;
     let genome = read_genome(&options.genome)?;
     if genome.len() != sim_settings.genome_len() {
         return Err(Error::Data(DataError::file(
@@ -510,6 +518,26 @@ pub fn bench(global: &Global, options: &BenchOptions) -> Result<()> {
     let settings = global.settings()?;
     let ctx = global.context(&settings);
     let repeats = options.repeats.max(1);
+    if options.frames == 0 {
+        return Err(Error::Usage("--frames: expected at least 1 frame, found 0".into()));
+    }
+    check_trial_size(
+        &format!("--frames {} x {} agents", options.frames, settings.sim.agents),
+        options.frames,
+        settings.sim.agents,
+    )?;
+    if options.components.contains(&BenchComponent::Metrics) {
+        // The metrics benchmark holds its 16 trials side by side, twice.
+        let lanes = sim::bench::METRICS_LANES;
+        check_trial_size(
+            &format!(
+                "--frames {} x {} agents x {lanes} trials of the metrics benchmark",
+                options.frames, settings.sim.agents
+            ),
+            options.frames,
+            settings.sim.agents * lanes,
+        )?;
+    }
     let needs_evaluation =
         options.scaling || options.components.contains(&BenchComponent::Evaluation);
     let evaluation = if needs_evaluation {

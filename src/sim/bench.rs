@@ -277,7 +277,7 @@ pub fn random_walk(arena: Arena, fps: f64, agents: usize, frames: usize, seed: u
 }
 
 /// Lanes of the accumulator in [`metrics_bench`]: those of the engine's blocks.
-const METRICS_LANES: usize = 16;
+pub const METRICS_LANES: usize = 16;
 
 /// The histogram accumulator (all six histograms, `metrics` bins) on [`random_walk`]s of
 /// `agents` agents and `frames` frames, fed as the evaluation path feeds it (16 trials side by
