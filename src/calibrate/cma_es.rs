@@ -487,7 +487,8 @@ impl CmaEs {
             return false;
         }
         self.scales = eig.values.iter().map(|v| v.sqrt()).collect();
-        self.axes = eig.vectors;
+        // The old axes' memory serves the next decomposition (see `linalg::scratch`).
+        super::linalg::recycle(std::mem::replace(&mut self.axes, eig.vectors));
         true
     }
 

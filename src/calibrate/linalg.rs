@@ -66,10 +66,21 @@ fn eigen(a: &[f64], n: usize) -> SymmetricEigen {
         return SymmetricEigen { values: vec![], vectors: vec![] };
     }
     // `u[b * n + a]` holds JAMA's `V[a][b]`: the algorithm runs on the transpose.
-    let mut u = a.to_vec();
+    let mut u = scratch(n * n);
+    u.copy_from_slice(a);
     let mut d = vec![0.0; n];
     let mut e = vec![0.0; n];
     tridiagonalise(&mut u, &mut d, &mut e, n);
+    // The tridiagonal matrix's eigenvectors by divide and conquer, then taken back through the
+    // transformation: eigenvector j of `a` is `sum_b q[j][b] u_b`, row j of `q u`.
+    let mut values = d.clone();
+    if let Some(q) = tridiagonal::eigenvectors(&mut values, &e[1..]) {
+        let vectors = multiply(&q, &u, n, n, n);
+        recycle(q);
+        recycle(u);
+        return SymmetricEigen { values, vectors };
+    }
+    // A merge failed (see `tridiagonal`): the QL iteration with vectors, which always ends.
     diagonalise(&mut u, &mut d, &mut e, n);
     // Sort ascending, moving rows (eigenvectors) along.
     let mut order: Vec<usize> = (0..n).collect();
@@ -79,6 +90,7 @@ fn eigen(a: &[f64], n: usize) -> SymmetricEigen {
     for &i in &order {
         vectors.extend_from_slice(&u[i * n..(i + 1) * n]);
     }
+    recycle(u);
     SymmetricEigen { values, vectors }
 }
 
@@ -205,7 +217,9 @@ fn reduce(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
 fn accumulate(u: &mut [f64], d: &mut [f64], n: usize) {
     // Step i's reflector and its copy divided by h_i = d[i + 1], at i (i + 1) / 2.
     let packed = n * n.saturating_sub(1) / 2;
-    let (mut reflectors, mut scaled) = (Vec::with_capacity(packed), Vec::with_capacity(packed));
+    let (mut reflectors, mut scaled) = (scratch(packed), scratch(packed));
+    reflectors.clear();
+    scaled.clear();
     for i in 0..n.saturating_sub(1) {
         let h = d[i + 1];
         let next = &u[(i + 1) * n..(i + 1) * n + i + 1];
@@ -252,6 +266,8 @@ fn accumulate(u: &mut [f64], d: &mut [f64], n: usize) {
     if n > 0 {
         u[n * n - 1] = 1.0;
     }
+    recycle(reflectors);
+    recycle(scaled);
 }
 
 /// `sqrt(a^2 + b^2)` without overflow or underflow: the plain formula where the squares are
@@ -519,6 +535,125 @@ macro_rules! with_simd {
     };
 }
 
+mod tridiagonal;
+
+thread_local! {
+    /// Buffers handed back by [`recycle`], for [`scratch`] to reuse.
+    static POOL: std::cell::RefCell<Vec<Vec<f64>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// A zeroed buffer of `len` doubles, in the memory of a recycled one where one is big enough.
+///
+/// CMA-ES at n = 232 works on matrices of 200 to 430 KB. Allocated fresh each time, the
+/// allocator takes them from the system and gives them back when they are freed, and every
+/// first touch of a page faults: about 400 faults per eigendecomposition, 0.4 ms of its 5 ms
+/// on the developers' machine (`perf stat -e page-faults`).
+fn scratch(len: usize) -> Vec<f64> {
+    let reused = POOL.with(|pool| {
+        let mut pool = pool.borrow_mut();
+        // The smallest that fits, so that the big ones stay for the big requests.
+        let fit = (0..pool.len())
+            .filter(|&i| pool[i].capacity() >= len)
+            .min_by_key(|&i| pool[i].capacity());
+        fit.map(|i| pool.swap_remove(i))
+    });
+    let mut buffer = reused.unwrap_or_default();
+    buffer.clear();
+    buffer.resize(len, 0.0);
+    buffer
+}
+
+/// Hands `buffer` back to [`scratch`]. Kept per thread: the sixteen biggest buffers of 32 KB to
+/// 8 MB (smaller ones are cheap to allocate).
+pub(crate) fn recycle(buffer: Vec<f64>) {
+    const SMALLEST: usize = 1 << 12;
+    const BIGGEST: usize = 1 << 20;
+    const KEPT: usize = 16;
+    if !(SMALLEST..=BIGGEST).contains(&buffer.capacity()) {
+        return;
+    }
+    POOL.with(|pool| {
+        let mut pool = pool.borrow_mut();
+        if pool.len() < KEPT {
+            pool.push(buffer);
+        } else if let Some(i) = (0..pool.len()).min_by_key(|&i| pool[i].capacity()) {
+            if pool[i].capacity() < buffer.capacity() {
+                pool[i] = buffer;
+            }
+        }
+    });
+}
+
+/// The row-major product `a b` of `a` (`rows x inner`) and `b` (`inner x cols`). Each entry
+/// starts at 0 and adds `a[i][t] b[t][j]` for `t = 0, 1, ...` in order, fused, whatever the
+/// tiling: the same bits on every instruction set.
+#[inline(always)]
+fn multiply(a: &[f64], b: &[f64], rows: usize, inner: usize, cols: usize) -> Vec<f64> {
+    assert!(a.len() == rows * inner && b.len() == inner * cols, "multiply: sizes");
+    let mut c = scratch(rows * cols);
+    let mut start = 0;
+    while start + 16 <= cols {
+        product_tile::<16>(a, b, &mut c, (rows, inner, cols), start);
+        start += 16;
+    }
+    while start + 4 <= cols {
+        product_tile::<4>(a, b, &mut c, (rows, inner, cols), start);
+        start += 4;
+    }
+    while start < cols {
+        product_tile::<1>(a, b, &mut c, (rows, inner, cols), start);
+        start += 1;
+    }
+    c
+}
+
+/// Columns `start .. start + W` of [`multiply`], four rows at a time with their sums in
+/// registers, while the tile of `b` (at most 16 columns by `inner` rows) stays in L1.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // `t` indexes four rows of `a` at once
+fn product_tile<const W: usize>(
+    a: &[f64],
+    b: &[f64],
+    c: &mut [f64],
+    (rows, inner, cols): (usize, usize, usize),
+    start: usize,
+) {
+    const ROWS: usize = 4;
+    let tile =
+        |t: usize| -> &[f64; W] { b[t * cols + start..t * cols + start + W].try_into().unwrap() };
+    let mut i = 0;
+    while i + ROWS <= rows {
+        let a_rows: [&[f64]; ROWS] =
+            std::array::from_fn(|r| &a[(i + r) * inner..(i + r + 1) * inner]);
+        let mut sums = [[0.0; W]; ROWS];
+        for t in 0..inner {
+            let bt = tile(t);
+            for r in 0..ROWS {
+                let x = a_rows[r][t];
+                for w in 0..W {
+                    sums[r][w] = x.mul_add(bt[w], sums[r][w]);
+                }
+            }
+        }
+        for (r, sum) in sums.iter().enumerate() {
+            c[(i + r) * cols + start..(i + r) * cols + start + W].copy_from_slice(sum);
+        }
+        i += ROWS;
+    }
+    while i < rows {
+        let a_row = &a[i * inner..(i + 1) * inner];
+        let mut sum = [0.0; W];
+        for (t, x) in a_row.iter().enumerate() {
+            let bt = tile(t);
+            for w in 0..W {
+                sum[w] = x.mul_add(bt[w], sum[w]);
+            }
+        }
+        c[i * cols + start..i * cols + start + W].copy_from_slice(&sum);
+        i += 1;
+    }
+}
+
 with_simd! {
     /// `y_k = sum_j scales[j] z_k[j] axis_j` for every `z_k` of `zs` (`y = B D z`, the axes being
     /// the rows of `axes`), four samples at a time so that each axis is read once per block.
@@ -545,7 +680,7 @@ fn scale_and_rotate_impl(axes: &[f64], scales: &[f64], zs: &[Vec<f64>], n: usize
         })
         .collect();
     // Block `b`'s sample `s` at `out[(b * SAMPLES + s) * n..]`.
-    let mut out = vec![0.0; coefficients.len() * SAMPLES * n];
+    let mut out = scratch(coefficients.len() * SAMPLES * n);
     // A tile of columns through every block of samples: the tile of the axes (30 KB) stays in
     // L1 while the blocks go through it.
     let mut start = 0;
@@ -567,7 +702,9 @@ fn scale_and_rotate_impl(axes: &[f64], scales: &[f64], zs: &[Vec<f64>], n: usize
         }
         start += 1;
     }
-    out.chunks_exact(n).take(zs.len()).map(<[f64]>::to_vec).collect()
+    let ys = out.chunks_exact(n).take(zs.len()).map(<[f64]>::to_vec).collect();
+    recycle(out);
+    ys
 }
 
 /// Columns `start .. start + W` of [`scale_and_rotate`]'s `y` for a block of `S` samples
@@ -623,7 +760,7 @@ fn update_covariance_impl(
 ) {
     let m = ranked.len();
     // `cmu w_k y_k[i]`, row i's coefficients side by side.
-    let mut coefficients = vec![0.0; n * m];
+    let mut coefficients = scratch(n * m);
     for (i, row) in coefficients.chunks_exact_mut(m.max(1)).enumerate().take(n) {
         for (c, (w, y)) in row.iter_mut().zip(ranked) {
             *c = cmu * w * y[i];
@@ -656,6 +793,7 @@ fn update_covariance_impl(
         update.tile::<1>(covariance, start);
         start += 1;
     }
+    recycle(coefficients);
 }
 
 /// [`update_covariance`] a tile of columns at a time: the tile's part of the samples is packed
@@ -857,8 +995,9 @@ mod tests {
     #[test]
     fn every_instruction_set_gives_the_same_eigen_bits() {
         // `eigen` as built (SSE2 on x86-64) against the dispatched AVX-512 or AVX2 build; n = 70
-        // exercises the 16-, 4- and 1-column strips of the rotations.
-        for n in [3, 9, 70] {
+        // exercises the 16-, 4- and 1-column strips of the products, and 70 and 150 the
+        // divide and conquer's merges.
+        for n in [3, 9, 70, 150] {
             let a = random_symmetric(n, n as u64);
             assert!(symmetric_eigen(&a, n) == eigen(&a, n), "n = {n}");
         }
@@ -974,6 +1113,71 @@ mod tests {
         assert!((hypot(3e-200, 4e-200) / 5e-200 - 1.0).abs() < 1e-15);
         assert_eq!(hypot(0.0, 0.0), 0.0);
         assert_eq!(hypot(-0.0, 2.0), 2.0);
+    }
+
+    #[test]
+    fn divide_and_conquer_agrees_with_the_ql_iteration() {
+        // The two ways from the same tridiagonal matrix: the same eigenvalues, and the same
+        // eigenvectors up to sign (the eigenvalues of a random matrix are well apart).
+        for n in [33, 100, 232] {
+            let a = random_symmetric(n, 100 + n as u64);
+            let (mut u, mut d, mut e) = (a.clone(), vec![0.0; n], vec![0.0; n]);
+            tridiagonalise(&mut u, &mut d, &mut e, n);
+            let mut values = d.clone();
+            let q = tridiagonal::eigenvectors(&mut values, &e[1..]).unwrap();
+            let dc = multiply(&q, &u, n, n, n);
+            diagonalise(&mut u, &mut d, &mut e, n);
+            let mut order: Vec<usize> = (0..n).collect();
+            order.sort_by(|&i, &j| d[i].total_cmp(&d[j]));
+            for (j, &i) in order.iter().enumerate() {
+                assert!(
+                    (values[j] - d[i]).abs() < 1e-12,
+                    "n {n}: value {j}: {} vs {}",
+                    values[j],
+                    d[i]
+                );
+                let dot: f64 = dc[j * n..(j + 1) * n]
+                    .iter()
+                    .zip(&u[i * n..(i + 1) * n])
+                    .map(|(x, y)| x * y)
+                    .sum();
+                assert!((dot.abs() - 1.0).abs() < 1e-9, "n {n}: vector {j}: |dot| = {}", dot.abs());
+            }
+            check_decomposition(&a, n, 1e-11);
+        }
+    }
+
+    #[test]
+    fn eigen_of_a_cma_es_covariance_is_accurate() {
+        // The covariances CMA-ES decomposes: a multiple of the identity plus many small rank-one
+        // terms (clustered eigenvalues, little deflation), and after long runs an
+        // ill-conditioned one (eigenvalues from 1e-8 to 1).
+        let n = 120;
+        let mut rng = Rng::seed_from_u64(9);
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            a[i * n + i] = 0.9;
+        }
+        for _ in 0..300 {
+            let y: Vec<f64> = (0..n).map(|_| rng.gen_range(-1.7..1.7)).collect();
+            for i in 0..n {
+                for j in 0..n {
+                    a[i * n + j] += 3e-4 * y[i] * y[j];
+                }
+            }
+        }
+        check_decomposition(&a, n, 1e-12);
+        let eig = symmetric_eigen(&a, n);
+        let mut graded = vec![0.0; n * n];
+        for (j, v) in eig.vectors.chunks_exact(n).enumerate() {
+            let lambda = 10f64.powf(-8.0 * j as f64 / (n - 1) as f64);
+            for r in 0..n {
+                for c in 0..n {
+                    graded[r * n + c] += lambda * v[r] * v[c];
+                }
+            }
+        }
+        check_decomposition(&graded, n, 1e-12);
     }
 
     #[test]
