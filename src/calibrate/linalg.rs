@@ -1,7 +1,9 @@
-//! Symmetric eigendecomposition for CMA-ES: Householder reduction to tridiagonal form and the
-//! implicit QL algorithm (EISPACK `tred2`/`tql2`, as in JAMA). The transformation is kept
-//! transposed, so that every inner loop runs over contiguous memory and the eigenvectors come out
-//! as rows.
+//! Symmetric eigendecomposition for CMA-ES: Householder reduction to tridiagonal form (EISPACK
+//! `tred2`, as in JAMA), the tridiagonal matrix's eigenvectors by divide and conquer
+//! ([`tridiagonal`], with the implicit QL algorithm `tql2` for its small blocks and as the
+//! fallback), and one matrix product back through the transformation. The transformation is
+//! kept transposed, so that every inner loop runs over contiguous memory and the eigenvectors
+//! come out as rows.
 
 /// Eigenvalues (ascending) and unit eigenvectors of a symmetric matrix.
 #[derive(Debug, Clone, PartialEq)]
