@@ -1,9 +1,9 @@
 //! Symmetric eigendecomposition for CMA-ES: Householder reduction to tridiagonal form (EISPACK
 //! `tred2`, as in JAMA), the tridiagonal matrix's eigenvectors by divide and conquer
 //! ([`tridiagonal`], with the implicit QL algorithm `tql2` for its small blocks and as the
-//! fallback), and one matrix product back through the transformation. The transformation is
-//! kept transposed, so that every inner loop runs over contiguous memory and the eigenvectors
-//! come out as rows.
+//! fallback), and the vectors taken back through the reflectors in blocks
+//! ([`back_transform`]). The reduction's storage is kept transposed, so that every inner loop
+//! runs over contiguous memory and the eigenvectors come out as rows.
 
 /// Eigenvalues (ascending) and unit eigenvectors of a symmetric matrix.
 #[derive(Debug, Clone, PartialEq)]
@@ -72,17 +72,18 @@ fn eigen(a: &[f64], n: usize) -> SymmetricEigen {
     u.copy_from_slice(a);
     let mut d = vec![0.0; n];
     let mut e = vec![0.0; n];
-    tridiagonalise(&mut u, &mut d, &mut e, n);
+    reduce(&mut u, &mut d, &mut e, n);
     // The tridiagonal matrix's eigenvectors by divide and conquer, then taken back through the
-    // transformation: eigenvector j of `a` is `sum_b q[j][b] u_b`, row j of `q u`.
-    let mut values = d.clone();
+    // reflectors (see `back_transform`). Its diagonal is the reduced matrix's.
+    let mut values: Vec<f64> = (0..n).map(|j| u[j * n + j]).collect();
     if let Some(q) = tridiagonal::eigenvectors(&mut values, &e[1..]) {
-        let vectors = multiply(&q, &u, n, n, n);
-        recycle(q);
+        let vectors = back_transform(q, &u, &d, n);
         recycle(u);
         return SymmetricEigen { values, vectors };
     }
     // A merge failed (see `tridiagonal`): the QL iteration with vectors, which always ends.
+    accumulate(&mut u, &mut d, n);
+    e[0] = 0.0;
     diagonalise(&mut u, &mut d, &mut e, n);
     // Sort ascending, moving rows (eigenvectors) along.
     let mut order: Vec<usize> = (0..n).collect();
@@ -131,16 +132,68 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
         + tail
 }
 
-/// `tred2` on the transposed storage: `v(a, b) = u[b * n + a]`.
+/// Reflectors applied a block at a time: 32 per block.
+const REFLECTOR_BLOCK: usize = 32;
+
+/// The eigenvectors of the reduced matrix (the rows of `q`) taken back to eigenvectors of the
+/// original one: `q H_1 H_2 ... H_{n-1}`, the product [`accumulate`] forms, applied to `q` without
+/// forming it. Step `s` of [`reduce`] left its reflector `v_s` (`s` entries) in row `s` of `u`
+/// and `h_s` in `d[s]`: `H_s = I - v_s v_s^T / h_s` (the identity where `h_s` is 0).
+///
+/// A block of reflectors is one `I - V T V^T` (LAPACK's compact WY form, `dlarft`), applied as
+/// two matrix products: `q <- q - ((q V) T) V^T`. Forming the transformation row by row and then
+/// multiplying took three times as long (dot products and updates of short rows).
 #[inline(always)]
-fn tridiagonalise(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
-    reduce(u, d, e, n);
-    accumulate(u, d, n);
-    e[0] = 0.0;
+fn back_transform(mut q: Vec<f64>, u: &[f64], d: &[f64], n: usize) -> Vec<f64> {
+    let mut first = 1;
+    while first < n {
+        let last = (first + REFLECTOR_BLOCK).min(n);
+        let b = last - first;
+        let len = last - 1;
+        // V (len x b): column t is reflector first + t, zero below its length.
+        let mut v = scratch(len * b);
+        let mut vt = scratch(b * len);
+        let mut tau = vec![0.0; b];
+        for t in 0..b {
+            let s = first + t;
+            tau[t] = if d[s] != 0.0 { 1.0 / d[s] } else { 0.0 };
+            for (k, x) in u[s * n..s * n + s].iter().enumerate() {
+                v[k * b + t] = *x;
+                vt[t * len + k] = *x;
+            }
+        }
+        // T (b x b, upper triangular): H_first ... H_last-1 = I - V T V^T, column k from
+        // T[..k, ..k] and the products v_l . v_k (plain loops: a closure here was compiled
+        // without the caller's instruction set, its multiply-adds calls to libm).
+        let gram = multiply(&vt, &v, b, len, b);
+        let mut tt = vec![0.0; b * b];
+        for k in 0..b {
+            tt[k * b + k] = tau[k];
+            for t in 0..k {
+                let mut sum = 0.0;
+                for l in t..k {
+                    sum = tt[t * b + l].mul_add(gram[l * b + k], sum);
+                }
+                tt[t * b + k] = -tau[k] * sum;
+            }
+        }
+        recycle(gram);
+        // q[.., ..len] -= ((q[.., ..len] V) T) V^T.
+        let mut w = scratch(n * b);
+        product::<false>(Strided { data: &q, stride: n }, &v, &mut w, b, (n, len, b));
+        let wt = multiply(&w, &tt, n, b, b);
+        product::<true>(Strided { data: &wt, stride: b }, &vt, &mut q, n, (n, b, len));
+        for buffer in [v, vt, w, wt] {
+            recycle(buffer);
+        }
+        first = last;
+    }
+    q
 }
 
 /// `tred2`'s first loop, the Householder reduction: leaves the off-diagonal in `e`, the
-/// reflectors in `u` and their norms in `d`, for [`accumulate`].
+/// diagonal on `u`'s, the reflectors in `u` and their norms in `d`, for [`back_transform`] (or
+/// [`accumulate`]).
 #[inline(always)]
 fn reduce(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
     let at = |a: usize, b: usize| b * n + a;
@@ -207,7 +260,8 @@ fn reduce(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
 }
 
 /// `tred2`'s second loop: turns the reflectors left in `u` by the reduction into the
-/// transformation, and `d` into the diagonal of the tridiagonal matrix.
+/// transformation, and `d` into the diagonal of the tridiagonal matrix. Used where the QL
+/// iteration runs on the whole matrix (the divide and conquer's fallback).
 ///
 /// Step `i` applies the reflector held in row `i + 1` to rows `0..=i`. Each row's steps read
 /// only that row and the reflectors, which no step changes before it uses them: so the
@@ -593,40 +647,81 @@ pub(crate) fn recycle(buffer: Vec<f64>) {
 fn multiply(a: &[f64], b: &[f64], rows: usize, inner: usize, cols: usize) -> Vec<f64> {
     assert!(a.len() == rows * inner && b.len() == inner * cols, "multiply: sizes");
     let mut c = scratch(rows * cols);
-    let mut start = 0;
-    while start + 16 <= cols {
-        product_tile::<16>(a, b, &mut c, (rows, inner, cols), start);
-        start += 16;
-    }
-    while start + 4 <= cols {
-        product_tile::<4>(a, b, &mut c, (rows, inner, cols), start);
-        start += 4;
-    }
-    while start < cols {
-        product_tile::<1>(a, b, &mut c, (rows, inner, cols), start);
-        start += 1;
-    }
+    product::<false>(Strided { data: a, stride: inner }, b, &mut c, cols, (rows, inner, cols));
     c
 }
 
-/// Columns `start .. start + W` of [`multiply`], four rows at a time with their sums in
+/// Rows of a row-major matrix `stride` apart (a matrix's first columns, when the stride is
+/// longer than a row of the product).
+#[derive(Clone, Copy)]
+struct Strided<'a> {
+    data: &'a [f64],
+    stride: usize,
+}
+
+/// `c = a b` (or `c -= a b` with `SUBTRACT`) for `a` (`rows x inner`), `b` (`inner x cols`,
+/// contiguous) and `c` (rows `c_stride` apart). Each product's sum starts at 0 and adds
+/// `a[i][t] b[t][j]` for `t = 0, 1, ...` in order, fused, whatever the tiling: the same bits on
+/// every instruction set.
+#[inline(always)]
+fn product<const SUBTRACT: bool>(
+    a: Strided,
+    b: &[f64],
+    c: &mut [f64],
+    c_stride: usize,
+    (rows, inner, cols): (usize, usize, usize),
+) {
+    assert!(
+        b.len() == inner * cols
+            && (rows == 0
+                || (a.data.len() >= (rows - 1) * a.stride + inner
+                    && c.len() >= (rows - 1) * c_stride + cols)),
+        "product: sizes"
+    );
+    let mut start = 0;
+    while start + 16 <= cols {
+        product_tile::<16, SUBTRACT>(a, b, c, c_stride, (rows, inner, cols), start);
+        start += 16;
+    }
+    while start + 4 <= cols {
+        product_tile::<4, SUBTRACT>(a, b, c, c_stride, (rows, inner, cols), start);
+        start += 4;
+    }
+    while start < cols {
+        product_tile::<1, SUBTRACT>(a, b, c, c_stride, (rows, inner, cols), start);
+        start += 1;
+    }
+}
+
+/// Columns `start .. start + W` of [`product`], four rows at a time with their sums in
 /// registers, while the tile of `b` (at most 16 columns by `inner` rows) stays in L1.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // `t` indexes four rows of `a` at once
-fn product_tile<const W: usize>(
-    a: &[f64],
+fn product_tile<const W: usize, const SUBTRACT: bool>(
+    a: Strided,
     b: &[f64],
     c: &mut [f64],
+    c_stride: usize,
     (rows, inner, cols): (usize, usize, usize),
     start: usize,
 ) {
     const ROWS: usize = 4;
     let tile =
         |t: usize| -> &[f64; W] { b[t * cols + start..t * cols + start + W].try_into().unwrap() };
+    let a_row = |i: usize| &a.data[i * a.stride..i * a.stride + inner];
+    let store = |c: &mut [f64], i: usize, sum: &[f64; W]| {
+        let out = &mut c[i * c_stride + start..i * c_stride + start + W];
+        if SUBTRACT {
+            for (x, s) in out.iter_mut().zip(sum) {
+                *x -= s;
+            }
+        } else {
+            out.copy_from_slice(sum);
+        }
+    };
     let mut i = 0;
     while i + ROWS <= rows {
-        let a_rows: [&[f64]; ROWS] =
-            std::array::from_fn(|r| &a[(i + r) * inner..(i + r + 1) * inner]);
+        let a_rows: [&[f64]; ROWS] = std::array::from_fn(|r| a_row(i + r));
         let mut sums = [[0.0; W]; ROWS];
         for t in 0..inner {
             let bt = tile(t);
@@ -638,20 +733,19 @@ fn product_tile<const W: usize>(
             }
         }
         for (r, sum) in sums.iter().enumerate() {
-            c[(i + r) * cols + start..(i + r) * cols + start + W].copy_from_slice(sum);
+            store(c, i + r, sum);
         }
         i += ROWS;
     }
     while i < rows {
-        let a_row = &a[i * inner..(i + 1) * inner];
         let mut sum = [0.0; W];
-        for (t, x) in a_row.iter().enumerate() {
+        for (t, x) in a_row(i).iter().enumerate() {
             let bt = tile(t);
             for w in 0..W {
                 sum[w] = x.mul_add(bt[w], sum[w]);
             }
         }
-        c[i * cols + start..i * cols + start + W].copy_from_slice(&sum);
+        store(c, i, &sum);
         i += 1;
     }
 }
@@ -1124,10 +1218,12 @@ mod tests {
         for n in [33, 100, 232] {
             let a = random_symmetric(n, 100 + n as u64);
             let (mut u, mut d, mut e) = (a.clone(), vec![0.0; n], vec![0.0; n]);
-            tridiagonalise(&mut u, &mut d, &mut e, n);
-            let mut values = d.clone();
+            reduce(&mut u, &mut d, &mut e, n);
+            let mut values: Vec<f64> = (0..n).map(|j| u[j * n + j]).collect();
             let q = tridiagonal::eigenvectors(&mut values, &e[1..]).unwrap();
-            let dc = multiply(&q, &u, n, n, n);
+            let dc = back_transform(q, &u, &d, n);
+            accumulate(&mut u, &mut d, n);
+            e[0] = 0.0;
             diagonalise(&mut u, &mut d, &mut e, n);
             let mut order: Vec<usize> = (0..n).collect();
             order.sort_by(|&i, &j| d[i].total_cmp(&d[j]));
@@ -1146,6 +1242,31 @@ mod tests {
                 assert!((dot.abs() - 1.0).abs() < 1e-9, "n {n}: vector {j}: |dot| = {}", dot.abs());
             }
             check_decomposition(&a, n, 1e-11);
+        }
+    }
+
+    #[test]
+    fn blocked_back_transform_agrees_with_the_formed_transformation() {
+        // Blocks of 32 reflectors with a short last one, one block, a single reflector; and a
+        // zero reflector (h = 0).
+        let mut zero_block = random_symmetric(40, 3);
+        for j in 0..6 {
+            for k in 6..40 {
+                zero_block[j * 40 + k] = 0.0;
+                zero_block[k * 40 + j] = 0.0;
+            }
+        }
+        let cases = [2, 3, 33, 100].map(|n| (random_symmetric(n, 60 + n as u64), n));
+        for (a, n) in cases.into_iter().chain([(zero_block, 40)]) {
+            let (mut u, mut d, mut e) = (a.clone(), vec![0.0; n], vec![0.0; n]);
+            reduce(&mut u, &mut d, &mut e, n);
+            let q = random_symmetric(n, 7);
+            let blocked = back_transform(q.clone(), &u, &d, n);
+            accumulate(&mut u, &mut d, n);
+            let formed = multiply(&q, &u, n, n, n);
+            for (x, y) in blocked.iter().zip(&formed) {
+                assert!((x - y).abs() < 1e-12, "n = {n}: {x} vs {y}");
+            }
         }
     }
 
@@ -1180,6 +1301,19 @@ mod tests {
             }
         }
         check_decomposition(&graded, n, 1e-12);
+    }
+
+    #[test]
+    fn eigen_of_a_matrix_with_nan_ends_through_the_fallback() {
+        // The divide and conquer refuses a matrix that is not finite; the QL iteration (capped
+        // at 60 iterations a value) ends, and the NaN shows in the result (CMA-ES checks its
+        // covariance before, and stops on a non-finite one).
+        let n = 40;
+        let mut a = random_symmetric(n, 2);
+        a[5 * n + 7] = f64::NAN;
+        a[7 * n + 5] = f64::NAN;
+        let eig = symmetric_eigen(&a, n);
+        assert!(eig.values.iter().chain(&eig.vectors).any(|x| x.is_nan()));
     }
 
     #[test]
