@@ -85,16 +85,20 @@ fn eigen(a: &[f64], n: usize) -> SymmetricEigen {
     accumulate(&mut u, &mut d, n);
     e[0] = 0.0;
     diagonalise(&mut u, &mut d, &mut e, n);
-    // Sort ascending, moving rows (eigenvectors) along.
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&i, &j| d[i].total_cmp(&d[j]).then(i.cmp(&j)));
+    let (values, vectors) = sorted_rows(&d, &u, n);
+    recycle(u);
+    SymmetricEigen { values, vectors }
+}
+
+/// The values `d` ascending (ties by index), and the rows of `u` (`n` long each) in that order.
+fn sorted_rows(d: &[f64], u: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
+    let order = tridiagonal::ascending(d);
     let values = order.iter().map(|&i| d[i]).collect();
-    let mut vectors = Vec::with_capacity(n * n);
+    let mut vectors = Vec::with_capacity(order.len() * n);
     for &i in &order {
         vectors.extend_from_slice(&u[i * n..(i + 1) * n]);
     }
-    recycle(u);
-    SymmetricEigen { values, vectors }
+    (values, vectors)
 }
 
 /// `sum a_k b_k` with 32 running partial sums, in a fixed order so that the result depends on
@@ -273,9 +277,7 @@ fn reduce(u: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
 fn accumulate(u: &mut [f64], d: &mut [f64], n: usize) {
     // Step i's reflector and its copy divided by h_i = d[i + 1], at i (i + 1) / 2.
     let packed = n * n.saturating_sub(1) / 2;
-    let (mut reflectors, mut scaled) = (scratch(packed), scratch(packed));
-    reflectors.clear();
-    scaled.clear();
+    let (mut reflectors, mut scaled) = (scratch_empty(packed), scratch_empty(packed));
     for i in 0..n.saturating_sub(1) {
         let h = d[i + 1];
         let next = &u[(i + 1) * n..(i + 1) * n + i + 1];
@@ -605,6 +607,13 @@ thread_local! {
 /// first touch of a page faults: about 400 faults per eigendecomposition, 0.4 ms of its 5 ms
 /// on the developers' machine (`perf stat -e page-faults`).
 fn scratch(len: usize) -> Vec<f64> {
+    let mut buffer = scratch_empty(len);
+    buffer.resize(len, 0.0);
+    buffer
+}
+
+/// An empty buffer with room for `len` doubles, to fill by `extend` (see [`scratch`]).
+fn scratch_empty(len: usize) -> Vec<f64> {
     let reused = POOL.with(|pool| {
         let mut pool = pool.borrow_mut();
         // The smallest that fits, so that the big ones stay for the big requests.
@@ -613,9 +622,8 @@ fn scratch(len: usize) -> Vec<f64> {
             .min_by_key(|&i| pool[i].capacity());
         fit.map(|i| pool.swap_remove(i))
     });
-    let mut buffer = reused.unwrap_or_default();
+    let mut buffer = reused.unwrap_or_else(|| Vec::with_capacity(len));
     buffer.clear();
-    buffer.resize(len, 0.0);
     buffer
 }
 
@@ -1066,17 +1074,24 @@ mod tests {
         u[at(n - 1, n - 1)] = 1.0;
     }
 
+    /// A random symmetric `n x n` matrix whose first `rows` rows and columns are decoupled from
+    /// the rest (zero blocks off the diagonal): its reduction has a zero reflector (h = 0).
+    fn decoupled(n: usize, rows: usize, seed: u64) -> Vec<f64> {
+        let mut a = random_symmetric(n, seed);
+        for j in 0..rows {
+            for k in rows..n {
+                a[j * n + k] = 0.0;
+                a[k * n + j] = 0.0;
+            }
+        }
+        a
+    }
+
     #[test]
     fn blocked_accumulation_gives_the_bits_of_the_step_by_step_one() {
         // 1 and 2 rows, a block and a bit, several blocks with a short last one; and a matrix
         // with a zero reflector (h = 0: the block of zeros decouples the first rows).
-        let mut zero_block = random_symmetric(12, 3);
-        for j in 0..4 {
-            for k in 4..12 {
-                zero_block[j * 12 + k] = 0.0;
-                zero_block[k * 12 + j] = 0.0;
-            }
-        }
+        let zero_block = decoupled(12, 4, 3);
         let cases = [1, 2, 9, 40, 70].map(|n| (random_symmetric(n, 7 + n as u64), n));
         for (a, n) in cases.into_iter().chain([(zero_block, 12)]) {
             let (mut u, mut d, mut e) = (a.clone(), vec![0.0; n], vec![0.0; n]);
@@ -1249,13 +1264,7 @@ mod tests {
     fn blocked_back_transform_agrees_with_the_formed_transformation() {
         // Blocks of 32 reflectors with a short last one, one block, a single reflector; and a
         // zero reflector (h = 0).
-        let mut zero_block = random_symmetric(40, 3);
-        for j in 0..6 {
-            for k in 6..40 {
-                zero_block[j * 40 + k] = 0.0;
-                zero_block[k * 40 + j] = 0.0;
-            }
-        }
+        let zero_block = decoupled(40, 6, 3);
         let cases = [2, 3, 33, 100].map(|n| (random_symmetric(n, 60 + n as u64), n));
         for (a, n) in cases.into_iter().chain([(zero_block, 40)]) {
             let (mut u, mut d, mut e) = (a.clone(), vec![0.0; n], vec![0.0; n]);

@@ -12,7 +12,7 @@
 //! Where a merge cannot be trusted (a secular root that does not converge, a value that is not
 //! finite), [`eigenvectors`] returns `None` and the caller falls back on the QL iteration.
 
-use super::{diagonalise, recycle, scratch};
+use super::{diagonalise, recycle, scratch, scratch_empty, sorted_rows};
 
 /// Halves at most this size are solved by the QL iteration (LAPACK's `SMLSIZ` is 25).
 const LEAF: usize = 32;
@@ -125,18 +125,13 @@ fn leaf(d: &mut [f64], off: &[f64]) -> Vec<f64> {
         u[i * n + i] = 1.0;
     }
     diagonalise(&mut u, d, &mut e, n);
-    let order = ascending(d);
-    let values: Vec<f64> = order.iter().map(|&j| d[j]).collect();
+    let (values, q) = sorted_rows(d, &u, n);
     d.copy_from_slice(&values);
-    let mut q = Vec::with_capacity(n * n);
-    for &j in &order {
-        q.extend_from_slice(&u[j * n..(j + 1) * n]);
-    }
     q
 }
 
 /// Indices of `values` in ascending order (ties by index).
-fn ascending(values: &[f64]) -> Vec<usize> {
+pub(super) fn ascending(values: &[f64]) -> Vec<usize> {
     let mut order: Vec<usize> = (0..values.len()).collect();
     order.sort_by(|&i, &j| values[i].total_cmp(&values[j]).then(i.cmp(&j)));
     order
@@ -258,8 +253,7 @@ fn merge(d: &mut [f64], m: usize, q1: &[f64], q2: &[f64], rho: f64, sign: f64) -
     }
     values.extend(deflated.iter().map(|&j| d[j]));
     let order = ascending(&values);
-    let mut q = scratch(n * n);
-    q.clear();
+    let mut q = scratch_empty(n * n);
     for (row, &j) in order.iter().enumerate() {
         d[row] = values[j];
         if j < k {
@@ -378,19 +372,24 @@ fn secular_roots(poles: &[f64], z: &[f64], rho: f64) -> Option<Vec<Root>> {
 }
 
 /// The secular function's two parts at `tau` (poles shifted to the origin): `psi` over the
-/// poles `0..=j`, `phi` over the rest, their derivatives, and the sum of the terms' magnitudes.
-#[derive(Debug, Default, Clone, Copy)]
+/// poles `0..=j`, `phi` over the rest, and their derivatives.
+#[derive(Debug, Clone, Copy)]
 struct SecularSums {
     psi: f64,
     dpsi: f64,
     phi: f64,
     dphi: f64,
-    magnitude: f64,
 }
 
 impl SecularSums {
     fn total(&self) -> f64 {
         self.psi + self.phi
+    }
+
+    /// The sum of the terms' magnitudes: psi's terms are negative and phi's positive, for
+    /// `tau` between poles `j` and `j + 1`.
+    fn magnitude(&self) -> f64 {
+        self.phi - self.psi
     }
 }
 
@@ -400,30 +399,34 @@ impl SecularSums {
 fn partial_sums(shifted: &[f64], z2: &[f64], tau: f64) -> (f64, f64) {
     const LANES: usize = 8;
     let (mut value, mut slope) = ([0.0; LANES], [0.0; LANES]);
+    // One block of terms into the partial sums: a function, not a closure, so that it is
+    // inlined and compiled for the caller's instruction set.
+    #[inline(always)]
+    fn add(
+        s: &[f64; LANES],
+        z: &[f64; LANES],
+        tau: f64,
+        sums: (&mut [f64; LANES], &mut [f64; LANES]),
+    ) {
+        let r: [f64; LANES] = std::array::from_fn(|l| 1.0 / (s[l] - tau));
+        let t: [f64; LANES] = std::array::from_fn(|l| z[l] * r[l]);
+        for l in 0..LANES {
+            sums.0[l] += t[l];
+            sums.1[l] = t[l].mul_add(r[l], sums.1[l]);
+        }
+    }
     let (s_blocks, z_blocks) = (shifted.chunks_exact(LANES), z2.chunks_exact(LANES));
     let (s_rest, z_rest) = (s_blocks.remainder(), z_blocks.remainder());
     for (s, z) in s_blocks.zip(z_blocks) {
-        let s: &[f64; LANES] = s.try_into().unwrap();
-        let z: &[f64; LANES] = z.try_into().unwrap();
-        let r: [f64; LANES] = std::array::from_fn(|l| 1.0 / (s[l] - tau));
-        let t: [f64; LANES] = std::array::from_fn(|l| z[l] * r[l]);
-        for l in 0..LANES {
-            value[l] += t[l];
-            slope[l] = t[l].mul_add(r[l], slope[l]);
-        }
+        add(s.try_into().unwrap(), z.try_into().unwrap(), tau, (&mut value, &mut slope));
     }
-    // The last few terms as one more block, padded with terms that add nothing.
+    // The last few terms as one more block, padded with terms of z 0 at an infinite pole:
+    // 0 / inf adds 0 to both sums.
     if !s_rest.is_empty() {
-        // Padding terms of z 0 at an infinite pole: 0 / inf adds 0 to both sums.
         let (mut s, mut z) = ([f64::INFINITY; LANES], [0.0; LANES]);
         s[..s_rest.len()].copy_from_slice(s_rest);
         z[..z_rest.len()].copy_from_slice(z_rest);
-        let r: [f64; LANES] = std::array::from_fn(|l| 1.0 / (s[l] - tau));
-        let t: [f64; LANES] = std::array::from_fn(|l| z[l] * r[l]);
-        for l in 0..LANES {
-            value[l] += t[l];
-            slope[l] = t[l].mul_add(r[l], slope[l]);
-        }
+        add(&s, &z, tau, (&mut value, &mut slope));
     }
     let fold = |x: [f64; LANES]| ((x[0] + x[4]) + (x[1] + x[5])) + ((x[2] + x[6]) + (x[3] + x[7]));
     (fold(value), fold(slope))
@@ -433,12 +436,11 @@ fn partial_sums(shifted: &[f64], z2: &[f64], tau: f64) -> (f64, f64) {
 fn secular_sums(shifted: &[f64], z2: &[f64], j: usize, tau: f64) -> SecularSums {
     let (psi, dpsi) = partial_sums(&shifted[..=j], &z2[..=j], tau);
     let (phi, dphi) = partial_sums(&shifted[j + 1..], &z2[j + 1..], tau);
-    // psi's terms are negative and phi's positive: for tau between poles j and j + 1.
-    SecularSums { psi, dpsi, phi, dphi, magnitude: phi - psi }
+    SecularSums { psi, dpsi, phi, dphi }
 }
 
-/// The root `tau` in `(low, high)`, from `guess` where it lies inside, of `rho_inv + sum_i z2_i / (shifted_i - tau)`, which grows
-/// with `tau` there. The step is that of `dlaed4`'s fixed-weight model (each half of the sum
+/// The root `tau` in `(low, high)`, from `guess` where it lies inside, of
+/// `rho_inv + sum_i z2_i / (shifted_i - tau)`, which grows with `tau` there. The step is that of `dlaed4`'s fixed-weight model (each half of the sum
 /// replaced by one pole, the nearer one, fitted in value and slope: a quadratic); a step that
 /// would leave the bracket bisects it instead.
 #[inline(always)]
@@ -456,7 +458,7 @@ fn solve(
         let s = secular_sums(shifted, z2, j, tau);
         let w = rho_inv + s.total();
         // dlaed4's bound on the rounding error of w.
-        let error = 8.0 * s.magnitude + 2.0 * rho_inv + 3.0 * w.abs();
+        let error = 8.0 * s.magnitude() + 2.0 * rho_inv + 3.0 * w.abs();
         if w.abs() <= f64::EPSILON * error || !w.is_finite() {
             return w.is_finite().then_some(tau);
         }
@@ -586,8 +588,7 @@ fn merge_products(
                 *x = u_row[i];
             }
         }
-        let mut b = scratch(used.len() * len);
-        b.clear();
+        let mut b = scratch_empty(used.len() * len);
         for &i in &used {
             let c = kept[i];
             b.extend_from_slice(&vectors[c * n + rows.start..c * n + rows.end]);
