@@ -18,6 +18,7 @@ use super::metric::{Metric, PerMetric};
 use super::{BinSpec, MetricsSettings};
 use crate::data::trial::{Arena, Trial};
 use crate::error::{DataError, Error, Result};
+use crate::sim::InstructionSet;
 
 /// The six histograms of one trial, keyed as in MODEL.md section 3.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -59,7 +60,11 @@ const TURN_TABLE_CELLS: usize = 2048;
 /// The turn angle of `(dot, cross)` is ordered like its *pseudo-angle* `1 - r` (cross >= 0) or
 /// `r - 1` (cross < 0), `r = dot / (|dot| + |cross|)`, a monotone map of `(-pi, pi]` onto
 /// `(-2, 2]`. The angular-speed edges are mapped once through it; a sample is then located by a
-/// lookup table and checked against the mapped edges.
+/// lookup table and checked against the mapped edges. That is the definition of the bins here.
+///
+/// Where every edge lies well inside `|angle| < asin(TURN_ARC_DOMAIN)` (the paper's bins at
+/// 12 fps or more), [`TurnCounter::lane_bins`] first takes the bins of all lanes from the angle
+/// itself (`TurnArc`), and uses the pseudo-angle only for a lane near an edge.
 #[derive(Debug, Clone)]
 struct TurnCounter {
     /// Bounds in pseudo-angle, and counts.
@@ -68,6 +73,46 @@ struct TurnCounter {
     table: Box<[u32]>,
     /// Bin of a zero turn (an agent that keeps its direction).
     zero: usize,
+    /// The bins from the angle, when the edges allow it.
+    arc: Option<TurnArc>,
+}
+
+/// The largest `|cross|` (the sine of the turn of two unit vectors) whose turn [`TurnArc`] takes
+/// from its arcsine series, and up to which every edge must lie for it.
+const TURN_ARC_DOMAIN: f64 = 0.5;
+
+/// How far from an edge, in radians, a turn from [`turn_arc`] must lie for its side to be
+/// certain: the series' truncation (at most `x^15 c_7 / (1 - x^2)`, 5.7e-7 for `|x| <= 0.5`),
+/// the rounding of the series and of `|(dot, cross)|` about 1 (some 1e-15), with room to spare.
+const TURN_ARC_MARGIN: f64 = 2e-6;
+
+/// The angle of a turn `(dot, cross)` of two unit vectors with `dot > 0` and
+/// `|cross| <= TURN_ARC_DOMAIN`: `asin(cross)` by its Taylor series to `x^13` (within 5.7e-7;
+/// the terms are positive, so the series falls short by at most that).
+#[inline(always)]
+fn turn_arc(cross: f64) -> f64 {
+    // c_k = (2k)! / (4^k (k!)^2 (2k + 1)), k = 1..6.
+    const C: [f64; 6] =
+        [1.0 / 6.0, 3.0 / 40.0, 5.0 / 112.0, 35.0 / 1152.0, 63.0 / 2816.0, 231.0 / 13312.0];
+    let x2 = cross * cross;
+    let mut p = C[5];
+    for c in C[..5].iter().rev() {
+        p = p * x2 + c;
+    }
+    cross + cross * x2 * p
+}
+
+/// The angular-speed bins as a [`BinCounter`] of the turn angle times the frame rate, for turns
+/// inside the arcsine's domain, and the bins of the turns outside it on either side.
+#[derive(Debug, Clone)]
+struct TurnArc {
+    omega: BinCounter,
+    fps: f64,
+    /// [`TURN_ARC_MARGIN`] in bins.
+    margin: f64,
+    /// The bins of turns beyond the domain: clockwise (cross < 0), anticlockwise (cross >= 0).
+    below: u32,
+    above: u32,
 }
 
 fn pseudo_angle(dot: f64, cross: f64) -> f64 {
@@ -82,11 +127,10 @@ fn pseudo_angle(dot: f64, cross: f64) -> f64 {
 impl TurnCounter {
     fn new(spec: &BinSpec, fps: f64) -> Self {
         let pi = std::f64::consts::PI;
-        let edges: Vec<f64> = spec
-            .edges()
+        let angles: Vec<f64> = spec.edges().iter().map(|omega| omega / fps).collect();
+        let edges: Vec<f64> = angles
             .iter()
-            .map(|omega| {
-                let angle = omega / fps;
+            .map(|&angle| {
                 // Turns lie in (-pi, pi]: an edge beyond either end is never or always reached.
                 if angle <= -pi {
                     f64::NEG_INFINITY
@@ -109,7 +153,21 @@ impl TurnCounter {
             .map(|c| locate(-2.0 + 4.0 * c as f64 / TURN_TABLE_CELLS as f64) as u32)
             .collect();
         let zero = locate(0.0);
-        TurnCounter { slots, table, zero }
+        // Every inner edge well inside the domain, or beyond a half turn (never or always
+        // passed): the bins beyond the domain on either side are then those of a half turn.
+        let inner = &angles[1..angles.len().saturating_sub(1)];
+        let reach = TURN_ARC_DOMAIN.asin() - 1e-3;
+        let arc = inner.iter().all(|&a| a.abs() < reach || a <= -pi || a > pi).then(|| {
+            let omega = BinCounter::new(spec);
+            TurnArc {
+                margin: omega.position(TURN_ARC_MARGIN * fps) - omega.position(0.0) + 1e-9,
+                omega,
+                fps,
+                below: locate(-2.0) as u32,
+                above: locate(2.0) as u32,
+            }
+        });
+        TurnCounter { slots, table, zero, arc }
     }
 
     /// The bin of the pseudo-angle `q` from the table cell guessed by [`turn_cell_bits`].
@@ -117,6 +175,41 @@ impl TurnCounter {
     fn bin_of(&self, cell: usize, q: f64) -> usize {
         let guess = self.table.get(cell).map_or(0, |&k| k as usize);
         correct_bin(&self.slots, guess, q)
+    }
+
+    /// The bin of each lane's turn `(dot[l], cross[l])` (the dot and cross products of two unit
+    /// vectors), as the pseudo-angle gives it.
+    #[inline(always)]
+    fn lane_bins<const L: usize>(&self, dot: &[f64; L], cross: &[f64; L]) -> [u32; L] {
+        if let Some(arc) = &self.arc {
+            let mut bins = [0u32; L];
+            let mut near = false;
+            for l in 0..L {
+                let (d, c) = (dot[l], cross[l]);
+                let inside = (d > 0.0) & (c.abs() <= TURN_ARC_DOMAIN);
+                let t = arc.omega.position(turn_arc(c) * arc.fps);
+                let (k, unsure) = arc.omega.bin_at(t, arc.margin);
+                // cross = 0 with dot > 0 is a turn of exactly 0 (the pseudo-angle's 0).
+                let straight = c == 0.0;
+                let beyond = if c >= 0.0 { arc.above } else { arc.below };
+                let k = if straight { self.zero as u32 } else { k };
+                bins[l] = if inside { k } else { beyond };
+                near |= inside & !straight & unsure;
+            }
+            if !near {
+                return bins;
+            }
+        }
+        self.table_bins(dot, cross)
+    }
+
+    /// [`TurnCounter::lane_bins`] by the pseudo-angle and the table, lane by lane.
+    #[inline(never)]
+    fn table_bins<const L: usize>(&self, dot: &[f64; L], cross: &[f64; L]) -> [u32; L] {
+        std::array::from_fn(|l| {
+            let q = pseudo_angle(dot[l], cross[l]);
+            self.bin_of(guess_index(turn_cell_bits(q)), q) as u32
+        })
     }
 }
 
@@ -278,9 +371,9 @@ pub(crate) struct LaneAccumulator<const L: usize> {
     dir_x: Vec<[f64; L]>,
     dir_y: Vec<[f64; L]>,
     has_dir: Vec<[bool; L]>,
-    /// Number of agents with a direction, per lane.
-    with_dir: [usize; L],
     frames: usize,
+    /// The instruction set of [`LaneAccumulator::push_frames`].
+    simd: InstructionSet,
 }
 
 fn presence_bins(cells: usize, side: f64) -> BinSpec {
@@ -321,9 +414,17 @@ impl<const L: usize> LaneAccumulator<L> {
             dir_x: lanes(),
             dir_y: lanes(),
             has_dir: vec![[false; L]; n_agents],
-            with_dir: [0; L],
             frames: 0,
+            simd: accumulator_instruction_set(),
         }
+    }
+
+    /// The same accumulator on instruction set `simd` (one this CPU has), for the tests that
+    /// every set counts the same.
+    #[cfg(test)]
+    pub(crate) fn with_instruction_set(mut self, simd: InstructionSet) -> Self {
+        self.simd = simd;
+        self
     }
 
     /// Forgets every frame, keeping the bins, to accumulate new trials.
@@ -339,7 +440,6 @@ impl<const L: usize> LaneAccumulator<L> {
             v.fill([0.0; L]);
         }
         self.has_dir.fill([false; L]);
-        self.with_dir = [0; L];
         self.frames = 0;
     }
 
@@ -369,22 +469,34 @@ impl<const L: usize> LaneAccumulator<L> {
     }
 
     /// [`LaneAccumulator::push_frame`] for each frame of `frames` (x of every agent, then y of
-    /// every agent, frame after frame), with the widest instruction set of this CPU (the
-    /// arithmetic is correctly rounded and has no fused multiply-add, so the counts are the
-    /// same).
+    /// every agent, frame after frame), with the accumulator's instruction set (the arithmetic
+    /// is correctly rounded and has no fused multiply-add, so the counts are the same on every
+    /// set).
     pub(crate) fn push_frames(&mut self, frames: &[[f64; L]]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (just checked).
-                return unsafe { self.push_frames_avx2(frames) };
-            }
+        match self.simd {
+            // SAFETY: `simd` is AVX-512 (F, VL, DQ and BW) only where the CPU has it, see
+            // `accumulator_instruction_set`.
+            #[cfg(target_arch = "x86_64")]
+            InstructionSet::Avx512 => unsafe { self.push_frames_avx512(frames) },
+            // SAFETY: `simd` is AVX2 only where the CPU has it.
+            #[cfg(target_arch = "x86_64")]
+            InstructionSet::Avx2 => unsafe { self.push_frames_avx2(frames) },
+            _ => self.push_frames_with(frames),
         }
+    }
+
+    /// [`LaneAccumulator::push_frames_with`] compiled for AVX-512 (F, VL, DQ, BW): 8 lanes of
+    /// doubles a register, and mask registers for the selects (about 13 % faster than AVX2).
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F, VL, DQ and BW.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw")]
+    unsafe fn push_frames_avx512(&mut self, frames: &[[f64; L]]) {
         self.push_frames_with(frames);
     }
 
-    /// [`LaneAccumulator::push_frames_with`] compiled for AVX2 (an AVX-512 build measured 15 %
-    /// slower: the per-lane counting reads its guesses back from wider registers).
+    /// [`LaneAccumulator::push_frames_with`] compiled for AVX2.
     ///
     /// # Safety
     /// The CPU must support AVX2.
@@ -418,10 +530,7 @@ impl<const L: usize> LaneAccumulator<L> {
                     let (dx, dy) = (xi[l] - xj[l], yi[l] - yj[l]);
                     squares[l] = dx * dx + dy * dy;
                 }
-                let bins = b.distance.lane_bins_of_roots(&squares, 1.0);
-                c.distance.count_bins(
-                    &bins.unwrap_or_else(|| b.distance.lane_bins(&squares.map(f64::sqrt))),
-                );
+                c.distance.count_bins(&b.distance.lane_bins_of_roots(&squares, 1.0, f64::sqrt));
             }
             let mut wall = [0.0; L];
             for l in 0..L {
@@ -445,6 +554,8 @@ impl<const L: usize> LaneAccumulator<L> {
         let (fps, s_min) = (self.fps, self.settings.s_min);
         let (b, c) = (&self.bins, &mut self.counts);
         let (mut sum_x, mut sum_y) = ([0.0; L], [0.0; L]);
+        // Whether every agent of the lane has a direction (the polarisation is then defined).
+        let mut all_dir = [true; L];
         for i in 0..self.agents {
             let (prev_x, prev_y) = (&mut self.prev_x[i], &mut self.prev_y[i]);
             let (dir_x, dir_y) = (&mut self.dir_x[i], &mut self.dir_y[i]);
@@ -452,8 +563,7 @@ impl<const L: usize> LaneAccumulator<L> {
             let mut speed = [0.0; L];
             // What each lane counts as a turn: 0 none, 1 the turn `q`, 2 a turn of exactly 0.
             let mut turn = [0u8; L];
-            let mut q = [0.0; L];
-            let mut cell = [0.0; L];
+            let (mut dot, mut cross) = ([0.0; L], [0.0; L]);
             for l in 0..L {
                 let vx = (x[i][l] - prev_x[l]) * fps;
                 let vy = (y[i][l] - prev_y[l]) * fps;
@@ -464,8 +574,7 @@ impl<const L: usize> LaneAccumulator<L> {
                 let inv = 1.0 / s;
                 let (ux, uy) = (vx * inv, vy * inv);
                 let (px, py) = (dir_x[l], dir_y[l]);
-                q[l] = pseudo_angle(px * ux + py * uy, px * uy - py * ux);
-                cell[l] = turn_cell_bits(q[l]);
+                (dot[l], cross[l]) = (px * ux + py * uy, px * uy - py * ux);
                 turn[l] = if !has_dir[l] {
                     0
                 } else if moving {
@@ -484,18 +593,19 @@ impl<const L: usize> LaneAccumulator<L> {
             prev_x.copy_from_slice(&x[i]);
             prev_y.copy_from_slice(&y[i]);
             c.speed.count_bins(&b.speed.lane_bins(&speed));
+            let turns = b.turn.lane_bins(&dot, &cross);
             for (l, lane) in c.turn.lanes_mut().enumerate() {
                 match turn[l] {
                     0 => {}
-                    1 => count_in(lane, b.turn.bin_of(guess_index(cell[l]), q[l])),
+                    1 => count_in(lane, turns[l] as usize),
                     _ => count_in(lane, b.turn.zero),
                 }
             }
+            for l in 0..L {
+                all_dir[l] &= has_dir[l];
+            }
         }
         let n = self.agents;
-        for l in 0..L {
-            self.with_dir[l] = self.has_dir.iter().filter(|h| h[l]).count();
-        }
         if n == 0 {
             return;
         }
@@ -504,18 +614,16 @@ impl<const L: usize> LaneAccumulator<L> {
             squares[l] = sum_x[l] * sum_x[l] + sum_y[l] * sum_y[l];
         }
         // The clamp to 1 needs no care: p near 1 is near the last edge, hi, not an inner one.
-        let bins = b.polarisation.lane_bins_of_roots(&squares, n as f64).unwrap_or_else(|| {
-            b.polarisation.lane_bins(&squares.map(|square| {
-                let v = square.sqrt() / n as f64;
-                if v < 1.0 {
-                    v
-                } else {
-                    1.0
-                }
-            }))
+        let bins = b.polarisation.lane_bins_of_roots(&squares, n as f64, |square| {
+            let v = square.sqrt() / n as f64;
+            if v < 1.0 {
+                v
+            } else {
+                1.0
+            }
         });
         for (l, lane) in c.polarisation.lanes_mut().enumerate() {
-            if self.with_dir[l] == n {
+            if all_dir[l] {
                 count_in(lane, bins[l] as usize);
             }
         }
@@ -540,6 +648,29 @@ impl<const L: usize> LaneAccumulator<L> {
         ]);
         HistogramSet { name: String::new(), histograms, frames: self.frames, agents: self.agents }
     }
+}
+
+/// The instruction set of the accumulator: that of the engine ([`InstructionSet::detect`],
+/// which `SHOAL_SIMD` caps), AVX-512 only with the VL, DQ and BW extensions (the narrowing of
+/// 64-bit to 32-bit lanes and the masks that the counting uses).
+fn accumulator_instruction_set() -> InstructionSet {
+    let set = InstructionSet::detect();
+    #[cfg(target_arch = "x86_64")]
+    {
+        let has = |f: &str| match f {
+            "vl" => std::arch::is_x86_feature_detected!("avx512vl"),
+            "dq" => std::arch::is_x86_feature_detected!("avx512dq"),
+            "bw" => std::arch::is_x86_feature_detected!("avx512bw"),
+            _ => std::arch::is_x86_feature_detected!("avx2"),
+        };
+        if set == InstructionSet::Avx512 && has("vl") && has("dq") && has("bw") {
+            return InstructionSet::Avx512;
+        }
+        if set != InstructionSet::Baseline && has("avx2") {
+            return InstructionSet::Avx2;
+        }
+    }
+    InstructionSet::Baseline
 }
 
 /// `min(x, W - x, y, H - y)` as [`Arena::wall_distance`], by comparisons: one instruction per
@@ -819,6 +950,85 @@ pub(crate) mod tests {
         let set = histograms(&t, &test_settings()).unwrap();
         let text = serde_json::to_string(&set).unwrap();
         assert_eq!(serde_json::from_str::<HistogramSet>(&text).unwrap(), set);
+    }
+
+    /// The paper's bins (MODEL.md section 3 defaults) for a 1 m square arena.
+    fn paper_settings() -> MetricsSettings {
+        crate::config::Settings::embedded("paper").expect("embedded config").metrics
+    }
+
+    #[test]
+    fn every_instruction_set_counts_the_same() {
+        let arena = unit_arena();
+        let sets: Vec<InstructionSet> = InstructionSet::available()
+            .into_iter()
+            .filter(|&set| set != InstructionSet::Avx512 || accumulator_instruction_set() == set)
+            .collect();
+        for (settings, fps, agents) in
+            [(paper_settings(), 15.0, 5), (paper_settings(), 4.0, 3), (test_settings(), 15.0, 4)]
+        {
+            let trials: Vec<Trial> = (0..16)
+                .map(|k| crate::sim::bench::random_walk(arena, fps, agents, 1500, k))
+                .collect();
+            let mut frames = vec![[0.0; 16]; 1500 * 2 * agents];
+            for (lane, trial) in trials.iter().enumerate() {
+                for t in 0..1500 {
+                    let (xs, ys) = trial.frame(t);
+                    for i in 0..agents {
+                        frames[2 * t * agents + i][lane] = xs[i];
+                        frames[(2 * t + 1) * agents + i][lane] = ys[i];
+                    }
+                }
+            }
+            for &set in &sets {
+                let mut acc = LaneAccumulator::<16>::new(&settings, arena, fps, agents)
+                    .with_instruction_set(set);
+                for chunk in frames.chunks(32 * 2 * agents) {
+                    acc.push_frames(chunk);
+                }
+                for (lane, trial) in trials.iter().enumerate() {
+                    let single = histograms(trial, &settings).unwrap();
+                    assert_eq!(acc.finish(lane).histograms, single.histograms, "{set:?} {lane}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn turn_bins_from_the_angle_agree_with_the_pseudo_angle() {
+        let spec = paper_settings().angular_speed;
+        // At 4 fps the paper's edges reach 1.5 rad, beyond the arcsine's domain.
+        assert!(TurnCounter::new(&spec, 4.0).arc.is_none());
+        for fps in [12.0, 15.0, 30.0, 100.0] {
+            let counter = TurnCounter::new(&spec, fps);
+            assert!(counter.arc.is_some(), "{fps}");
+            // Turns at, just beside and between the edges, straight on, reversed, at the
+            // domain's end, and random ones; each from a random heading.
+            let mut turns: Vec<f64> = Vec::new();
+            for omega in spec.edges() {
+                let a = omega / fps;
+                turns.extend([a, a.next_up(), a.next_down(), a + 1e-7, a - 1e-7, a + 0.004]);
+            }
+            let end = TURN_ARC_DOMAIN.asin();
+            turns.extend([0.0, -0.0, 3.0, -3.0, std::f64::consts::PI, end, -end, end.next_up()]);
+            let mut rng = crate::seed::rng_for("turn-arc-test", &[fps.to_bits()]);
+            turns.extend((0..4000).map(|_| rand::Rng::gen_range(&mut rng, -0.7..0.7)));
+            for chunk in turns.chunks(16) {
+                let (mut dot, mut cross) = ([0.0; 16], [0.0; 16]);
+                // A short last chunk fills its lanes with its own turns again.
+                for (l, &turn) in chunk.iter().cycle().take(16).enumerate() {
+                    let heading: f64 = rand::Rng::gen_range(&mut rng, -3.2..3.2);
+                    let (px, py) = (heading.cos(), heading.sin());
+                    let (vx, vy) = ((heading + turn).cos(), (heading + turn).sin());
+                    let inv = 1.0 / vx.hypot(vy);
+                    let (ux, uy) = (vx * inv, vy * inv);
+                    (dot[l], cross[l]) = (px * ux + py * uy, px * uy - py * ux);
+                }
+                let (fast, table) =
+                    (counter.lane_bins(&dot, &cross), counter.table_bins(&dot, &cross));
+                assert_eq!(fast, table, "fps {fps} turns {chunk:?}");
+            }
+        }
     }
 
     #[test]

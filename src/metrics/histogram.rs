@@ -143,6 +143,13 @@ impl BinCounter {
         }
     }
 
+    /// The position in bins of `value` (`value * scale + origin`, whose whole numbers are the
+    /// edges), for [`BinCounter::bin_at`].
+    #[inline(always)]
+    pub(crate) fn position(&self, value: f64) -> f64 {
+        value * self.scale + self.origin
+    }
+
     /// Number of bins.
     pub(crate) fn len(&self) -> usize {
         self.slots.len()
@@ -203,7 +210,7 @@ impl BinCounter {
     /// side needs the exact edges: comparisons and roundings only, which loops over lanes
     /// vectorise.
     #[inline(always)]
-    fn bin_at(&self, t: f64, margin: f64) -> (u32, bool) {
+    pub(crate) fn bin_at(&self, t: f64, margin: f64) -> (u32, bool) {
         // The nearest whole number (for |t| < 2^51; beyond, the clamp decides alone).
         let r = (t + ROUNDING_MAGIC) - ROUNDING_MAGIC;
         let d = t - r;
@@ -217,36 +224,53 @@ impl BinCounter {
 
     /// The bins of the values `sqrt(squares[l]) / divisor`, as [`BinCounter::lane_bins`] gives
     /// them, from square roots taken in single precision (four times the throughput of
-    /// double-precision ones, which were the metrics' bottleneck): `None` when a value lies within
-    /// [`BinCounter::root_margin`] of an inner edge, or when a square is outside the range where
-    /// single precision holds it to 2^-24 (`0`, exact in both, aside); the caller then takes
-    /// the double-precision roots and bins them exactly.
+    /// double-precision ones, which were the metrics' bottleneck; see
+    /// [`BinCounter::root_positions`]). A lane whose value lies too near an edge for that is
+    /// binned exactly: the bin of `exact(squares[l])`, the caller's value in double precision.
     #[inline(always)]
     pub(crate) fn lane_bins_of_roots<const L: usize>(
         &self,
         squares: &[f64; L],
         divisor: f64,
-    ) -> Option<[u32; L]> {
+        exact: impl Fn(f64) -> f64,
+    ) -> [u32; L] {
+        let (mut bins, mut unsure) = self.root_positions(squares, divisor);
+        while unsure != 0 {
+            let l = unsure.trailing_zeros() as usize;
+            bins[l] = self.bin_of(exact(squares[l])) as u32;
+            unsure &= unsure - 1;
+        }
+        bins
+    }
+
+    /// The first part of [`BinCounter::lane_bins_of_roots`]: the bins from the single-precision
+    /// roots, and the lanes (bit `l`) that these cannot decide. Those are the values within
+    /// [`BinCounter::root_margin`] of an inner edge (a value exactly on an edge is one), and the
+    /// squares outside the range where single precision holds them to 2^-24 (`0`, exact in
+    /// both, aside).
+    #[inline(always)]
+    pub(crate) fn root_positions<const L: usize>(
+        &self,
+        squares: &[f64; L],
+        divisor: f64,
+    ) -> ([u32; L], u32) {
+        const { assert!(L <= 32, "a lane mask holds 32 lanes") };
         let scale = self.scale / divisor;
         let mut bins = [0u32; L];
-        let mut unsure = false;
+        let mut unsure = 0u32;
         for l in 0..L {
             let square = squares[l];
-            unsure |= !((square > 1e-30) & (square < 1e30)) & (square != 0.0);
+            let outside = !((square > 1e-30) & (square < 1e30)) & (square != 0.0);
             let t = ((square as f32).sqrt() as f64) * scale + self.origin;
             let (k, near) = self.bin_at(t, self.root_margin);
             bins[l] = k;
-            unsure |= near;
+            unsure |= ((outside | near) as u32) << l;
         }
-        if unsure {
-            None
-        } else {
-            Some(bins)
-        }
+        (bins, unsure)
     }
 
-    /// The bin of `value`, as [`BinSpec::bin_of`] (the accumulator does the same in two steps).
-    #[cfg(test)]
+    /// The bin of `value`, as [`BinSpec::bin_of`], from its guess checked against the edges.
+    #[inline(always)]
     pub(crate) fn bin_of(&self, value: f64) -> usize {
         correct_bin(&self.slots, guess_index(self.guess_bits(value)), value)
     }
@@ -439,13 +463,16 @@ mod tests {
         if values.iter().all(|&v| v >= 0.0) {
             let squares = values.map(|v| v * v);
             let roots = plain_of_roots(s, &squares, 1.0);
-            match b.lane_bins_of_roots(&squares, 1.0) {
-                Some(k) => assert_eq!(k, roots, "{s:?} {values:?}"),
-                None => assert!(
-                    squares.iter().any(|&q| near(q.sqrt(), b.root_margin) || q < 1e-30),
-                    "{s:?} {values:?}"
-                ),
+            let (k, unsure) = b.root_positions(&squares, 1.0);
+            for l in 0..4 {
+                let q = squares[l];
+                if unsure & 1 << l == 0 {
+                    assert_eq!(k[l], roots[l], "{s:?} {values:?} lane {l}");
+                } else {
+                    assert!(near(q.sqrt(), b.root_margin) || q < 1e-30, "{s:?} {values:?} {l}");
+                }
             }
+            assert_eq!(b.lane_bins_of_roots(&squares, 1.0, f64::sqrt), roots, "{s:?} {values:?}");
         }
     }
 
@@ -470,13 +497,13 @@ mod tests {
         // A zero value (an agent at a wall, two agents on one spot) is exact on both paths.
         let s = spec(30, 0.0, 1.5);
         assert_eq!(BinCounter::new(&s).positional_bins(&[0.0; 4]), Some([0; 4]));
-        assert_eq!(BinCounter::new(&s).lane_bins_of_roots(&[0.0; 4], 1.0), Some([0; 4]));
+        assert_eq!(BinCounter::new(&s).root_positions(&[0.0; 4], 1.0), ([0; 4], 0));
         // Polarisation: the root of the sum over n unit vectors, divided by n.
         let p = spec(10, 0.0, 1.0);
         let squares = [25.0, 0.0, 6.5, 12.96];
         assert_eq!(
-            BinCounter::new(&p).lane_bins_of_roots(&squares, 5.0),
-            Some(plain_of_roots(&p, &squares, 5.0))
+            BinCounter::new(&p).lane_bins_of_roots(&squares, 5.0, |q| q.sqrt() / 5.0),
+            plain_of_roots(&p, &squares, 5.0)
         );
     }
 

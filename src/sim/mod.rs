@@ -26,6 +26,8 @@ pub use evaluate::{simulate, Evaluator};
 pub use mlp::Mlp;
 pub use state::InitialState;
 
+pub(crate) use engine::InstructionSet;
+
 use crate::data::trial::Arena;
 
 /// Floating-point precision of the fast engine.
