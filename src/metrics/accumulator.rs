@@ -12,7 +12,7 @@ use std::ops::Index;
 use serde::{Deserialize, Serialize};
 
 use super::histogram::{
-    correct_bin, guess_index, slots, BinCounter, Histogram, Slot, ROUNDING_MAGIC,
+    correct_bin, guess_index, slots, BinCounter, Histogram, Margin, Slot, ROUNDING_MAGIC,
 };
 use super::metric::{Metric, PerMetric};
 use super::{BinSpec, MetricsSettings};
@@ -109,7 +109,7 @@ struct TurnArc {
     omega: BinCounter,
     fps: f64,
     /// [`TURN_ARC_MARGIN`] in bins.
-    margin: f64,
+    margin: Margin,
     /// The bins of turns beyond the domain: clockwise (cross < 0), anticlockwise (cross >= 0).
     below: u32,
     above: u32,
@@ -160,7 +160,10 @@ impl TurnCounter {
         let arc = inner.iter().all(|&a| a.abs() < reach || a <= -pi || a > pi).then(|| {
             let omega = BinCounter::new(spec);
             TurnArc {
-                margin: omega.position(TURN_ARC_MARGIN * fps) - omega.position(0.0) + 1e-9,
+                margin: Margin::new(
+                    omega.position(TURN_ARC_MARGIN * fps) - omega.position(0.0) + 1e-9,
+                    omega.len(),
+                ),
                 omega,
                 fps,
                 below: locate(-2.0) as u32,
@@ -188,7 +191,7 @@ impl TurnCounter {
                 let (d, c) = (dot[l], cross[l]);
                 let inside = (d > 0.0) & (c.abs() <= TURN_ARC_DOMAIN);
                 let t = arc.omega.position(turn_arc(c) * arc.fps);
-                let (k, unsure) = arc.omega.bin_at(t, arc.margin);
+                let (k, unsure) = arc.omega.bin_at(t, &arc.margin);
                 // cross = 0 with dot > 0 is a turn of exactly 0 (the pseudo-angle's 0).
                 let straight = c == 0.0;
                 let beyond = if c >= 0.0 { arc.above } else { arc.below };
@@ -1155,5 +1158,53 @@ pub(crate) mod tests {
             prop_assert_eq!(a[Metric::P].counts(), b[Metric::P].counts());
             prop_assert_eq!(a[Metric::A].counts(), b[Metric::A].counts());
         }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::needless_range_loop)]
+mod refcheck_tmp {
+    use super::*;
+    use crate::sim::bench::random_walk;
+    #[test]
+    #[ignore]
+    fn refcheck_dump() {
+        let mut out = String::new();
+        let base = crate::config::Settings::embedded("paper").unwrap().metrics;
+        for (settings, fps, agents, frames) in [
+            (base.clone(), 15.0, 5, 27000),
+            (base.clone(), 2.5, 5, 3000),
+            (base.clone(), 30.0, 3, 5000),
+            (tests::test_settings(), 15.0, 5, 4000),
+            (tests::test_settings(), 1.0, 4, 4000),
+        ] {
+            let arena = Arena { width: 1.0, height: 1.0 };
+            let trials: Vec<Trial> =
+                (0..16u64).map(|k| random_walk(arena, fps, agents, frames, k)).collect();
+            let mut lanes = vec![[0.0; 16]; frames * 2 * agents];
+            for (lane, trial) in trials.iter().enumerate() {
+                for t in 0..frames {
+                    let (xs, ys) = trial.frame(t);
+                    for i in 0..agents {
+                        lanes[(t * 2) * agents + i][lane] = xs[i];
+                        lanes[(t * 2 + 1) * agents + i][lane] = ys[i];
+                    }
+                }
+            }
+            let mut acc = LaneAccumulator::<16>::new(&settings, arena, fps, agents);
+            for f in lanes.chunks(32 * 2 * agents) {
+                acc.push_frames(f);
+            }
+            for lane in 0..16 {
+                let set = acc.finish(lane);
+                out.push_str(&format!(
+                    "{:?}\n",
+                    set.histograms.each_ref().map(|_, h| h.counts().to_vec()).into_array()
+                ));
+                let single = histograms(&trials[lane], &settings).unwrap();
+                assert_eq!(single.histograms, set.histograms);
+            }
+        }
+        std::fs::write(std::env::var("REFCHECK_OUT").unwrap(), out).unwrap();
     }
 }

@@ -96,6 +96,44 @@ pub(crate) fn guess_index(bits: f64) -> usize {
     bits.to_bits() as u32 as usize
 }
 
+/// How near an edge a position in bins may lie for [`BinCounter::bin_at`] to decide its bin:
+/// `width` bins, with the constants of the check.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Margin {
+    /// The margin, in bins (read by the tests, which check that only positions this near an
+    /// edge are left to the exact check).
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(crate) width: f64,
+    /// The clamp of positions, `[2 width, bins - 2 width]`.
+    low: f64,
+    high: f64,
+    /// `width + 0.5` and `width - 0.5`: the offsets of the two roundings.
+    down: f64,
+    up: f64,
+}
+
+impl Margin {
+    /// A margin of `width` bins (a position, clamped to the bins, then rounds the same from
+    /// `width` below and above it only when no whole number lies between). From a width of a
+    /// quarter bin on, where the clamp could move a position across an edge, every position
+    /// is left to the exact check.
+    pub(crate) fn new(width: f64, bins: usize) -> Margin {
+        let bins = bins as f64;
+        if width < 0.25 {
+            Margin {
+                width,
+                low: 2.0 * width,
+                high: bins - 2.0 * width,
+                down: width + 0.5,
+                up: width - 0.5,
+            }
+        } else {
+            // The two roundings 1.25 bins apart: never the same.
+            Margin { width, low: 0.0, high: bins, down: 1.0, up: 0.25 }
+        }
+    }
+}
+
 /// A [`BinSpec`] prepared for the hot loop, with two ways to the bin of a value that both
 /// agree with [`BinSpec::bin_of`] exactly: a guess (a multiply-add, a clamp and a rounding)
 /// checked against the exact edges, one value at a time; and, for many lanes at once,
@@ -116,10 +154,10 @@ pub(crate) struct BinCounter {
     /// How near a whole number a position must be for [`BinCounter::positional_bins`] to leave the
     /// side of the edge to the exact check: far wider than the rounding of the position and
     /// of the edges (a few ulps of the range's ends, in bins).
-    margin: f64,
+    margin: Margin,
     /// The same for [`BinCounter::lane_bins_of_roots`], whose square roots are single
     /// precision (within 2^-23 of the value): far wider than their error, in bins.
-    root_margin: f64,
+    root_margin: Margin,
     slots: Box<[Slot]>,
 }
 
@@ -137,8 +175,8 @@ impl BinCounter {
             offset: -spec.lo * scale - 0.5,
             last: (bins - 1) as f64,
             origin: -spec.lo * scale,
-            margin: 1e-9 + 64.0 * f64::EPSILON * reach,
-            root_margin: 1e-9 + 1e-6 * reach,
+            margin: Margin::new(1e-9 + 64.0 * f64::EPSILON * reach, bins),
+            root_margin: Margin::new(1e-9 + 1e-6 * reach, bins),
             slots: slots(&spec.edges()),
         }
     }
@@ -183,7 +221,7 @@ impl BinCounter {
         let mut bins = [0u32; L];
         let mut near = false;
         for l in 0..L {
-            let (k, unsure) = self.bin_at(values[l] * self.scale + self.origin, self.margin);
+            let (k, unsure) = self.bin_at(values[l] * self.scale + self.origin, &self.margin);
             bins[l] = k;
             near |= unsure;
         }
@@ -206,20 +244,21 @@ impl BinCounter {
     }
 
     /// The bin of the position `t` in bins (`floor(t)`, clamped to the bins), and whether `t`
-    /// lies within `margin` of an inner edge (a whole number from 1 to the last bin), where the
-    /// side needs the exact edges: comparisons and roundings only, which loops over lanes
+    /// may lie within `margin` of an inner edge (a whole number from 1 to the last bin), where
+    /// the side needs the exact edges: comparisons and roundings only, which loops over lanes
     /// vectorise.
+    ///
+    /// `t` is clamped to `[2m, bins - 2m]` (`m` the margin's width), which keeps its bin and moves
+    /// it off the outer edges; then `t - m` and `t + m` are taken to bins by rounding after
+    /// -0.5. The same bin for both is `floor(t)`, with no edge within `m`; two bins say that
+    /// an inner edge lies there (or that `t - m` rounded onto one: a needless exact check).
     #[inline(always)]
-    pub(crate) fn bin_at(&self, t: f64, margin: f64) -> (u32, bool) {
-        // The nearest whole number (for |t| < 2^51; beyond, the clamp decides alone).
-        let r = (t + ROUNDING_MAGIC) - ROUNDING_MAGIC;
-        let d = t - r;
-        let d = if d < 0.0 { -d } else { d };
-        let near = (d < margin) & (r >= 1.0) & (r <= self.last);
-        let k = if r > t { r - 1.0 } else { r };
-        let k = if k > 0.0 { k } else { 0.0 };
-        let k = if k < self.last { k } else { self.last };
-        ((k + ROUNDING_MAGIC).to_bits() as u32, near)
+    pub(crate) fn bin_at(&self, t: f64, margin: &Margin) -> (u32, bool) {
+        let t = if t > margin.low { t } else { margin.low };
+        let t = if t < margin.high { t } else { margin.high };
+        let below = (t - margin.down) + ROUNDING_MAGIC;
+        let above = (t + margin.up) + ROUNDING_MAGIC;
+        (below.to_bits() as u32, below != above)
     }
 
     /// The bins of the values `sqrt(squares[l]) / divisor`, as [`BinCounter::lane_bins`] gives
@@ -262,7 +301,7 @@ impl BinCounter {
             let square = squares[l];
             let outside = !((square > 1e-30) & (square < 1e30)) & (square != 0.0);
             let t = ((square as f32).sqrt() as f64) * scale + self.origin;
-            let (k, near) = self.bin_at(t, self.root_margin);
+            let (k, near) = self.bin_at(t, &self.root_margin);
             bins[l] = k;
             unsure |= ((outside | near) as u32) << l;
         }
@@ -458,7 +497,7 @@ mod tests {
         assert_eq!(b.lane_bins(&values), plain, "{s:?} {values:?}");
         match b.positional_bins(&values) {
             Some(k) => assert_eq!(k, plain, "{s:?} {values:?}"),
-            None => assert!(values.iter().any(|&v| near(v, b.margin)), "{s:?} {values:?}"),
+            None => assert!(values.iter().any(|&v| near(v, b.margin.width)), "{s:?} {values:?}"),
         }
         if values.iter().all(|&v| v >= 0.0) {
             let squares = values.map(|v| v * v);
@@ -469,10 +508,40 @@ mod tests {
                 if unsure & 1 << l == 0 {
                     assert_eq!(k[l], roots[l], "{s:?} {values:?} lane {l}");
                 } else {
-                    assert!(near(q.sqrt(), b.root_margin) || q < 1e-30, "{s:?} {values:?} {l}");
+                    assert!(
+                        near(q.sqrt(), b.root_margin.width) || q < 1e-30,
+                        "{s:?} {values:?} {l}"
+                    );
                 }
             }
             assert_eq!(b.lane_bins_of_roots(&squares, 1.0, f64::sqrt), roots, "{s:?} {values:?}");
+        }
+    }
+
+    #[test]
+    fn bin_at_decides_only_away_from_inner_edges() {
+        let b = BinCounter::new(&spec(10, 0.0, 10.0));
+        let m = Margin::new(0.01, 10);
+        // Inside a bin, and beyond the outer edges (clamped): decided.
+        for (t, k) in [(3.5, 3), (3.02, 3), (3.98, 3), (0.0, 0), (-5.0, 0), (0.005, 0)] {
+            assert_eq!(b.bin_at(t, &m), (k, false), "{t}");
+        }
+        for (t, k) in [(9.995, 9), (10.0, 9), (1e300, 9), (f64::NAN, 0)] {
+            assert_eq!(b.bin_at(t, &m), (k, false), "{t}");
+        }
+        // Within the margin of an inner edge: left to the exact check.
+        for t in [1.0, 3.0, 3.005, 2.995, 9.0, 9.009] {
+            assert!(b.bin_at(t, &m).1, "{t}");
+        }
+        // A margin of a quarter bin or more leaves every position to the exact check.
+        let wide = Margin::new(0.3, 10);
+        for t in [-1.0, 0.0, 0.5, 3.5, 9.99, 10.0, 20.0] {
+            assert!(b.bin_at(t, &wide).1, "{t}");
+        }
+        // One bin: no inner edge, so nothing is near one.
+        let one = BinCounter::new(&spec(1, 0.0, 1.0));
+        for t in [-1.0, 0.0, 0.5, 1.0, 2.0] {
+            assert_eq!(one.bin_at(t, &Margin::new(0.2, 1)), (0, false), "{t}");
         }
     }
 
