@@ -310,19 +310,45 @@ impl LaneCounts {
         LaneCounts { bins, counts: vec![0; bins * lanes] }
     }
 
-    /// The counts of every lane, lane 0 first: `bins` each (at least 1, as the counters give).
-    #[inline(always)]
-    fn lanes_mut(&mut self) -> std::slice::ChunksExactMut<'_, u64> {
-        self.counts.chunks_exact_mut(self.bins.max(1))
-    }
-
     /// Counts one sample of every lane: lane `l`'s in its bin `k[l]` (a bin of this
     /// histogram, which [`BinCounter::lane_bins`] and the grid's cells give).
     #[inline(always)]
     fn count_bins<const L: usize>(&mut self, k: &[u32; L]) {
+        self.count_bins_where(k, &[true; L]);
+    }
+
+    /// Counts the sample of each lane `l` where `counted[l]`, in its bin `k[l]`.
+    #[inline(always)]
+    fn count_bins_where<const L: usize>(&mut self, k: &[u32; L], counted: &[bool; L]) {
         let stride = self.bins;
-        for (lane, &k) in self.counts.chunks_exact_mut(stride.max(1)).zip(k) {
-            count_in(lane, k as usize);
+        // One vectorised check of every lane's bin, so that the counts themselves are plain
+        // additions without branches: bounds checks per lane (and a branch on whether to count)
+        // were branches taken out of line, the largest cost of the counting.
+        let mut inside = self.counts.len() >= stride.saturating_mul(L);
+        for &k in k {
+            inside &= (k as usize) < stride;
+        }
+        if !inside {
+            return self.count_bins_checked(k, counted);
+        }
+        let counts = self.counts.as_mut_ptr();
+        for (l, (&k, &counted)) in k.iter().zip(counted).enumerate() {
+            // SAFETY: `k < stride` (checked above) and `l < L`, so `l * stride + k` is below
+            // `stride * L`, which the counts' length is at least (checked above).
+            unsafe { *counts.add(l * stride + k as usize) += counted as u64 };
+        }
+    }
+
+    /// [`LaneCounts::count_bins`] lane by lane, where some bin is out of range (a presence cell
+    /// outside the grid, which clamped bins never give): that sample counts nothing.
+    #[cold]
+    #[inline(never)]
+    fn count_bins_checked<const L: usize>(&mut self, k: &[u32; L], counted: &[bool; L]) {
+        let lanes = self.counts.chunks_exact_mut(self.bins.max(1));
+        for ((lane, &k), &counted) in lanes.zip(k).zip(counted) {
+            if counted {
+                count_in(lane, k as usize);
+            }
         }
     }
 
@@ -597,13 +623,12 @@ impl<const L: usize> LaneAccumulator<L> {
             prev_y.copy_from_slice(&y[i]);
             c.speed.count_bins(&b.speed.lane_bins(&speed));
             let turns = b.turn.lane_bins(&dot, &cross);
-            for (l, lane) in c.turn.lanes_mut().enumerate() {
-                match turn[l] {
-                    0 => {}
-                    1 => count_in(lane, turns[l] as usize),
-                    _ => count_in(lane, b.turn.zero),
-                }
+            let zero = b.turn.zero as u32;
+            let mut bins = [0u32; L];
+            for l in 0..L {
+                bins[l] = if turn[l] == 2 { zero } else { turns[l] };
             }
+            c.turn.count_bins_where(&bins, &turn.map(|t| t != 0));
             for l in 0..L {
                 all_dir[l] &= has_dir[l];
             }
@@ -625,11 +650,7 @@ impl<const L: usize> LaneAccumulator<L> {
                 1.0
             }
         });
-        for (l, lane) in c.polarisation.lanes_mut().enumerate() {
-            if all_dir[l] {
-                count_in(lane, bins[l] as usize);
-            }
-        }
+        c.polarisation.count_bins_where(&bins, &all_dir);
     }
 
     /// The histograms of the frames of `lane` pushed so far (unnamed).
@@ -1158,53 +1179,5 @@ pub(crate) mod tests {
             prop_assert_eq!(a[Metric::P].counts(), b[Metric::P].counts());
             prop_assert_eq!(a[Metric::A].counts(), b[Metric::A].counts());
         }
-    }
-}
-
-#[cfg(test)]
-#[allow(clippy::needless_range_loop)]
-mod refcheck_tmp {
-    use super::*;
-    use crate::sim::bench::random_walk;
-    #[test]
-    #[ignore]
-    fn refcheck_dump() {
-        let mut out = String::new();
-        let base = crate::config::Settings::embedded("paper").unwrap().metrics;
-        for (settings, fps, agents, frames) in [
-            (base.clone(), 15.0, 5, 27000),
-            (base.clone(), 2.5, 5, 3000),
-            (base.clone(), 30.0, 3, 5000),
-            (tests::test_settings(), 15.0, 5, 4000),
-            (tests::test_settings(), 1.0, 4, 4000),
-        ] {
-            let arena = Arena { width: 1.0, height: 1.0 };
-            let trials: Vec<Trial> =
-                (0..16u64).map(|k| random_walk(arena, fps, agents, frames, k)).collect();
-            let mut lanes = vec![[0.0; 16]; frames * 2 * agents];
-            for (lane, trial) in trials.iter().enumerate() {
-                for t in 0..frames {
-                    let (xs, ys) = trial.frame(t);
-                    for i in 0..agents {
-                        lanes[(t * 2) * agents + i][lane] = xs[i];
-                        lanes[(t * 2 + 1) * agents + i][lane] = ys[i];
-                    }
-                }
-            }
-            let mut acc = LaneAccumulator::<16>::new(&settings, arena, fps, agents);
-            for f in lanes.chunks(32 * 2 * agents) {
-                acc.push_frames(f);
-            }
-            for lane in 0..16 {
-                let set = acc.finish(lane);
-                out.push_str(&format!(
-                    "{:?}\n",
-                    set.histograms.each_ref().map(|_, h| h.counts().to_vec()).into_array()
-                ));
-                let single = histograms(&trials[lane], &settings).unwrap();
-                assert_eq!(single.histograms, set.histograms);
-            }
-        }
-        std::fs::write(std::env::var("REFCHECK_OUT").unwrap(), out).unwrap();
     }
 }
