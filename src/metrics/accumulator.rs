@@ -382,10 +382,10 @@ fn count_in(counts: &mut [u64], k: usize) {
 /// once, one frame of every trial (lane) at a time: the form of the simulator's hot loop, whose
 /// engine advances `L` simulations in lockstep.
 ///
-/// Each quantity is computed for all lanes by loops over lanes that vectorise; only the counting
-/// itself (checking the guessed bin against the exact edges, and adding one) is per lane. The
-/// lanes never mix: lane `l` counts exactly what a one-lane accumulator fed lane `l`'s frames
-/// counts.
+/// Each quantity and its bin are computed for all lanes by loops over lanes that vectorise; only
+/// the additions to the counts, and the exact check of a value that lies near an edge, are per
+/// lane. The lanes never mix: lane `l` counts exactly what a one-lane accumulator fed lane `l`'s
+/// frames counts.
 #[derive(Debug, Clone)]
 pub(crate) struct LaneAccumulator<const L: usize> {
     settings: MetricsSettings,
