@@ -586,31 +586,28 @@ impl<const L: usize> LaneAccumulator<L> {
         // Whether every agent of the lane has a direction (the polarisation is then defined).
         let mut all_dir = [true; L];
         for i in 0..self.agents {
-            let (prev_x, prev_y) = (&mut self.prev_x[i], &mut self.prev_y[i]);
-            let (dir_x, dir_y) = (&mut self.dir_x[i], &mut self.dir_y[i]);
-            let has_dir = &mut self.has_dir[i];
+            // The lane loop works on copies, which LLVM knows not to overlap: on the fields
+            // themselves it tested at run time, each agent, whether they overlap.
+            let (xi, yi) = (x[i], y[i]);
+            let (prev_x, prev_y) = (self.prev_x[i], self.prev_y[i]);
+            let (mut dir_x, mut dir_y) = (self.dir_x[i], self.dir_y[i]);
+            let had_dir = self.has_dir[i];
+            let mut has_dir = had_dir;
             let mut speed = [0.0; L];
-            // What each lane counts as a turn: 0 none, 1 the turn `q`, 2 a turn of exactly 0.
-            let mut turn = [0u8; L];
+            let mut moved = [false; L];
             let (mut dot, mut cross) = ([0.0; L], [0.0; L]);
             for l in 0..L {
-                let vx = (x[i][l] - prev_x[l]) * fps;
-                let vy = (y[i][l] - prev_y[l]) * fps;
+                let vx = (xi[l] - prev_x[l]) * fps;
+                let vy = (yi[l] - prev_y[l]) * fps;
                 let s = (vx * vx + vy * vy).sqrt();
                 speed[l] = s;
                 // A zero velocity never defines a direction, even with s_min = 0.
                 let moving = s > 0.0 && s >= s_min;
+                moved[l] = moving;
                 let inv = 1.0 / s;
                 let (ux, uy) = (vx * inv, vy * inv);
                 let (px, py) = (dir_x[l], dir_y[l]);
                 (dot[l], cross[l]) = (px * ux + py * uy, px * uy - py * ux);
-                turn[l] = if !has_dir[l] {
-                    0
-                } else if moving {
-                    1
-                } else {
-                    2
-                };
                 // A select and a plain store: a conditional store (a masked one, vectorised)
                 // cannot forward to the load of the sums, which then waits for it.
                 let (nx, ny) = if moving { (ux, uy) } else { (px, py) };
@@ -619,16 +616,19 @@ impl<const L: usize> LaneAccumulator<L> {
                 sum_x[l] += nx;
                 sum_y[l] += ny;
             }
-            prev_x.copy_from_slice(&x[i]);
-            prev_y.copy_from_slice(&y[i]);
+            (self.prev_x[i], self.prev_y[i]) = (xi, yi);
+            (self.dir_x[i], self.dir_y[i]) = (dir_x, dir_y);
+            self.has_dir[i] = has_dir;
             c.speed.count_bins(&b.speed.lane_bins(&speed));
+            // A lane with a direction before this step counts a turn: the turn to the new
+            // direction where the agent moved, a turn of exactly 0 where it did not.
             let turns = b.turn.lane_bins(&dot, &cross);
             let zero = b.turn.zero as u32;
             let mut bins = [0u32; L];
             for l in 0..L {
-                bins[l] = if turn[l] == 2 { zero } else { turns[l] };
+                bins[l] = if moved[l] { turns[l] } else { zero };
             }
-            c.turn.count_bins_where(&bins, &turn.map(|t| t != 0));
+            c.turn.count_bins_where(&bins, &had_dir);
             for l in 0..L {
                 all_dir[l] &= has_dir[l];
             }
