@@ -1240,9 +1240,7 @@ mod tests {
             accumulate(&mut u, &mut d, n);
             e[0] = 0.0;
             diagonalise(&mut u, &mut d, &mut e, n);
-            let mut order: Vec<usize> = (0..n).collect();
-            order.sort_by(|&i, &j| d[i].total_cmp(&d[j]));
-            for (j, &i) in order.iter().enumerate() {
+            for (j, &i) in tridiagonal::ascending(&d).iter().enumerate() {
                 assert!(
                     (values[j] - d[i]).abs() < 1e-12,
                     "n {n}: value {j}: {} vs {}",

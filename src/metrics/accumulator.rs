@@ -191,7 +191,7 @@ impl TurnCounter {
                 let (d, c) = (dot[l], cross[l]);
                 let inside = (d > 0.0) & (c.abs() <= TURN_ARC_DOMAIN);
                 let t = arc.omega.position(turn_arc(c) * arc.fps);
-                let (k, unsure) = arc.omega.bin_at(t, &arc.margin);
+                let (k, unsure) = arc.margin.bin_at(t);
                 // cross = 0 with dot > 0 is a turn of exactly 0 (the pseudo-angle's 0).
                 let straight = c == 0.0;
                 let beyond = if c >= 0.0 { arc.above } else { arc.below };
@@ -681,16 +681,12 @@ fn accumulator_instruction_set() -> InstructionSet {
     let set = InstructionSet::detect();
     #[cfg(target_arch = "x86_64")]
     {
-        let has = |f: &str| match f {
-            "vl" => std::arch::is_x86_feature_detected!("avx512vl"),
-            "dq" => std::arch::is_x86_feature_detected!("avx512dq"),
-            "bw" => std::arch::is_x86_feature_detected!("avx512bw"),
-            _ => std::arch::is_x86_feature_detected!("avx2"),
-        };
-        if set == InstructionSet::Avx512 && has("vl") && has("dq") && has("bw") {
+        use std::arch::is_x86_feature_detected as has;
+        if set == InstructionSet::Avx512 && has!("avx512vl") && has!("avx512dq") && has!("avx512bw")
+        {
             return InstructionSet::Avx512;
         }
-        if set != InstructionSet::Baseline && has("avx2") {
+        if set != InstructionSet::Baseline && has!("avx2") {
             return InstructionSet::Avx2;
         }
     }
@@ -994,16 +990,7 @@ pub(crate) mod tests {
             let trials: Vec<Trial> = (0..16)
                 .map(|k| crate::sim::bench::random_walk(arena, fps, agents, 1500, k))
                 .collect();
-            let mut frames = vec![[0.0; 16]; 1500 * 2 * agents];
-            for (lane, trial) in trials.iter().enumerate() {
-                for t in 0..1500 {
-                    let (xs, ys) = trial.frame(t);
-                    for i in 0..agents {
-                        frames[2 * t * agents + i][lane] = xs[i];
-                        frames[(2 * t + 1) * agents + i][lane] = ys[i];
-                    }
-                }
-            }
+            let frames = crate::sim::bench::lane_frames::<16>(&trials);
             for &set in &sets {
                 let mut acc = LaneAccumulator::<16>::new(&settings, arena, fps, agents)
                     .with_instruction_set(set);

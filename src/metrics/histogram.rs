@@ -96,7 +96,7 @@ pub(crate) fn guess_index(bits: f64) -> usize {
     bits.to_bits() as u32 as usize
 }
 
-/// How near an edge a position in bins may lie for [`BinCounter::bin_at`] to decide its bin:
+/// How near an edge a position in bins may lie for [`Margin::bin_at`] to decide its bin:
 /// `width` bins, with the constants of the check.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Margin {
@@ -131,6 +131,24 @@ impl Margin {
             // The two roundings 1.25 bins apart: never the same.
             Margin { width, low: 0.0, high: bins, down: 1.0, up: 0.25 }
         }
+    }
+
+    /// The bin of the position `t` in bins (`floor(t)`, clamped to the bins), and whether `t`
+    /// may lie within the margin of an inner edge (a whole number from 1 to the last bin), where
+    /// the side needs the exact edges: comparisons and roundings only, which loops over lanes
+    /// vectorise.
+    ///
+    /// `t` is clamped to `[2m, bins - 2m]` (`m` the width), which keeps its bin and moves
+    /// it off the outer edges; then `t - m` and `t + m` are taken to bins by rounding after
+    /// -0.5. The same bin for both is `floor(t)`, with no edge within `m`; two bins say that
+    /// an inner edge lies there (or that `t - m` rounded onto one: a needless exact check).
+    #[inline(always)]
+    pub(crate) fn bin_at(&self, t: f64) -> (u32, bool) {
+        let t = if t > self.low { t } else { self.low };
+        let t = if t < self.high { t } else { self.high };
+        let below = (t - self.down) + ROUNDING_MAGIC;
+        let above = (t + self.up) + ROUNDING_MAGIC;
+        (below.to_bits() as u32, below != above)
     }
 }
 
@@ -182,7 +200,7 @@ impl BinCounter {
     }
 
     /// The position in bins of `value` (`value * scale + origin`, whose whole numbers are the
-    /// edges), for [`BinCounter::bin_at`].
+    /// edges), for [`Margin::bin_at`].
     #[inline(always)]
     pub(crate) fn position(&self, value: f64) -> f64 {
         value * self.scale + self.origin
@@ -221,7 +239,7 @@ impl BinCounter {
         let mut bins = [0u32; L];
         let mut near = false;
         for l in 0..L {
-            let (k, unsure) = self.bin_at(values[l] * self.scale + self.origin, &self.margin);
+            let (k, unsure) = self.margin.bin_at(self.position(values[l]));
             bins[l] = k;
             near |= unsure;
         }
@@ -241,24 +259,6 @@ impl BinCounter {
             bits[l] = self.guess_bits(values[l]);
         }
         std::array::from_fn(|l| correct_bin(&self.slots, guess_index(bits[l]), values[l]) as u32)
-    }
-
-    /// The bin of the position `t` in bins (`floor(t)`, clamped to the bins), and whether `t`
-    /// may lie within `margin` of an inner edge (a whole number from 1 to the last bin), where
-    /// the side needs the exact edges: comparisons and roundings only, which loops over lanes
-    /// vectorise.
-    ///
-    /// `t` is clamped to `[2m, bins - 2m]` (`m` the margin's width), which keeps its bin and moves
-    /// it off the outer edges; then `t - m` and `t + m` are taken to bins by rounding after
-    /// -0.5. The same bin for both is `floor(t)`, with no edge within `m`; two bins say that
-    /// an inner edge lies there (or that `t - m` rounded onto one: a needless exact check).
-    #[inline(always)]
-    pub(crate) fn bin_at(&self, t: f64, margin: &Margin) -> (u32, bool) {
-        let t = if t > margin.low { t } else { margin.low };
-        let t = if t < margin.high { t } else { margin.high };
-        let below = (t - margin.down) + ROUNDING_MAGIC;
-        let above = (t + margin.up) + ROUNDING_MAGIC;
-        (below.to_bits() as u32, below != above)
     }
 
     /// The bins of the values `sqrt(squares[l]) / divisor`, as [`BinCounter::lane_bins`] gives
@@ -301,7 +301,7 @@ impl BinCounter {
             let square = squares[l];
             let outside = !((square > 1e-30) & (square < 1e30)) & (square != 0.0);
             let t = ((square as f32).sqrt() as f64) * scale + self.origin;
-            let (k, near) = self.bin_at(t, &self.root_margin);
+            let (k, near) = self.root_margin.bin_at(t);
             bins[l] = k;
             unsure |= ((outside | near) as u32) << l;
         }
@@ -520,28 +520,26 @@ mod tests {
 
     #[test]
     fn bin_at_decides_only_away_from_inner_edges() {
-        let b = BinCounter::new(&spec(10, 0.0, 10.0));
         let m = Margin::new(0.01, 10);
         // Inside a bin, and beyond the outer edges (clamped): decided.
         for (t, k) in [(3.5, 3), (3.02, 3), (3.98, 3), (0.0, 0), (-5.0, 0), (0.005, 0)] {
-            assert_eq!(b.bin_at(t, &m), (k, false), "{t}");
+            assert_eq!(m.bin_at(t), (k, false), "{t}");
         }
         for (t, k) in [(9.995, 9), (10.0, 9), (1e300, 9), (f64::NAN, 0)] {
-            assert_eq!(b.bin_at(t, &m), (k, false), "{t}");
+            assert_eq!(m.bin_at(t), (k, false), "{t}");
         }
         // Within the margin of an inner edge: left to the exact check.
         for t in [1.0, 3.0, 3.005, 2.995, 9.0, 9.009] {
-            assert!(b.bin_at(t, &m).1, "{t}");
+            assert!(m.bin_at(t).1, "{t}");
         }
         // A margin of a quarter bin or more leaves every position to the exact check.
         let wide = Margin::new(0.3, 10);
         for t in [-1.0, 0.0, 0.5, 3.5, 9.99, 10.0, 20.0] {
-            assert!(b.bin_at(t, &wide).1, "{t}");
+            assert!(wide.bin_at(t).1, "{t}");
         }
         // One bin: no inner edge, so nothing is near one.
-        let one = BinCounter::new(&spec(1, 0.0, 1.0));
         for t in [-1.0, 0.0, 0.5, 1.0, 2.0] {
-            assert_eq!(one.bin_at(t, &Margin::new(0.2, 1)), (0, false), "{t}");
+            assert_eq!(Margin::new(0.2, 1).bin_at(t), (0, false), "{t}");
         }
     }
 

@@ -276,6 +276,24 @@ pub fn random_walk(arena: Arena, fps: f64, agents: usize, frames: usize, seed: u
     trial
 }
 
+/// The frames of `L` trials (the same agents and frames) side by side, as the evaluation buffers
+/// them for the lane accumulator: `[frame][x of every agent, then y of every agent][lane]`.
+pub(crate) fn lane_frames<const L: usize>(trials: &[Trial]) -> Vec<[f64; L]> {
+    let Some(first) = trials.first() else { return Vec::new() };
+    let (agents, frames) = (first.n_agents, first.n_frames());
+    let mut lanes = vec![[0.0; L]; frames * 2 * agents];
+    for (lane, trial) in trials.iter().enumerate().take(L) {
+        for t in 0..frames {
+            let (xs, ys) = trial.frame(t);
+            for i in 0..agents {
+                lanes[(t * 2) * agents + i][lane] = xs[i];
+                lanes[(t * 2 + 1) * agents + i][lane] = ys[i];
+            }
+        }
+    }
+    lanes
+}
+
 /// Lanes of the accumulator in [`metrics_bench`]: those of the engine's blocks.
 pub const METRICS_LANES: usize = 16;
 
@@ -294,17 +312,7 @@ pub fn metrics_bench(
     const L: usize = METRICS_LANES;
     let trials: Vec<Trial> =
         (0..L as u64).map(|k| random_walk(arena, fps, agents, frames, k)).collect();
-    // [frame][x of every agent, then y of every agent][lane], as the evaluation buffers them.
-    let mut lanes = vec![[0.0; L]; frames * 2 * agents];
-    for (lane, trial) in trials.iter().enumerate() {
-        for t in 0..frames {
-            let (xs, ys) = trial.frame(t);
-            for i in 0..agents {
-                lanes[(t * 2) * agents + i][lane] = xs[i];
-                lanes[(t * 2 + 1) * agents + i][lane] = ys[i];
-            }
-        }
-    }
+    let lanes = lane_frames::<L>(&trials);
     let mut accumulator = LaneAccumulator::<L>::new(metrics, arena, fps, agents);
     let chunk = 32 * 2 * agents.max(1);
     let batched = time_repeats(repeats, L, || {
