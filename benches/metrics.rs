@@ -3,12 +3,12 @@
 //! 16 trials side by side as the evaluation feeds them, and one stored trial at a time. Prints
 //! the medians over repeats, in ms per trial and ns per agent-frame, of the wall-clock time and,
 //! on Linux, of the time this thread was on a CPU, which a busy shared machine inflates far less.
-//! The same measurement as `shoal bench --component metrics` (`shoal::sim::bench::metrics_bench`).
+//! The same measurement as `shoal bench --component metrics` (`shoal::bench::metrics_bench`).
 //!
 //! Run with `cargo bench --bench metrics`.
 
 use shoal::data::trial::Arena;
-use shoal::sim::bench::{metrics_bench, ComponentTiming};
+use shoal::bench::{metrics_bench, ComponentTiming};
 
 const FRAMES: usize = 27_000;
 const AGENTS: usize = 5;

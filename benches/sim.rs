@@ -5,7 +5,8 @@
 //! of 27 000 frames, both precisions, 1 and 2 threads).
 
 use shoal::config::Settings;
-use shoal::sim::{bench, Precision, SimSettings};
+use shoal::bench::bench;
+use shoal::sim::{Precision, SimSettings};
 
 fn main() {
     let mut args = std::env::args().skip(1).filter(|a| !a.starts_with('-'));

@@ -3,7 +3,8 @@
 //! under a final name.
 //!
 //! Temporary files are named `.shoal-tmp-<pid>-<random>` and listed while they live, so that
-//! the signal watcher ([`crate::interrupt`]) can remove them before the process ends.
+//! the signal watcher ([`crate::interrupt`], with which the first temporary registers
+//! [`remove_live_temporaries`]) can remove them before the process ends.
 
 use crate::error::{Error, Result};
 use std::collections::BTreeSet;
@@ -13,6 +14,8 @@ use std::sync::Mutex;
 
 /// Paths of the temporary files this process holds now.
 static LIVE: Mutex<BTreeSet<PathBuf>> = Mutex::new(BTreeSet::new());
+/// [`remove_live_temporaries`] registered with the signal watcher.
+static CLEANUP: std::sync::Once = std::sync::Once::new();
 
 /// The name prefix of this process's temporary files.
 pub fn temporary_prefix() -> String {
@@ -112,6 +115,7 @@ pub fn temporary_beside(dir: &Path, suffix: &str) -> Result<Temporary> {
         use std::os::unix::fs::PermissionsExt;
         builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
+    CLEANUP.call_once(|| crate::interrupt::register_cleanup(remove_live_temporaries));
     let mut live = match LIVE.lock() {
         Ok(guard) => guard,
         Err(poisoned) => poisoned.into_inner(),

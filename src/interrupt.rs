@@ -5,13 +5,15 @@
 //! iterator) that records the signal. Work that can stop cleanly, a calibration that writes a
 //! checkpoint between batches, holds a [`Cooperation`] guard and polls [`requested`]; it then
 //! returns [`crate::Error::Interrupted`] and the binary exits with [`Signal::exit_code`].
-//! When no such work is running, or when a second signal arrives, the watcher removes the
-//! temporary files that atomic writes still hold ([`crate::atomic::remove_live_temporaries`]) and
-//! ends the process at once with the same exit code, so an interrupted import never leaves a
-//! partial `.shoal-tmp-*` file behind.
+//! When no such work is running, or when a second signal arrives, the watcher runs the clean-ups
+//! registered with [`register_cleanup`] and ends the process at once with the same exit code.
+//! The modules above register their own: the atomic writes remove the temporary files they still
+//! hold (`crate::atomic`), so that an interrupted import never leaves a partial `.shoal-tmp-*`
+//! file behind, and the pipeline's leases are released (`crate::pipeline::lease`). This module
+//! depends on no other of shoal's.
 
 use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
-use std::sync::Once;
+use std::sync::{Mutex, Once};
 
 /// A signal that asks shoal to stop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -65,6 +67,15 @@ static REQUESTED: AtomicI32 = AtomicI32::new(0);
 /// How many [`Cooperation`] guards are alive.
 static COOPERATING: AtomicUsize = AtomicUsize::new(0);
 static INSTALL: Once = Once::new();
+/// What to run before a signal ends the process, in the order registered.
+static CLEANUPS: Mutex<Vec<fn()>> = Mutex::new(Vec::new());
+
+/// Registers `cleanup` to run when a signal ends the process (not when it only sets
+/// [`requested`]). Modules that hold something a sudden exit would leave behind register once,
+/// before they first hold it (a function registered twice runs twice).
+pub fn register_cleanup(cleanup: fn()) {
+    CLEANUPS.lock().unwrap_or_else(|e| e.into_inner()).push(cleanup);
+}
 
 /// Starts the watcher thread for SIGINT, SIGTERM and SIGUSR1. Idempotent. A library user who
 /// never calls it keeps the default signal behaviour; [`requested`] then stays `None`.
@@ -100,8 +111,10 @@ fn on_signal(signal: Signal) {
         eprintln!("\n{signal} received: writing a checkpoint, then stopping (again to stop now)");
         return;
     }
-    crate::atomic::remove_live_temporaries();
-    crate::pipeline::lease::release_all_held();
+    let cleanups = CLEANUPS.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    for cleanup in cleanups {
+        cleanup();
+    }
     eprintln!("\n{signal} received: stopped");
     std::process::exit(signal.exit_code());
 }

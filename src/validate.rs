@@ -4,7 +4,7 @@
 //! in its `validate` ([`crate::metrics::MetricsSettings::validate`],
 //! [`crate::data::clean::CleanSettings::validate`], [`crate::stats::StatsSettings::validate`],
 //! [`crate::calibrate::CalibrateSettings::validate`],
-//! [`crate::slurm::SlurmSettings::validate`]). It returns a [`SettingsError`] whose key is
+//! [`crate::config::slurm::SlurmSettings::validate`]). It returns a [`SettingsError`] whose key is
 //! relative to the module's table in pipeline.toml. Where the code that uses settings must not
 //! check them again, a checked type says they were: CVT-MAP-Elites', CMA-ES's and NSGA-III's
 //! settings are checked by [`Validate::check`] into the [`Valid`] that their emitters take (and

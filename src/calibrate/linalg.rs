@@ -5,6 +5,8 @@
 //! ([`back_transform`]). The reduction's storage is kept transposed, so that every inner loop
 //! runs over contiguous memory and the eigenvectors come out as rows.
 
+use crate::simd::InstructionSet;
+
 /// Eigenvalues (ascending) and unit eigenvectors of a symmetric matrix.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SymmetricEigen {
@@ -17,27 +19,27 @@ pub struct SymmetricEigen {
 /// Eigendecomposition of the symmetric `n x n` row-major matrix `a` (only needs to be symmetric;
 /// both triangles are read). `a = sum_j values[j] * v_j v_j^T`.
 ///
-/// Runs with AVX-512 or AVX2 (with FMA) where the CPU has it. The code sums in a fixed order and
-/// writes every fused multiply-add as `f64::mul_add`, which is an FMA instruction there and
-/// libm's correctly rounded `fma` on older CPUs (much slower, the same bits): the result is the
-/// same bits on every CPU.
+/// Runs with AVX-512 or AVX2 (with FMA) where the CPU has it ([`InstructionSet::detect`], which
+/// `SHOAL_SIMD` caps). The code sums in a fixed order and writes every fused multiply-add as
+/// `f64::mul_add`, which is an FMA instruction there and libm's correctly rounded `fma` on older
+/// CPUs (much slower, the same bits): the result is the same bits on every CPU.
 pub fn symmetric_eigen(a: &[f64], n: usize) -> SymmetricEigen {
+    symmetric_eigen_on(InstructionSet::detect(), a, n)
+}
+
+/// [`symmetric_eigen`] on instruction set `isa`, which the CPU must have.
+fn symmetric_eigen_on(isa: InstructionSet, a: &[f64], n: usize) -> SymmetricEigen {
     assert_eq!(a.len(), n * n, "symmetric_eigen: matrix must be n x n");
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the CPU supports AVX-512F and FMA (just checked).
-            return unsafe { symmetric_eigen_avx512(a, n) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the CPU supports AVX2 and FMA (just checked).
-            return unsafe { symmetric_eigen_avx2(a, n) };
-        }
+    match isa {
+        // SAFETY: `isa` is AVX-512 only where the CPU supports AVX-512F and FMA
+        // (`InstructionSet::detect`, or a test's `InstructionSet::available`).
+        #[cfg(target_arch = "x86_64")]
+        InstructionSet::Avx512 => unsafe { symmetric_eigen_avx512(a, n) },
+        // SAFETY: as above, for AVX2 and FMA.
+        #[cfg(target_arch = "x86_64")]
+        InstructionSet::Avx2 => unsafe { symmetric_eigen_avx2(a, n) },
+        _ => eigen(a, n),
     }
-    eigen(a, n)
 }
 
 /// [`eigen`] compiled for AVX2.
@@ -562,8 +564,9 @@ fn rotate_strip<const W: usize>(
     }
 }
 
-/// Runs `$imp` compiled for AVX-512 or AVX2 where the CPU has it, else as built: `$name` is a
-/// safe function, `$imp` its body inlined into each version.
+/// Runs `$imp` compiled for AVX-512 or AVX2 where the CPU has it ([`InstructionSet::detect`],
+/// which `SHOAL_SIMD` caps), else as built: `$name` is a safe function, `$imp` its body inlined
+/// into each version.
 macro_rules! with_simd {
     ($(#[$doc:meta])* fn $name:ident($($arg:ident: $ty:ty),*) $(-> $ret:ty)? = $imp:ident) => {
         $(#[$doc])*
@@ -578,14 +581,12 @@ macro_rules! with_simd {
                 unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
                     $imp($($arg),*)
                 }
-                let fma = std::arch::is_x86_feature_detected!("fma");
-                if fma && std::arch::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the CPU supports AVX-512F and FMA (just checked).
-                    return unsafe { avx512($($arg),*) };
-                }
-                if fma && std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU supports AVX2 and FMA (just checked).
-                    return unsafe { avx2($($arg),*) };
+                match InstructionSet::detect() {
+                    // SAFETY: `detect` gives AVX-512 only where the CPU supports AVX-512F and FMA.
+                    InstructionSet::Avx512 => return unsafe { avx512($($arg),*) },
+                    // SAFETY: `detect` gives AVX2 only where the CPU supports AVX2 and FMA.
+                    InstructionSet::Avx2 => return unsafe { avx2($($arg),*) },
+                    InstructionSet::Baseline => {}
                 }
             }
             $imp($($arg),*)
@@ -1111,6 +1112,9 @@ mod tests {
         for n in [3, 9, 70, 150] {
             let a = random_symmetric(n, n as u64);
             assert!(symmetric_eigen(&a, n) == eigen(&a, n), "n = {n}");
+            for isa in InstructionSet::available() {
+                assert!(symmetric_eigen_on(isa, &a, n) == eigen(&a, n), "{isa:?}, n = {n}");
+            }
         }
     }
 

@@ -47,14 +47,12 @@ impl MethodName {
 }
 
 /// The command line's `--method` takes the same names ([`MethodName::as_str`]), parsed once by
-/// clap, which lists them when a word is not one.
-impl clap::ValueEnum for MethodName {
-    fn value_variants<'a>() -> &'a [Self] {
-        &MethodName::ALL
-    }
+/// clap (through this, in `crate::commands`), which lists them when a word is not one.
+impl crate::choice::Choice for MethodName {
+    const ALL: &'static [MethodName] = &MethodName::ALL;
 
-    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
-        Some(clap::builder::PossibleValue::new(self.as_str()))
+    fn word(self) -> &'static str {
+        self.as_str()
     }
 }
 

@@ -4,6 +4,7 @@
 mod inputs;
 mod pipeline_cmds;
 mod robots;
+mod values;
 mod tools;
 
 pub use inputs::{ImportOptions, TrialInput};
@@ -14,47 +15,6 @@ pub use tools::{
     BenchComponent, BenchOptions, BenchSelection, SimulateOptions,
 };
 
-use crate::config::Settings;
-use crate::pipeline::{Context, Verbosity};
-use crate::Result;
-use std::path::PathBuf;
-
-/// Options shared by every command.
-#[derive(Debug, Clone)]
-pub struct Global {
-    /// `--config`.
-    pub config: Option<PathBuf>,
-    /// `--profile`.
-    pub profile: Option<String>,
-    /// `--set` overrides.
-    pub overrides: Vec<String>,
-    /// `--jobs` (0 = all cores).
-    pub jobs: usize,
-    /// `-q` / `-v`.
-    pub verbosity: Verbosity,
-    /// `shoal calibrate --stop-after-batches`.
-    pub stop_after_batches: Option<u64>,
-}
-
-impl Global {
-    /// Loads and validates the configuration once.
-    pub fn settings(&self) -> Result<Settings> {
-        let settings =
-            Settings::load(self.config.as_deref(), self.profile.as_deref(), &self.overrides)?;
-        if settings.config_file.is_none() && self.verbosity >= Verbosity::Verbose {
-            eprintln!("no ./pipeline.toml: using the embedded default configuration");
-        }
-        Ok(settings)
-    }
-
-    /// The context the stages receive.
-    pub fn context<'a>(&self, settings: &'a Settings) -> Context<'a> {
-        Context {
-            settings,
-            root: settings.root.clone(),
-            jobs: self.jobs,
-            verbosity: self.verbosity,
-            stop_after_batches: self.stop_after_batches,
-        }
-    }
-}
+/// The options shared by every command (kept at this path; the pipeline defines them, so that
+/// [`crate::slurm`] can pass them to its jobs).
+pub use crate::pipeline::Global;

@@ -528,7 +528,7 @@ pub fn bench(global: &Global, options: &BenchOptions) -> Result<()> {
     )?;
     if options.components.contains(&BenchComponent::Metrics) {
         // The metrics benchmark holds its 16 trials side by side, twice.
-        let lanes = sim::bench::METRICS_LANES;
+        let lanes = crate::bench::METRICS_LANES;
         check_trial_size(
             &format!(
                 "--frames {} x {} agents x {lanes} trials of the metrics benchmark",
@@ -548,7 +548,7 @@ pub fn bench(global: &Global, options: &BenchOptions) -> Result<()> {
         } else {
             None
         };
-        Some(sim::bench::EvaluationBench::new(
+        Some(crate::bench::EvaluationBench::new(
             &settings.sim,
             &settings.metrics,
             options.evals,
@@ -599,7 +599,7 @@ pub fn bench(global: &Global, options: &BenchOptions) -> Result<()> {
                 );
             }
             BenchComponent::Metrics => {
-                let (t, single) = sim::bench::metrics_bench(
+                let (t, single) = crate::bench::metrics_bench(
                     &settings.metrics,
                     settings.arena,
                     settings.fps,
@@ -620,7 +620,7 @@ pub fn bench(global: &Global, options: &BenchOptions) -> Result<()> {
             }
             BenchComponent::CmaEs => {
                 let (n, lambda) = CMA_ES_BENCH_SIZE;
-                let t = sim::bench::cma_es_bench(n, lambda, CMA_ES_BENCH_GENERATIONS, repeats)?;
+                let t = crate::bench::cma_es_bench(n, lambda, CMA_ES_BENCH_GENERATIONS, repeats)?;
                 println!(
                     "cma_es_ms_per_generation={:.3} cma_es_cpu_ms_per_generation={} n={n} \
                      lambda={lambda} generations={CMA_ES_BENCH_GENERATIONS} repeats={}",

@@ -7,6 +7,7 @@
 pub mod load;
 pub mod raw;
 pub mod settings;
+pub mod slurm;
 
 pub use crate::calibrate::{CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings};
 pub use crate::stats::StatsSettings;

@@ -11,6 +11,7 @@
 
 use super::load::MergedConfig;
 use super::raw::{RawBinSpec, RawConfig, RawHoldout, RawSource};
+use super::slurm::SlurmSettings;
 use crate::calibrate::{self, CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings};
 use crate::data::clean::CleanSettings;
 use crate::data::synth::{FishModelParams, SynthSettings};
@@ -274,7 +275,7 @@ pub struct Settings {
     /// Report title.
     pub report_title: String,
     /// `shoal slurm submit` (pipeline.toml `[slurm]`).
-    pub slurm: crate::slurm::SlurmSettings,
+    pub slurm: SlurmSettings,
     /// The effective merged configuration (profile applied, without `profiles`), as JSON, for
     /// `--set` and the profile's overrides (stage fingerprints come from the typed settings,
     /// [`crate::pipeline::Params`]).
@@ -435,12 +436,9 @@ impl Validator<'_> {
     }
 
     /// The value of an enum named `v`, by the names the command line accepts too.
-    fn choice<T: clap::ValueEnum>(&self, key: &str, v: &str) -> Result<T, ConfigError> {
-        T::from_str(v, false).map_err(|_| {
-            let allowed: Vec<String> = T::value_variants()
-                .iter()
-                .filter_map(|c| c.to_possible_value().map(|p| p.get_name().to_string()))
-                .collect();
+    fn choice<T: crate::choice::Choice>(&self, key: &str, v: &str) -> Result<T, ConfigError> {
+        T::from_word(v).ok_or_else(|| {
+            let allowed = T::words();
             self.err(key, format!("expected one of {allowed:?}, found \"{v}\""))
         })
     }
@@ -669,10 +667,10 @@ impl Validator<'_> {
         })
     }
 
-    /// The Slurm settings as written; their rules are [`crate::slurm::SlurmSettings::validate`]'s.
-    fn slurm(&self, r: &super::raw::RawSlurm) -> Result<crate::slurm::SlurmSettings, ConfigError> {
+    /// The Slurm settings as written; their rules are [`SlurmSettings::validate`]'s.
+    fn slurm(&self, r: &super::raw::RawSlurm) -> Result<SlurmSettings, ConfigError> {
         let grace = self.whole("slurm.signal_grace_s", r.signal_grace_s)?;
-        let slurm = crate::slurm::SlurmSettings {
+        let slurm = SlurmSettings {
             partition: r.partition.clone(),
             account: r.account.clone(),
             qos: r.qos.clone(),

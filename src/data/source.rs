@@ -3,6 +3,8 @@
 
 use std::path::PathBuf;
 
+use crate::choice::Choice;
+
 /// Column names of a long CSV (one row per frame and individual).
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct LongColumns {
@@ -48,8 +50,8 @@ pub enum Format {
 
 /// The name of a [`Format`], without the data some formats carry (a long CSV's columns): the
 /// words of `--format` and of pipeline.toml's `format`, one table read by both through
-/// [`clap::ValueEnum`] (so an unknown word is refused with the list of accepted ones).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+/// [`Choice`] (so an unknown word is refused with the list of accepted ones).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FormatName {
     /// One row per frame and individual (column names from --columns / `columns`).
     LongCsv,
@@ -88,20 +90,38 @@ impl FormatName {
     }
 }
 
-impl std::fmt::Display for FormatName {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write_value_name(self, f)
+impl Choice for FormatName {
+    const ALL: &'static [FormatName] = &[
+        FormatName::LongCsv,
+        FormatName::IdtrackerCsv,
+        FormatName::IdtrackerH5,
+        FormatName::IdtrackerNpy,
+        FormatName::TrexCsv,
+        FormatName::TrexNpz,
+        FormatName::PerFishCsv,
+        FormatName::Npy,
+        FormatName::Auto,
+    ];
+
+    fn word(self) -> &'static str {
+        match self {
+            FormatName::LongCsv => "long-csv",
+            FormatName::IdtrackerCsv => "idtracker-csv",
+            FormatName::IdtrackerH5 => "idtracker-h5",
+            FormatName::IdtrackerNpy => "idtracker-npy",
+            FormatName::TrexCsv => "trex-csv",
+            FormatName::TrexNpz => "trex-npz",
+            FormatName::PerFishCsv => "per-fish-csv",
+            FormatName::Npy => "npy",
+            FormatName::Auto => "auto",
+        }
     }
 }
 
-/// Writes the name that `--format` / `--units` and pipeline.toml accept for `value`.
-fn write_value_name(
-    value: &impl clap::ValueEnum,
-    f: &mut std::fmt::Formatter<'_>,
-) -> std::fmt::Result {
-    match value.to_possible_value() {
-        Some(v) => f.write_str(v.get_name()),
-        None => Ok(()),
+/// The name that `--format` and pipeline.toml accept.
+impl std::fmt::Display for FormatName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.word())
     }
 }
 
@@ -152,7 +172,7 @@ pub enum Units {
 /// The name of a [`Units`], without its scale: the words of `--units` and of pipeline.toml's
 /// `units` (one table, as [`FormatName`]). The scale comes from each side's own keys: `--scale`
 /// or `px_per_m` for `px`, `arena_size` for `arena`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum UnitsName {
     /// Metres.
     M,
@@ -164,9 +184,23 @@ pub enum UnitsName {
     Arena,
 }
 
+impl Choice for UnitsName {
+    const ALL: &'static [UnitsName] = &[UnitsName::M, UnitsName::Cm, UnitsName::Px, UnitsName::Arena];
+
+    fn word(self) -> &'static str {
+        match self {
+            UnitsName::M => "m",
+            UnitsName::Cm => "cm",
+            UnitsName::Px => "px",
+            UnitsName::Arena => "arena",
+        }
+    }
+}
+
+/// The name that `--units` and pipeline.toml accept.
 impl std::fmt::Display for UnitsName {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write_value_name(self, f)
+        f.write_str(self.word())
     }
 }
 
@@ -222,9 +256,7 @@ mod tests {
 
     #[test]
     fn format_and_units_names_are_the_documented_words() {
-        use clap::ValueEnum;
-        let names: Vec<String> =
-            FormatName::value_variants().iter().map(|f| f.to_string()).collect();
+        let names: Vec<String> = FormatName::ALL.iter().map(|f| f.to_string()).collect();
         assert_eq!(
             names,
             [
@@ -239,12 +271,11 @@ mod tests {
                 "auto"
             ]
         );
-        for name in FormatName::value_variants() {
+        for name in FormatName::ALL {
             assert_eq!(name.with_columns(LongColumns::default()).name(), *name);
-            assert_eq!(FormatName::from_str(&name.to_string(), false), Ok(*name));
+            assert_eq!(FormatName::from_word(&name.to_string()), Some(*name));
         }
-        let units: Vec<String> =
-            UnitsName::value_variants().iter().map(|u| u.to_string()).collect();
+        let units: Vec<String> = UnitsName::ALL.iter().map(|u| u.to_string()).collect();
         assert_eq!(units, ["m", "cm", "px", "arena"]);
     }
 }

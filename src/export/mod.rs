@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 use crate::sim::{CheckedSim, Mlp, SimSettings};
 
 /// The forms `shoal export --format` writes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
     /// `shoal_controller.h` and `shoal_controller.c` (C99, no allocation).
     C,
@@ -26,6 +26,18 @@ pub enum Format {
     Onnx,
     /// `shoal_controller.json` (genome, layout, settings, input table).
     Json,
+}
+
+impl crate::choice::Choice for Format {
+    const ALL: &'static [Format] = &[Format::C, Format::Onnx, Format::Json];
+
+    fn word(self) -> &'static str {
+        match self {
+            Format::C => "c",
+            Format::Onnx => "onnx",
+            Format::Json => "json",
+        }
+    }
 }
 
 /// A calibrated controller and the settings it was calibrated with.

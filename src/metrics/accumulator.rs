@@ -18,7 +18,7 @@ use super::metric::{Metric, PerMetric};
 use super::{BinSpec, MetricsSettings};
 use crate::data::trial::{Arena, Trial};
 use crate::error::{DataError, Error, Result};
-use crate::sim::InstructionSet;
+use crate::simd::InstructionSet;
 
 /// The six histograms of one trial, keyed as in MODEL.md section 3.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -674,23 +674,11 @@ impl<const L: usize> LaneAccumulator<L> {
     }
 }
 
-/// The instruction set of the accumulator: that of the engine ([`InstructionSet::detect`],
-/// which `SHOAL_SIMD` caps), AVX-512 only with the VL, DQ and BW extensions (the narrowing of
-/// 64-bit to 32-bit lanes and the masks that the counting uses).
+/// The instruction set of the accumulator: that of the engine, capped by `SHOAL_SIMD`,
+/// AVX-512 only with the VL, DQ and BW extensions (the narrowing of 64-bit to 32-bit lanes and
+/// the masks that the counting uses): [`InstructionSet::detect_avx512_vl_dq_bw`].
 fn accumulator_instruction_set() -> InstructionSet {
-    let set = InstructionSet::detect();
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::is_x86_feature_detected as has;
-        if set == InstructionSet::Avx512 && has!("avx512vl") && has!("avx512dq") && has!("avx512bw")
-        {
-            return InstructionSet::Avx512;
-        }
-        if set != InstructionSet::Baseline && has!("avx2") {
-            return InstructionSet::Avx2;
-        }
-    }
-    InstructionSet::Baseline
+    InstructionSet::detect_avx512_vl_dq_bw()
 }
 
 /// `min(x, W - x, y, H - y)` as [`Arena::wall_distance`], by comparisons: one instruction per
@@ -988,9 +976,9 @@ pub(crate) mod tests {
             [(paper_settings(), 15.0, 5), (paper_settings(), 4.0, 3), (test_settings(), 15.0, 4)]
         {
             let trials: Vec<Trial> = (0..16)
-                .map(|k| crate::sim::bench::random_walk(arena, fps, agents, 1500, k))
+                .map(|k| crate::bench::random_walk(arena, fps, agents, 1500, k))
                 .collect();
-            let frames = crate::sim::bench::lane_frames::<16>(&trials);
+            let frames = crate::bench::lane_frames::<16>(&trials);
             for &set in &sets {
                 let mut acc = LaneAccumulator::<16>::new(&settings, arena, fps, agents)
                     .with_instruction_set(set);

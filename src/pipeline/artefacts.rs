@@ -128,10 +128,7 @@ pub struct ControlScores {
     pub scores: Scores,
 }
 
-/// A table of scores, one row per trial: `trial, I_D, I_L, I_P, I_E, I_A, I_W, S`.
-pub fn scores_table(names: &[String], scores: &[Scores]) -> Table {
-    Table::new().with("trial", ColumnData::Str(names.to_vec())).with_scores(scores)
-}
+pub use crate::table::scores_table;
 
 /// The cleaned Control trials listed by the lock, in name order.
 pub fn clean_trials(ctx: &Context, lock: &Lock) -> Vec<PathBuf> {

@@ -21,7 +21,7 @@ const BENCH_FRAMES: usize = 400;
 pub fn measure_rate(settings: &Settings) -> Result<f64> {
     let evals = BENCH_EVALS_PER_JOB * rayon::current_num_threads().max(1);
     let frames = BENCH_FRAMES.min(settings.sim.frames.max(3));
-    let report = crate::sim::bench(&settings.sim, &settings.metrics, evals, frames, None)?;
+    let report = crate::bench::bench(&settings.sim, &settings.metrics, evals, frames, None)?;
     Ok(report.agent_steps_per_second)
 }
 

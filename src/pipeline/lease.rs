@@ -144,6 +144,8 @@ fn live_holder(path: &Path) -> Option<Holder> {
 /// The leases this process holds (for the heartbeat and for cleanup at a signal).
 static HELD: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 static HEARTBEAT_THREAD: Once = Once::new();
+/// [`release_all_held`] registered with the signal watcher.
+static CLEANUP: Once = Once::new();
 
 fn held() -> MutexGuard<'static, Vec<PathBuf>> {
     HELD.lock().unwrap_or_else(|e| e.into_inner())
@@ -196,6 +198,7 @@ pub fn try_acquire(lock_path: &Path, unit: &UnitId) -> Result<Acquired> {
     }
     let me = Holder { unit: unit.to_string(), started_unix: now_unix(), ..ours() };
     let json = serde_json::to_vec_pretty(&me).map_err(|e| Error::Other(e.to_string()))?;
+    CLEANUP.call_once(|| crate::interrupt::register_cleanup(release_all_held));
     crate::atomic::write_atomic(&path, &json)?;
     held().push(path.clone());
     start_heartbeat();

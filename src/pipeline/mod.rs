@@ -6,15 +6,20 @@
 
 pub mod artefacts;
 pub mod estimate;
+mod global;
 pub mod lease;
 pub mod lock;
 pub mod stage;
 pub mod stages;
-pub mod table;
 pub mod unit_id;
 
 pub use stage::{
     run, status, Context, Params, RunKey, RunOptions, RunSummary, Stage, Unit, UnitFilter,
     UnitState, Verbosity,
 };
+pub use global::Global;
 pub use unit_id::UnitId;
+
+/// The tables of the artefacts, kept at their former path ([`crate::table`] is below the
+/// report, which writes tables too).
+pub use crate::table;

@@ -146,7 +146,7 @@ pub fn tests(
 /// with its group, fish, frames, frame rate, duration, flag and whether it was tested). Returns
 /// the Markdown and HTML paths.
 pub fn write(out_dir: &Path, data: &mut BatchReportData) -> Result<(PathBuf, PathBuf)> {
-    use crate::pipeline::table::ColumnData;
+    use crate::table::ColumnData;
     let figure = batch_scores_figure(&out_dir.join("figures"), "batch_scores", data)?;
     data.figures.push(ReportFigure {
         caption: "Scores of the trials against the Control, by group.".into(),
@@ -159,7 +159,7 @@ pub fn write(out_dir: &Path, data: &mut BatchReportData) -> Result<(PathBuf, Pat
     let t = &data.trials;
     let names: Vec<String> = t.iter().map(|t| t.name.clone()).collect();
     let scores: Vec<Scores> = t.iter().map(|t| t.scores).collect();
-    let table = crate::pipeline::artefacts::scores_table(&names, &scores)
+    let table = crate::table::scores_table(&names, &scores)
         .with(
             "group",
             ColumnData::Str(t.iter().map(|t| t.group.clone().unwrap_or_default()).collect()),

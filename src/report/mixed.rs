@@ -9,7 +9,7 @@ use crate::atomic::write_atomic_with;
 use crate::error::{Error, Result};
 use crate::figures::{self, FigureFiles, HistogramCase, HistogramPanel, HistogramsInput, Spread};
 use crate::metrics::ScoreName;
-use crate::pipeline::table::{ColumnData, Table};
+use crate::table::{ColumnData, Table};
 use crate::sim::mixed::{Comparison, MixedGroup};
 
 /// Stem of the distributions figure.

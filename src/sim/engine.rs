@@ -33,6 +33,7 @@ use crate::sim::mlp::Mlp;
 use crate::sim::real::{self, Real};
 use crate::sim::state::InitialState;
 use crate::sim::SimSettings;
+use crate::simd::InstructionSet;
 
 /// Agents of the paper's groups, which get a build of the input construction of their own.
 const PAPER_AGENTS: usize = 5;
@@ -561,59 +562,6 @@ unsafe fn run_frames_avx512<R: Real, const L: usize>(
     record: &mut impl FnMut(&Engine<R, L>),
 ) {
     run_frames(engine, frames, record)
-}
-
-/// Instruction sets the engine can run with, widest first.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum InstructionSet {
-    /// AVX-512F (x86-64).
-    Avx512,
-    /// AVX2 with FMA (x86-64).
-    Avx2,
-    /// Whatever the build targets (SSE2 on x86-64, where each fused multiply-add is a
-    /// correctly rounded library call: the same bits, many times slower).
-    Baseline,
-}
-
-impl InstructionSet {
-    /// The widest instruction set of this CPU, or of `SHOAL_SIMD` (`avx2` or `baseline`) when
-    /// that environment variable caps it: a knob to compare speeds, which cannot change results
-    /// (every set gives the same bits); other values are ignored.
-    pub(crate) fn detect() -> InstructionSet {
-        let cap = std::env::var("SHOAL_SIMD").unwrap_or_default();
-        if cap == "baseline" {
-            return InstructionSet::Baseline;
-        }
-        #[cfg(target_arch = "x86_64")]
-        {
-            let fma = std::arch::is_x86_feature_detected!("fma");
-            if cap != "avx2" && fma && std::arch::is_x86_feature_detected!("avx512f") {
-                return InstructionSet::Avx512;
-            }
-            if fma && std::arch::is_x86_feature_detected!("avx2") {
-                return InstructionSet::Avx2;
-            }
-        }
-        InstructionSet::Baseline
-    }
-
-    /// Every instruction set this CPU can run, widest first.
-    #[cfg(test)]
-    pub(crate) fn available() -> Vec<InstructionSet> {
-        let mut sets = Vec::new();
-        #[cfg(target_arch = "x86_64")]
-        {
-            let fma = std::arch::is_x86_feature_detected!("fma");
-            if fma && std::arch::is_x86_feature_detected!("avx512f") {
-                sets.push(InstructionSet::Avx512);
-            }
-            if fma && std::arch::is_x86_feature_detected!("avx2") {
-                sets.push(InstructionSet::Avx2);
-            }
-        }
-        sets.push(InstructionSet::Baseline);
-        sets
-    }
 }
 
 /// Runs `frames` frames of every lane, calling `record` on frame 0 and after every step, with

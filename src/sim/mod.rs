@@ -7,11 +7,9 @@
 //! - `real`: the float types of the engine and their vectorisable tanh, atan2, sin and cos;
 //! - [`evaluate`]: [`simulate`] (a recorded trajectory) and the [`Evaluator`] (scores of batches
 //!   of genomes in parallel, without storing trajectories);
-//! - [`bench`]: the throughput measurement behind `shoal bench`;
 //! - [`single`]: one step of one group, agent by agent (the reference of `shoal export`);
 //! - [`mixed`]: robots driven by a controller among replayed recorded fish (`shoal mixed`).
 
-pub mod bench;
 mod engine;
 pub mod evaluate;
 pub mod mixed;
@@ -21,18 +19,15 @@ mod real;
 pub mod single;
 pub mod state;
 
-pub use bench::{bench, BenchReport};
 pub use evaluate::{simulate, Evaluator};
 pub use mlp::Mlp;
 pub use state::InitialState;
-
-pub(crate) use engine::InstructionSet;
 
 use crate::data::trial::Arena;
 
 /// Floating-point precision of the fast engine.
 #[derive(
-    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize,
 )]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
@@ -40,6 +35,18 @@ pub enum Precision {
     F32,
     /// Double precision (within 1e-6 m of the reference over 30 steps).
     F64,
+}
+
+/// The words of pipeline.toml's `sim.precision`.
+impl crate::choice::Choice for Precision {
+    const ALL: &'static [Precision] = &[Precision::F32, Precision::F64];
+
+    fn word(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::F64 => "f64",
+        }
+    }
 }
 
 /// Validated settings of the simulator (pipeline.toml `[sim]`).
@@ -138,7 +145,7 @@ impl SimSettings {
 
 /// Simulator settings checked against the arena and frame rate they run in: only
 /// [`SimSettings::check`] makes one, and the simulator's entry points ([`simulate`],
-/// [`Evaluator::new`], [`mixed::mixed_group`], [`bench::EvaluationBench::new`],
+/// [`Evaluator::new`], [`mixed::mixed_group`], [`crate::bench::EvaluationBench::new`],
 /// [`crate::export::Controller::new`]) take one and do not check again. It reads as its
 /// [`SimSettings`] (`Deref`) and serialises as them, so fingerprints, locks and checkpoints do not
 /// see the wrapper.

@@ -9,11 +9,12 @@ use statrs::distribution::{ContinuousCDF, Normal};
 
 use super::check_sample;
 use super::summary::quantile_of_sorted;
+use crate::choice::Choice;
 use crate::Result;
 
 /// The alternative hypothesis, about the first sample relative to the second.
 #[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize,
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum Alternative {
@@ -28,7 +29,7 @@ pub enum Alternative {
 
 /// How the p-value is computed.
 #[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize,
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum PValueMethod {
@@ -61,6 +62,26 @@ impl PValueMethod {
             PValueMethod::Exact => "exact",
             PValueMethod::Asymptotic => "asymptotic",
         }
+    }
+}
+
+/// The words of the command line's `--alternative` and of pipeline.toml's `stats.alternative`.
+impl Choice for Alternative {
+    const ALL: &'static [Alternative] =
+        &[Alternative::TwoSided, Alternative::Less, Alternative::Greater];
+
+    fn word(self) -> &'static str {
+        self.as_str()
+    }
+}
+
+/// The words of the command line's `--method` and of pipeline.toml's `stats.method`.
+impl Choice for PValueMethod {
+    const ALL: &'static [PValueMethod] =
+        &[PValueMethod::Auto, PValueMethod::Exact, PValueMethod::Asymptotic];
+
+    fn word(self) -> &'static str {
+        self.as_str()
     }
 }
 
@@ -334,12 +355,12 @@ mod tests {
     #[test]
     fn names_parse_and_print_back() {
         for a in [TWO, Alternative::Less, Alternative::Greater] {
-            assert_eq!(<Alternative as clap::ValueEnum>::from_str(a.as_str(), false).unwrap(), a);
+            assert_eq!(Alternative::from_word(a.as_str()).unwrap(), a);
         }
         for m in [PValueMethod::Auto, PValueMethod::Exact, PValueMethod::Asymptotic] {
-            assert_eq!(<PValueMethod as clap::ValueEnum>::from_str(m.as_str(), false).unwrap(), m);
+            assert_eq!(PValueMethod::from_word(m.as_str()).unwrap(), m);
         }
-        assert!(<Alternative as clap::ValueEnum>::from_str("both", false).is_err());
+        assert!(Alternative::from_word("both").is_none());
     }
 
     proptest! {

@@ -1,6 +1,6 @@
 //! Tabular artefacts: a small column-oriented table written as Parquet (through polars) and CSV.
-//! Every table artefact of the pipeline goes through here, so the Parquet dependency is in one
-//! place.
+//! Every table artefact of the pipeline and of the reports goes through here, so the Parquet
+//! dependency is in one place.
 
 use crate::atomic::write_atomic_with;
 use crate::error::{Error, Result};
@@ -176,6 +176,11 @@ impl Table {
         }
         Ok(table)
     }
+}
+
+/// A table of scores, one row per trial: `trial, I_D, I_L, I_P, I_E, I_A, I_W, S`.
+pub fn scores_table(names: &[String], scores: &[Scores]) -> Table {
+    Table::new().with("trial", ColumnData::Str(names.to_vec())).with_scores(scores)
 }
 
 /// The canonical trial layout `frame, agent, x, y` as a table (one row per frame and agent).
