@@ -288,7 +288,7 @@ fn crate_references(
     let mut i = 0;
     while i + 5 <= c.len() {
         let word_start = i == 0 || !(c[i - 1].is_alphanumeric() || c[i - 1] == '_');
-        if !(word_start && c[i..i + 5].iter().collect::<String>() == "crate") {
+        if !(c[i] == 'c' && word_start && c[i..i + 5].iter().copied().eq("crate".chars())) {
             i += 1;
             continue;
         }
