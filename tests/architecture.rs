@@ -615,7 +615,7 @@ fn an_upward_import_is_reported_with_its_file_line_and_path() {
     let graph = graph_of(
         &[
             ("data/mod.rs", "use crate::error::Error;\n\nfn f() { crate::metrics::score(); }\n"),
-            ("metrics.rs", "use crate::data::Trial;\n"),
+            ("metrics.rs", "use crate::error::Error;\n"),
         ],
         &["error", "data", "metrics", "sim"],
     );
