@@ -7,8 +7,8 @@
 //!
 //! Run with `cargo bench --bench metrics`.
 
-use shoal::data::trial::Arena;
 use shoal::bench::{metrics_bench, ComponentTiming};
+use shoal::data::trial::Arena;
 
 const FRAMES: usize = 27_000;
 const AGENTS: usize = 5;

@@ -4,8 +4,8 @@
 //! `cargo bench --bench sim -- [evals] [frames] [f32|f64|both] [jobs]` (defaults: 64 evaluations
 //! of 27 000 frames, both precisions, 1 and 2 threads).
 
-use shoal::config::Settings;
 use shoal::bench::bench;
+use shoal::config::Settings;
 use shoal::sim::{Precision, SimSettings};
 
 fn main() {

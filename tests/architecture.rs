@@ -86,7 +86,9 @@ fn strip_comments_and_strings(text: &str) -> String {
             }
             out.push(' ');
             i += 1;
-        } else if c[i] == 'b' && next == Some('"') && !is_ident(c.get(i.wrapping_sub(1)).copied(), i)
+        } else if c[i] == 'b'
+            && next == Some('"')
+            && !is_ident(c.get(i.wrapping_sub(1)).copied(), i)
         {
             // A byte string: blank the `b`, the literal follows.
             out.push(' ');
@@ -193,8 +195,10 @@ fn strip_test_items(code: &str) -> (String, Vec<String>) {
             j += 1;
         }
         let item: String = c[item_start..j.min(c.len())].iter().collect();
-        let words: Vec<&str> =
-            item.split(|ch: char| !(ch.is_alphanumeric() || ch == '_')).filter(|w| !w.is_empty()).collect();
+        let words: Vec<&str> = item
+            .split(|ch: char| !(ch.is_alphanumeric() || ch == '_'))
+            .filter(|w| !w.is_empty())
+            .collect();
         if let Some(k) = words.iter().position(|w| *w == "mod") {
             if item.trim_end().ends_with(';') {
                 if let Some(name) = words.get(k + 1) {
@@ -214,8 +218,23 @@ fn strip_test_items(code: &str) -> (String, Vec<String>) {
 
 /// The words an item can start with (after its attributes).
 const ITEM_KEYWORDS: &[&str] = &[
-    "pub", "fn", "mod", "use", "impl", "struct", "enum", "union", "const", "static", "type",
-    "trait", "unsafe", "extern", "async", "macro_rules", "let",
+    "pub",
+    "fn",
+    "mod",
+    "use",
+    "impl",
+    "struct",
+    "enum",
+    "union",
+    "const",
+    "static",
+    "type",
+    "trait",
+    "unsafe",
+    "extern",
+    "async",
+    "macro_rules",
+    "let",
 ];
 
 /// The position of the next `#[cfg(test)]` (spaces allowed inside) at or after `from`.
@@ -556,7 +575,8 @@ fn modules_of(src: &Path) -> BTreeSet<String> {
     for entry in std::fs::read_dir(src).unwrap() {
         let path = entry.unwrap().path();
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
-        if path.is_dir() || (path.extension().is_some_and(|e| e == "rs") && name != "lib" && name != "main")
+        if path.is_dir()
+            || (path.extension().is_some_and(|e| e == "rs") && name != "lib" && name != "main")
         {
             modules.insert(name);
         }
@@ -584,7 +604,11 @@ fn modules_import_only_their_layer_and_those_below_without_cycles() {
     let uses = |a: &str, b: &str| graph.get(a).is_some_and(|r| r.iter().any(|(_, r)| r.to == b));
     assert!(uses("metrics", "data") && uses("pipeline", "config") && uses("commands", "pipeline"));
     let problems = breaches(&graph, &modules, &layers);
-    assert!(problems.is_empty(), "the layers of ARCHITECTURE.md do not hold:\n{}", problems.join("\n"));
+    assert!(
+        problems.is_empty(),
+        "the layers of ARCHITECTURE.md do not hold:\n{}",
+        problems.join("\n")
+    );
 }
 
 // The checker's own parts, on synthetic sources: it must see what it is meant to.
@@ -593,7 +617,10 @@ fn names(list: &[&str]) -> BTreeSet<String> {
     list.iter().map(|s| s.to_string()).collect()
 }
 
-fn graph_of(files: &[(&str, &str)], modules: &[&str]) -> BTreeMap<String, Vec<(PathBuf, Reference)>> {
+fn graph_of(
+    files: &[(&str, &str)],
+    modules: &[&str],
+) -> BTreeMap<String, Vec<(PathBuf, Reference)>> {
     let files: Vec<(PathBuf, String)> =
         files.iter().map(|(p, t)| (PathBuf::from(p), t.to_string())).collect();
     let reexports = root_reexports("pub use error::{Error, Result};");
@@ -604,7 +631,8 @@ fn targets(graph: &BTreeMap<String, Vec<(PathBuf, Reference)>>, from: &str) -> V
     graph.get(from).map(|r| r.iter().map(|(_, r)| r.to.clone()).collect()).unwrap_or_default()
 }
 
-const LAYERS: &str = "| layer | modules | owns |\n|---|---|---|\n| 0 | `error` | |\n| 1 | `data` | |\n\
+const LAYERS: &str =
+    "| layer | modules | owns |\n|---|---|---|\n| 0 | `error` | |\n| 1 | `data` | |\n\
                       | 2 | `metrics`, `sim` | |\n";
 
 #[test]
@@ -621,8 +649,16 @@ fn an_upward_import_is_reported_with_its_file_line_and_path() {
     );
     let problems = breaches(&graph, &modules, &layers);
     assert_eq!(problems.len(), 1, "{problems:?}");
-    assert!(problems[0].starts_with("src/data/mod.rs:3: `crate::metrics::score`"), "{}", problems[0]);
-    assert!(problems[0].contains("`data` (layer 1) imports `metrics` (layer 2)"), "{}", problems[0]);
+    assert!(
+        problems[0].starts_with("src/data/mod.rs:3: `crate::metrics::score`"),
+        "{}",
+        problems[0]
+    );
+    assert!(
+        problems[0].contains("`data` (layer 1) imports `metrics` (layer 2)"),
+        "{}",
+        problems[0]
+    );
 }
 
 #[test]
@@ -659,7 +695,11 @@ fn comments_strings_and_test_code_do_not_count() {
         fn real() { crate::error::f(); }
     "####;
     let graph = graph_of(
-        &[("data/mod.rs", source), ("data/more.rs", "use crate::sim::x;"), ("data/more/deep.rs", "use crate::sim::y;")],
+        &[
+            ("data/mod.rs", source),
+            ("data/more.rs", "use crate::sim::x;"),
+            ("data/more/deep.rs", "use crate::sim::y;"),
+        ],
         &["error", "data", "sim"],
     );
     assert_eq!(targets(&graph, "data"), ["error", "error"]);
@@ -668,7 +708,11 @@ fn comments_strings_and_test_code_do_not_count() {
 #[test]
 fn a_cycle_is_found_and_named() {
     let graph = graph_of(
-        &[("data.rs", "use crate::metrics::X;"), ("metrics.rs", "use crate::sim::Y;"), ("sim.rs", "fn f() { crate::data::g() }")],
+        &[
+            ("data.rs", "use crate::metrics::X;"),
+            ("metrics.rs", "use crate::sim::Y;"),
+            ("sim.rs", "fn f() { crate::data::g() }"),
+        ],
         &["data", "metrics", "sim"],
     );
     let layers = parse_layers("| 0 | `data`, `metrics`, `sim` | |").unwrap();
@@ -681,7 +725,8 @@ fn a_cycle_is_found_and_named() {
 #[test]
 fn modules_missing_from_the_table_are_reported() {
     let layers = parse_layers(LAYERS).unwrap();
-    let problems = breaches(&BTreeMap::new(), &names(&["error", "data", "metrics", "sim", "new"]), &layers);
+    let problems =
+        breaches(&BTreeMap::new(), &names(&["error", "data", "metrics", "sim", "new"]), &layers);
     assert_eq!(problems, ["module `new` is in no layer of ARCHITECTURE.md's table"]);
     assert!(parse_layers("no table here").is_err());
     assert!(parse_layers("| 0 | `a` |\n| 1 | `a` |").is_err());

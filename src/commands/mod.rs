@@ -4,8 +4,8 @@
 mod inputs;
 mod pipeline_cmds;
 mod robots;
-mod values;
 mod tools;
+mod values;
 
 pub use inputs::{ImportOptions, TrialInput};
 pub use pipeline_cmds::{calibrate, run_pipeline, status};

@@ -185,7 +185,8 @@ pub enum UnitsName {
 }
 
 impl Choice for UnitsName {
-    const ALL: &'static [UnitsName] = &[UnitsName::M, UnitsName::Cm, UnitsName::Px, UnitsName::Arena];
+    const ALL: &'static [UnitsName] =
+        &[UnitsName::M, UnitsName::Cm, UnitsName::Px, UnitsName::Arena];
 
     fn word(self) -> &'static str {
         match self {

@@ -975,9 +975,8 @@ pub(crate) mod tests {
         for (settings, fps, agents) in
             [(paper_settings(), 15.0, 5), (paper_settings(), 4.0, 3), (test_settings(), 15.0, 4)]
         {
-            let trials: Vec<Trial> = (0..16)
-                .map(|k| crate::bench::random_walk(arena, fps, agents, 1500, k))
-                .collect();
+            let trials: Vec<Trial> =
+                (0..16).map(|k| crate::bench::random_walk(arena, fps, agents, 1500, k)).collect();
             let frames = crate::bench::lane_frames::<16>(&trials);
             for &set in &sets {
                 let mut acc = LaneAccumulator::<16>::new(&settings, arena, fps, agents)

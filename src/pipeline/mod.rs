@@ -13,11 +13,11 @@ pub mod stage;
 pub mod stages;
 pub mod unit_id;
 
+pub use global::Global;
 pub use stage::{
     run, status, Context, Params, RunKey, RunOptions, RunSummary, Stage, Unit, UnitFilter,
     UnitState, Verbosity,
 };
-pub use global::Global;
 pub use unit_id::UnitId;
 
 /// The tables of the artefacts, kept at their former path ([`crate::table`] is below the

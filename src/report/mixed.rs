@@ -9,8 +9,8 @@ use crate::atomic::write_atomic_with;
 use crate::error::{Error, Result};
 use crate::figures::{self, FigureFiles, HistogramCase, HistogramPanel, HistogramsInput, Spread};
 use crate::metrics::ScoreName;
-use crate::table::{ColumnData, Table};
 use crate::sim::mixed::{Comparison, MixedGroup};
+use crate::table::{ColumnData, Table};
 
 /// Stem of the distributions figure.
 pub const FIGURE: &str = "mixed_distributions";

@@ -26,9 +26,7 @@ pub use state::InitialState;
 use crate::data::trial::Arena;
 
 /// Floating-point precision of the fast engine.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
     /// Single precision (fast; within 1e-4 m of the f64 reference over 30 steps).

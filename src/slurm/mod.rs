@@ -16,9 +16,9 @@ pub mod script;
 
 pub use crate::config::slurm::{valid_mem, valid_time, SlurmSettings};
 use crate::error::{Error, Result};
-use crate::pipeline::Global;
 use crate::pipeline::lock::Lock;
 use crate::pipeline::stage::unit_states;
+use crate::pipeline::Global;
 use crate::pipeline::{stages, UnitState};
 use script::{Kind, ScriptInputs, Task};
 use serde::{Deserialize, Serialize};

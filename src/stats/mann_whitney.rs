@@ -13,9 +13,7 @@ use crate::choice::Choice;
 use crate::Result;
 
 /// The alternative hypothesis, about the first sample relative to the second.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Alternative {
     /// The two distributions differ (the default).
@@ -28,9 +26,7 @@ pub enum Alternative {
 }
 
 /// How the p-value is computed.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PValueMethod {
     /// Exact unless both samples have more than 8 values or the pooled sample has ties, then
