@@ -4,8 +4,9 @@
 //! `cargo bench --bench sim -- [evals] [frames] [f32|f64|both] [jobs]` (defaults: 64 evaluations
 //! of 27 000 frames, both precisions, 1 and 2 threads).
 
+use shoal::bench::bench;
 use shoal::config::Settings;
-use shoal::sim::{bench, Precision, SimSettings};
+use shoal::sim::{Precision, SimSettings};
 
 fn main() {
     let mut args = std::env::args().skip(1).filter(|a| !a.starts_with('-'));
