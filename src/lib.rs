@@ -12,6 +12,7 @@
 pub mod atomic;
 pub mod error;
 pub mod interrupt;
+pub mod numeric;
 pub mod seed;
 pub mod validate;
 

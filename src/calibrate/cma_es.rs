@@ -14,6 +14,7 @@ use super::emitter::{Emitter, Member};
 use super::exact;
 use super::linalg::{scale_and_rotate, symmetric_eigen, update_covariance};
 use super::problem::{Bounds, Evaluation};
+use crate::numeric::median;
 use crate::seed::Rng;
 use crate::validate::Valid;
 use crate::Error;
@@ -455,8 +456,7 @@ impl CmaEs {
         self.generation += 1;
         self.search_evaluations += s.lambda as u64;
         self.best_history.push(fitness[order[0]]);
-        self.median_history
-            .push(median_of_sorted(&order.iter().map(|&k| fitness[k]).collect::<Vec<_>>()));
+        self.median_history.push(median(fitness));
 
         if (self.search_evaluations - self.eigen_evaluations) as f64 > s.eigen_gap {
             self.eigen_evaluations = self.search_evaluations;
@@ -649,21 +649,6 @@ fn span(v: &[f64]) -> f64 {
     let (lo, hi) =
         v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
     hi - lo
-}
-
-fn median_of_sorted(v: &[f64]) -> f64 {
-    let m = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        0.5 * (v[m - 1] + v[m])
-    }
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut sorted = v.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    median_of_sorted(&sorted)
 }
 
 #[cfg(test)]

@@ -411,6 +411,26 @@ impl Histogram {
         let k = self.x.bin_of(value);
         self.counts[k] += 1;
     }
+
+    /// The centre of the first bin along x at which at least half of the samples have been
+    /// counted (the bin holding the middle sample): a histogram's stand-in for the median of the
+    /// values it counted, which it no longer holds. NaN for an empty histogram.
+    pub fn median_bin_centre(&self) -> f64 {
+        let total = self.total();
+        if total == 0 {
+            return f64::NAN;
+        }
+        let spec = self.x_bins();
+        let width = (spec.hi - spec.lo) / spec.bins as f64;
+        let mut seen = 0;
+        for (k, &count) in self.counts().iter().enumerate() {
+            seen += count;
+            if 2 * seen >= total {
+                return spec.lo + (k as f64 + 0.5) * width;
+            }
+        }
+        f64::NAN
+    }
 }
 
 #[cfg(test)]

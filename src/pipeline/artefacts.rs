@@ -402,8 +402,8 @@ impl MixedArtefact {
                     quantity: d.quantity.to_string(),
                     unit: d.unit.to_string(),
                     similarity: d.similarity,
-                    median_fish: crate::report::mixed::median(&d.fish),
-                    median_robots: crate::report::mixed::median(&d.robots),
+                    median_fish: d.fish.median_bin_centre(),
+                    median_robots: d.robots.median_bin_centre(),
                     samples_fish: d.fish.total(),
                     samples_robots: d.robots.total(),
                 })

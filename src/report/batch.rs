@@ -9,6 +9,7 @@ use super::document::{fixed3, Align, Block, Document, SYNTHETIC_CONTROL_WARNING}
 use super::experiment::{figure_blocks, tests_note, tests_table, ReportFigure, TestRow};
 use crate::figures::{self, FigureFiles, ScoreCase, ScoresInput, SignificanceMark};
 use crate::metrics::{ScoreName, Scores};
+use crate::numeric::median;
 use crate::Result;
 
 /// Everything the batch report shows, as plain data.
@@ -177,10 +178,10 @@ pub fn write(out_dir: &Path, data: &mut BatchReportData) -> Result<(PathBuf, Pat
     Ok((md, html))
 }
 
-/// Median of the finite values; NaN when there is none.
-fn median(values: impl IntoIterator<Item = f64>) -> f64 {
-    let values: Vec<f64> = values.into_iter().collect();
-    figures::summary_of_finite(&values).map_or(f64::NAN, |s| s.median)
+/// The finite values of `values`: a group's median skips the trials a score is NaN or infinite
+/// for.
+fn finite(values: impl IntoIterator<Item = f64>) -> Vec<f64> {
+    values.into_iter().filter(|v| v.is_finite()).collect()
 }
 
 /// Box plots of every score by group (the `scores` figure, one case per group), with the tests
@@ -277,7 +278,7 @@ pub(crate) fn document(data: &BatchReportData) -> Document {
                 row.extend(
                     ScoreName::ALL
                         .iter()
-                        .map(|&name| fixed3(median(members.iter().map(|t| t.scores.get(name))))),
+                        .map(|&name| fixed3(median(&finite(members.iter().map(|t| t.scores.get(name)))))),
                 );
                 row
             })
@@ -366,8 +367,8 @@ mod tests {
 
     #[test]
     fn median_skips_nan_and_averages_the_middle_pair() {
-        assert_eq!(median([3.0, f64::NAN, 1.0, 2.0, 4.0]), 2.5);
-        assert_eq!(median([5.0, 1.0, 3.0]), 3.0);
-        assert!(median([f64::NAN]).is_nan());
+        assert_eq!(median(&finite([3.0, f64::NAN, 1.0, 2.0, 4.0])), 2.5);
+        assert_eq!(median(&finite([5.0, 1.0, 3.0])), 3.0);
+        assert!(median(&finite([f64::NAN])).is_nan());
     }
 }

@@ -83,8 +83,8 @@ pub struct MethodRow {
 }
 
 impl MethodRow {
-    /// The median of `score`, NaN where there is none.
-    pub fn median(&self, score: ScoreName) -> f64 {
+    /// The stored median of `score` (from [`MethodRow::medians`]), NaN where there is none.
+    pub fn score_median(&self, score: ScoreName) -> f64 {
         self.medians.iter().find(|(n, _)| *n == score).map_or(f64::NAN, |(_, v)| *v)
     }
 }
@@ -385,7 +385,7 @@ fn results_blocks(data: &ReportData, blocks: &mut Vec<Block>) {
                         fixed3(r.best_s_q3)
                     ),
                 ];
-                row.extend(ScoreName::SHOWN.iter().map(|&n| fixed3(r.median(n))));
+                row.extend(ScoreName::SHOWN.iter().map(|&n| fixed3(r.score_median(n))));
                 row
             })
             .collect(),

@@ -56,24 +56,6 @@ pub fn scores_text(c: &Comparison) -> String {
     out
 }
 
-/// The median of a histogram's values, as the centre of the bin holding the middle sample.
-pub fn median(h: &crate::metrics::Histogram) -> f64 {
-    let total = h.total();
-    if total == 0 {
-        return f64::NAN;
-    }
-    let spec = h.x_bins();
-    let width = (spec.hi - spec.lo) / spec.bins as f64;
-    let mut seen = 0;
-    for (k, &count) in h.counts().iter().enumerate() {
-        seen += count;
-        if 2 * seen >= total {
-            return spec.lo + (k as f64 + 0.5) * width;
-        }
-    }
-    f64::NAN
-}
-
 /// The robots-versus-fish table as the command prints it.
 pub fn distributions_text(c: &Comparison) -> String {
     let mut out = format!(
@@ -85,8 +67,8 @@ pub fn distributions_text(c: &Comparison) -> String {
             "{:<30} {:>10.3} {:>12.4} {:>12.4} {:>10} {:>10}\n",
             format!("{} ({})", d.quantity, d.unit),
             d.similarity,
-            median(&d.fish),
-            median(&d.robots),
+            d.fish.median_bin_centre(),
+            d.robots.median_bin_centre(),
             d.fish.total(),
             d.robots.total()
         ));
@@ -205,8 +187,8 @@ pub fn distributions_table(c: &Comparison) -> Table {
         .with("quantity", ColumnData::Str(d.iter().map(|d| d.quantity.to_string()).collect()))
         .with("unit", ColumnData::Str(d.iter().map(|d| d.unit.to_string()).collect()))
         .with("similarity", ColumnData::F64(d.iter().map(|d| d.similarity).collect()))
-        .with("median_fish", ColumnData::F64(d.iter().map(|d| median(&d.fish)).collect()))
-        .with("median_robots", ColumnData::F64(d.iter().map(|d| median(&d.robots)).collect()))
+        .with("median_fish", ColumnData::F64(d.iter().map(|d| d.fish.median_bin_centre()).collect()))
+        .with("median_robots", ColumnData::F64(d.iter().map(|d| d.robots.median_bin_centre()).collect()))
         .with("samples_fish", ColumnData::U64(d.iter().map(|d| d.fish.total()).collect()))
         .with("samples_robots", ColumnData::U64(d.iter().map(|d| d.robots.total()).collect()))
 }
@@ -267,8 +249,8 @@ pub(crate) fn blocks(
             vec![
                 format!("{} ({})", d.quantity, d.unit),
                 fixed3(d.similarity),
-                format!("{:.4}", median(&d.fish)),
-                format!("{:.4}", median(&d.robots)),
+                format!("{:.4}", d.fish.median_bin_centre()),
+                format!("{:.4}", d.robots.median_bin_centre()),
             ]
         })
         .collect();

@@ -21,6 +21,7 @@ use crate::data::trial::{Arena, Trial};
 use crate::error::{Error, Result};
 use crate::metrics::accumulator::LaneAccumulator;
 use crate::metrics::{histograms, HistogramAccumulator, MetricsSettings, Reference};
+use crate::numeric::median;
 use crate::seed::{evaluation_seed, rng_for};
 use crate::sim::evaluate::{simulate, Evaluator};
 use crate::sim::state::InitialState;
@@ -108,12 +109,6 @@ fn thread_cpu_ns() -> Option<u64> {
     stat.split_whitespace().next()?.parse().ok()
 }
 
-/// The median of `values` (the upper one of the middle two for an even count); NaN when empty.
-pub fn median(mut values: Vec<f64>) -> f64 {
-    values.sort_by(f64::total_cmp);
-    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
-}
-
 /// A batch of random genomes ready to be evaluated and timed, possibly several times and on pools
 /// of different sizes (the reference and the genomes are built once, before any clock starts).
 #[derive(Debug, Clone)]
@@ -172,7 +167,7 @@ impl EvaluationBench {
     /// median CPU time.
     pub fn run_median(&self, repeats: usize) -> BenchReport {
         let runs: Vec<BenchReport> = (0..repeats.max(1)).map(|_| self.run()).collect();
-        let seconds = median(runs.iter().map(|r| r.seconds).collect());
+        let seconds = median(&runs.iter().map(|r| r.seconds).collect::<Vec<_>>());
         let cpu: Option<Vec<f64>> = runs.iter().map(|r| r.cpu_seconds).collect();
         let first = &runs[0];
         BenchReport::new(
@@ -181,7 +176,7 @@ impl EvaluationBench {
             first.agents,
             first.jobs,
             seconds,
-            cpu.map(median),
+            cpu.map(|cpu| median(&cpu)),
         )
     }
 
@@ -249,8 +244,8 @@ fn time_repeats(repeats: usize, units: usize, mut run: impl FnMut()) -> Componen
             cpu.push(b.saturating_sub(a) as f64 * 1e-9 * per_unit);
         }
     }
-    let cpu_ms = (cpu.len() == repeats).then(|| median(cpu));
-    ComponentTiming { wall_ms: median(wall), cpu_ms, repeats }
+    let cpu_ms = (cpu.len() == repeats).then(|| median(&cpu));
+    ComponentTiming { wall_ms: median(&wall), cpu_ms, repeats }
 }
 
 /// A persistent random walk of `agents` agents bouncing inside `arena`, `frames` frames at `fps`,
@@ -425,13 +420,6 @@ mod tests {
         if let Some(cpu) = report.agent_steps_per_cpu_second() {
             assert!(cpu > 0.0);
         }
-    }
-
-    #[test]
-    fn median_takes_the_middle_of_the_sorted_values() {
-        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), 3.0);
-        assert!(median(Vec::new()).is_nan());
     }
 
     #[test]

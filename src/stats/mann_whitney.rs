@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, Normal};
 
 use super::check_sample;
-use super::summary::quantile_of_sorted;
+use crate::numeric::median;
 use crate::Result;
 
 /// The alternative hypothesis, about the first sample relative to the second.
@@ -135,10 +135,6 @@ pub fn mann_whitney(
         PValueMethod::Exact => exact_upper_tail(u_tail, n1, n2),
         _ => normal_upper_tail(u_tail, n1, n2, ranking.tie_term),
     };
-    let mut sorted_first = first.to_vec();
-    sorted_first.sort_by(f64::total_cmp);
-    let mut sorted_second = second.to_vec();
-    sorted_second.sort_by(f64::total_cmp);
     Ok(MannWhitney {
         u: u1,
         p: (sides * upper_tail).clamp(0.0, 1.0),
@@ -147,8 +143,8 @@ pub fn mann_whitney(
         n1,
         n2,
         effect_size: 2.0 * u1 / pairs - 1.0,
-        median1: quantile_of_sorted(&sorted_first, 0.5),
-        median2: quantile_of_sorted(&sorted_second, 0.5),
+        median1: median(first),
+        median2: median(second),
     })
 }
 

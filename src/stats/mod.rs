@@ -39,11 +39,6 @@ impl StatsSettings {
     }
 }
 
-/// Median of a sample; NaN when it is empty or holds a NaN (as [`Summary::of`] refuses it).
-pub fn median(values: &[f64]) -> f64 {
-    Summary::of(values).map_or(f64::NAN, |s| s.median)
-}
-
 /// Mean of a sample (NaN when empty).
 pub fn mean(values: &[f64]) -> f64 {
     values.iter().sum::<f64>() / values.len() as f64

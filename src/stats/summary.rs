@@ -3,10 +3,12 @@
 use serde::{Deserialize, Serialize};
 
 use super::check_sample;
+use crate::numeric::median;
 use crate::Result;
 
-/// Summary of a sample: size, quartiles (linear interpolation between order statistics, numpy's
-/// default `percentile` method), extremes and mean.
+/// Summary of a sample: size, median ([`crate::numeric::median`]), first and third quartiles
+/// (linear interpolation between order statistics, numpy's default `percentile` method, of which
+/// the median is the second quartile), extremes and mean.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Number of values.
@@ -33,7 +35,7 @@ impl Summary {
         sorted.sort_by(f64::total_cmp);
         Ok(Summary {
             n: sorted.len(),
-            median: quantile_of_sorted(&sorted, 0.5),
+            median: median(&sorted),
             q1: quantile_of_sorted(&sorted, 0.25),
             q3: quantile_of_sorted(&sorted, 0.75),
             min: sorted[0],
@@ -45,7 +47,7 @@ impl Summary {
 
 /// The `q` quantile of a sorted, non-empty sample: numpy's linear method, the value at fractional
 /// position `(n - 1) q` between its two neighbouring order statistics.
-pub(super) fn quantile_of_sorted(sorted: &[f64], q: f64) -> f64 {
+fn quantile_of_sorted(sorted: &[f64], q: f64) -> f64 {
     let position = (sorted.len() - 1) as f64 * q;
     let below = position.floor() as usize;
     let above = (below + 1).min(sorted.len() - 1);

@@ -41,7 +41,7 @@ pub fn best_fresh_run(ctx: &Context, method: MethodName) -> Result<(u64, f64)> {
     let mut best = (0, f64::NEG_INFINITY);
     for run in 0..ctx.settings.calibrate.runs {
         let evaluated = EvaluatedRun::read(&eval_dir(ctx, method, run).join("scores.json"))?;
-        let median = crate::stats::median(&evaluated.fresh_s());
+        let median = crate::numeric::median(&evaluated.fresh_s());
         if median > best.1 {
             best = (run, median);
         }
@@ -207,7 +207,7 @@ impl Stage for Mixed {
         outputs.push(json);
         if ctx.shows_progress() {
             let median = |pick: fn(&MixedTrialScores) -> f64| {
-                crate::stats::median(&artefact.trials.iter().map(pick).collect::<Vec<_>>())
+                crate::numeric::median(&artefact.trials.iter().map(pick).collect::<Vec<_>>())
             };
             eprintln!(
                 "{}: {robots} robot(s) of run {run} in {} recording(s): median S {:.4} mixed, \

@@ -29,7 +29,7 @@ pub fn config_hash(settings: &Settings) -> String {
 /// similarities.
 fn mixed_section(ctx: &Context) -> Result<MixedSection> {
     let s = ctx.settings;
-    let median = |values: Vec<f64>| crate::stats::median(&values);
+    let median = |values: Vec<f64>| crate::numeric::median(&values);
     let mut rows = Vec::new();
     let mut quantities = Vec::new();
     let mut recordings = String::new();
