@@ -24,7 +24,7 @@ pub struct ExportOptions {
 /// The genome of `path`, checked against 4N inputs of `agents` agents and `hidden` units.
 fn genome_for(path: &Path, agents: usize, hidden: usize, what: &str) -> Result<Vec<f64>> {
     let genome = read_genome(path)?;
-    let expected = crate::sim::Mlp::genome_len(4 * agents, hidden);
+    let expected = crate::sim::MlpLayout::new(4 * agents, hidden).genome_len();
     if genome.len() != expected {
         return Err(Error::Data(DataError::file(
             path,

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use super::{f32_literal, input_table, Controller};
 use crate::atomic::write_atomic_with;
 use crate::error::{Error, Result};
+use crate::sim::MlpLayout;
 
 /// Writes `dir/shoal_controller.h` and `dir/shoal_controller.c`.
 pub(super) fn write(controller: &Controller, dir: &Path) -> Result<Vec<PathBuf>> {
@@ -25,6 +26,7 @@ pub(super) fn write(controller: &Controller, dir: &Path) -> Result<Vec<PathBuf>>
 fn header_text(c: &Controller) -> String {
     let s = &c.sim;
     let n = s.agents;
+    let layout = c.mlp().layout();
     let lit = f32_literal;
     let mut table = String::new();
     for row in input_table(s, c.sim.arena()) {
@@ -110,8 +112,8 @@ void shoal_step(shoal_agent *agent, const float out[2], float width, float heigh
 "#,
         version = env!("CARGO_PKG_VERSION"),
         source = c.source.replace("*/", "* /"),
-        inputs = s.inputs(),
-        hidden = s.hidden,
+        inputs = layout.inputs(),
+        hidden = layout.hidden(),
         fps = lit(c.sim.fps()),
         dt = lit(1.0 / c.sim.fps()),
         v_max = lit(s.v_max),
@@ -132,17 +134,18 @@ fn float_rows(values: impl Iterator<Item = f64>) -> String {
 fn source_text(c: &Controller) -> String {
     let s = &c.sim;
     let mlp = c.mlp();
-    let (inputs, hidden) = (s.inputs(), s.hidden);
+    let layout = mlp.layout();
+    let (inputs, hidden) = (layout.inputs(), layout.hidden());
     let mut w1 = String::new();
     for k in 0..hidden {
         let _ = writeln!(w1, "  {{\n{}\n  }},", float_rows((0..inputs).map(|i| mlp.w1(k, i))));
     }
     let mut w2 = String::new();
-    for o in 0..2 {
+    for o in 0..MlpLayout::OUTPUTS {
         let _ = writeln!(w2, "  {{\n{}\n  }},", float_rows((0..hidden).map(|k| mlp.w2(o, k))));
     }
     let b1 = float_rows((0..hidden).map(|k| mlp.b1(k)));
-    let b2 = float_rows((0..2).map(|o| mlp.b2(o)));
+    let b2 = float_rows((0..MlpLayout::OUTPUTS).map(|o| mlp.b2(o)));
     let lit = f32_literal;
     let pi = std::f64::consts::PI;
     format!(

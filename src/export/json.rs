@@ -6,15 +6,13 @@ use std::path::{Path, PathBuf};
 use super::{input_table, Controller};
 use crate::atomic::write_atomic_with;
 use crate::error::{Error, Result};
+use crate::sim::MlpLayout;
 
 /// The document written to `shoal_controller.json`.
 pub(super) fn document(c: &Controller) -> serde_json::Value {
     let s = &c.sim;
-    let (inputs, hidden) = (s.inputs(), s.hidden);
-    let w1 = 0;
-    let b1 = hidden * inputs;
-    let w2 = b1 + hidden;
-    let b2 = w2 + 2 * hidden;
+    let layout = c.mlp().layout();
+    let (inputs, hidden, outputs) = (layout.inputs(), layout.hidden(), MlpLayout::OUTPUTS);
     serde_json::json!({
         "format": "shoal-controller",
         "version": 1,
@@ -30,12 +28,12 @@ pub(super) fn document(c: &Controller) -> serde_json::Value {
         "layout": {
             "inputs": inputs,
             "hidden": hidden,
-            "outputs": 2,
-            "genome_length": c.genome.len(),
-            "W1": { "offset": w1, "shape": [hidden, inputs], "order": "row-major" },
-            "b1": { "offset": b1, "shape": [hidden] },
-            "W2": { "offset": w2, "shape": [2, hidden], "order": "row-major" },
-            "b2": { "offset": b2, "shape": [2] },
+            "outputs": outputs,
+            "genome_length": layout.genome_len(),
+            "W1": { "offset": layout.w1_offset(), "shape": [hidden, inputs], "order": "row-major" },
+            "b1": { "offset": layout.b1_offset(), "shape": [hidden] },
+            "W2": { "offset": layout.w2_offset(), "shape": [outputs, hidden], "order": "row-major" },
+            "b2": { "offset": layout.b2_offset(), "shape": [outputs] },
         },
         "settings": {
             "agents": s.agents,

@@ -52,14 +52,14 @@ impl Controller {
         s_min: f64,
         source: impl Into<String>,
     ) -> Result<Controller> {
-        Mlp::new(&genome, sim.inputs(), sim.hidden)?;
+        Mlp::new(&genome, sim.layout())?;
         Ok(Controller { genome, sim, s_min, source: source.into() })
     }
 
     /// The MLP over the genome.
     pub fn mlp(&self) -> Mlp<'_> {
         // Checked in `new`.
-        Mlp::new(&self.genome, self.sim.inputs(), self.sim.hidden).expect("checked in new")
+        Mlp::new(&self.genome, self.sim.layout()).expect("checked in new")
     }
 }
 

@@ -13,6 +13,7 @@ use prost::Message;
 use super::{input_table, Controller};
 use crate::atomic::write_atomic_with;
 use crate::error::{Error, Result};
+use crate::sim::MlpLayout;
 
 /// IR version 7 is the one of opset 13 (ONNX 1.8).
 const IR_VERSION: i64 = 7;
@@ -195,20 +196,16 @@ fn value_info(name: &str, width: usize, doc: &str) -> ValueInfoProto {
 
 /// The serialised model.
 pub(super) fn model_bytes(c: &Controller) -> Vec<u8> {
-    let s = &c.sim;
-    let mlp = c.mlp();
-    let (inputs, hidden) = (s.inputs(), s.hidden);
-    let f = |v: f64| v as f32;
-    let w1: Vec<f32> = (0..hidden)
-        .flat_map(|k| (0..inputs).map(move |i| (k, i)))
-        .map(|(k, i)| f(mlp.w1(k, i)))
-        .collect();
-    let b1: Vec<f32> = (0..hidden).map(|k| f(mlp.b1(k))).collect();
-    let w2: Vec<f32> = (0..2)
-        .flat_map(|o| (0..hidden).map(move |k| (o, k)))
-        .map(|(o, k)| f(mlp.w2(o, k)))
-        .collect();
-    let b2: Vec<f32> = (0..2).map(|o| f(mlp.b2(o))).collect();
+    // The tensors are row-major like the genome: each is one slice of it.
+    let layout = c.mlp().layout();
+    let (inputs, hidden, outputs) = (layout.inputs(), layout.hidden(), MlpLayout::OUTPUTS);
+    let weights = |from: usize, to: usize| -> Vec<f32> {
+        c.genome[from..to].iter().map(|&v| v as f32).collect()
+    };
+    let w1 = weights(layout.w1_offset(), layout.b1_offset());
+    let b1 = weights(layout.b1_offset(), layout.w2_offset());
+    let w2 = weights(layout.w2_offset(), layout.b2_offset());
+    let b2 = weights(layout.b2_offset(), layout.genome_len());
     let graph = GraphProto {
         node: vec![
             node("Gemm", "hidden_sum", &[INPUT_NAME, "W1", "b1"], "hidden_sum", true),
@@ -220,8 +217,8 @@ pub(super) fn model_bytes(c: &Controller) -> Vec<u8> {
         initializer: vec![
             tensor("W1", &[hidden, inputs], w1),
             tensor("b1", &[hidden], b1),
-            tensor("W2", &[2, hidden], w2),
-            tensor("b2", &[2], b2),
+            tensor("W2", &[outputs, hidden], w2),
+            tensor("b2", &[outputs], b2),
         ],
         doc_string: "y = tanh(W2 tanh(W1 x + b1) + b2) (MODEL.md section 5)".into(),
         input: vec![value_info(
@@ -232,7 +229,7 @@ pub(super) fn model_bytes(c: &Controller) -> Vec<u8> {
         )],
         output: vec![value_info(
             OUTPUT_NAME,
-            2,
+            outputs,
             "(y1, y2) in [-1, 1]: speed and angular-speed changes in units of dv_max and \
              domega_max (metadata motion)",
         )],

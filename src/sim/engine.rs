@@ -29,7 +29,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::data::trial::Arena;
-use crate::sim::mlp::Mlp;
+use crate::sim::mlp::{Mlp, MlpLayout};
 use crate::sim::real::{self, Real};
 use crate::sim::state::InitialState;
 use crate::sim::SimSettings;
@@ -102,8 +102,8 @@ impl<R: Real, const L: usize> Engine<R, L> {
     /// lane starts with zero weights and all agents at the origin until [`Engine::load`].
     pub(crate) fn new(settings: &SimSettings, arena: Arena, fps: f64) -> Self {
         let n = settings.agents;
-        let k = settings.hidden;
-        let inputs = settings.inputs();
+        let layout = settings.layout();
+        let (k, inputs) = (layout.hidden(), layout.inputs());
         let zero = || [R::ZERO; L];
         let lanes = |len: usize| vec![zero(); len];
         let c = |v: f64| R::from_f64(v);
@@ -127,8 +127,8 @@ impl<R: Real, const L: usize> Engine<R, L> {
             },
             w1: lanes(k * inputs),
             b1: lanes(k),
-            w2: lanes(2 * k),
-            b2: lanes(2),
+            w2: lanes(MlpLayout::OUTPUTS * k),
+            b2: lanes(MlpLayout::OUTPUTS),
             x: lanes(n),
             y: lanes(n),
             heading: lanes(n),
@@ -161,11 +161,11 @@ impl<R: Real, const L: usize> Engine<R, L> {
                 self.w1[i * self.hidden + k][lane] = R::from_f64(mlp.w1(k, i));
             }
             self.b1[k][lane] = R::from_f64(mlp.b1(k));
-            for o in 0..2 {
+            for o in 0..MlpLayout::OUTPUTS {
                 self.w2[o * self.hidden + k][lane] = R::from_f64(mlp.w2(o, k));
             }
         }
-        for o in 0..2 {
+        for o in 0..MlpLayout::OUTPUTS {
             self.b2[o][lane] = R::from_f64(mlp.b2(o));
         }
         for i in 0..self.agents {
@@ -677,7 +677,7 @@ mod tests {
         arena: Arena,
     ) -> Engine<f64, 1> {
         let mut engine = Engine::<f64, 1>::new(settings, arena, 15.0);
-        let mlp = Mlp::new(genome, settings.inputs(), settings.hidden).unwrap();
+        let mlp = Mlp::new(genome, settings.layout()).unwrap();
         engine.load(0, &mlp, init);
         engine
     }
@@ -886,7 +886,7 @@ mod tests {
         let settings = paper_settings();
         let genome: Vec<f64> =
             (0..settings.genome_len()).map(|k| ((k * 53 % 97) as f64 / 48.0) - 1.0).collect();
-        let mlp = Mlp::new(&genome, 20, 10).unwrap();
+        let mlp = Mlp::new(&genome, MlpLayout::new(20, 10)).unwrap();
         let run = |isa: InstructionSet| {
             let mut f32_engine = Engine::<f32, 16>::new(&settings, SQUARE, 15.0);
             let mut f64_engine = Engine::<f64, 16>::new(&settings, SQUARE, 15.0);
@@ -919,8 +919,8 @@ mod tests {
         let other_init = InitialState::random(&settings, SQUARE, 4);
         let mut alone = Engine::<f32, 1>::new(&settings, SQUARE, 15.0);
         let mut block = Engine::<f32, 4>::new(&settings, SQUARE, 15.0);
-        let mlp = Mlp::new(&genome, 20, 10).unwrap();
-        let other_mlp = Mlp::new(&other, 20, 10).unwrap();
+        let mlp = Mlp::new(&genome, MlpLayout::new(20, 10)).unwrap();
+        let other_mlp = Mlp::new(&other, MlpLayout::new(20, 10)).unwrap();
         alone.load(0, &mlp, &init);
         for lane in 0..3 {
             block.load(lane, &other_mlp, &other_init);

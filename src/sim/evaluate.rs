@@ -37,7 +37,7 @@ const F64_LANES: usize = 16;
 /// [`SimSettings::check`]).
 pub fn simulate(genome: &[f64], init: &InitialState, sim: &CheckedSim) -> Result<Trial> {
     let (settings, arena, fps) = (sim.settings(), sim.arena(), sim.fps());
-    let mlp = Mlp::new(genome, settings.inputs(), settings.hidden)?;
+    let mlp = Mlp::new(genome, settings.layout())?;
     init.validate(settings, arena)?;
     Ok(match settings.precision {
         Precision::F32 => record::<f32>(&mlp, init, settings, arena, fps),
@@ -176,7 +176,7 @@ impl Evaluator {
         let mut simulable: Vec<bool> = (0..L)
             .map(|lane| {
                 let g = lane.min(count - 1);
-                let mlp = Mlp::new(genomes[g], self.sim.inputs(), self.sim.hidden);
+                let mlp = Mlp::new(genomes[g], self.sim.layout());
                 if let Ok(mlp) = &mlp {
                     let init = InitialState::random(&self.sim, arena, seeds[g]);
                     engine.load(lane, mlp, &init);

@@ -21,7 +21,7 @@ use crate::data::trial::{Arena, Trial};
 use crate::error::{DataError, Error, Result};
 use crate::metrics::{self, quantities, BinSpec, Histogram, MetricsSettings, Reference, Scores};
 use crate::sim::engine::Engine;
-use crate::sim::mlp::Mlp;
+use crate::sim::mlp::{Mlp, MlpLayout};
 use crate::sim::real::Real;
 use crate::sim::state::InitialState;
 use crate::sim::{CheckedSim, Precision, SimSettings};
@@ -46,7 +46,7 @@ pub fn check(
 ) -> Result<()> {
     check_trial(recording, robots)?;
     let n = recording.n_agents;
-    let expected = Mlp::genome_len(4 * n, settings.hidden);
+    let expected = MlpLayout::new(4 * n, settings.hidden).genome_len();
     if genome.len() != expected {
         return Err(Error::Data(DataError::file(
             "genome",
@@ -111,7 +111,7 @@ pub fn mixed_group(
     let settings =
         SimSettings { agents: n, frames: recording.n_frames(), ..sim.settings().clone() }
             .check(recording.arena, recording.fps)?;
-    let mlp = Mlp::new(genome, settings.inputs(), settings.hidden)?;
+    let mlp = Mlp::new(genome, settings.layout())?;
     let replay = Replay::new(recording, s_min);
     let mut init = InitialState {
         x: Vec::with_capacity(n),

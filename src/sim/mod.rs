@@ -23,7 +23,7 @@ pub mod state;
 
 pub use bench::{bench, BenchReport};
 pub use evaluate::{simulate, Evaluator};
-pub use mlp::Mlp;
+pub use mlp::{Mlp, MlpLayout};
 pub use state::InitialState;
 
 pub(crate) use engine::InstructionSet;
@@ -71,9 +71,14 @@ impl SimSettings {
         4 * self.agents
     }
 
-    /// Genome length `K*I + K + 2*K + 2`.
+    /// The genome layout of the controller: 4N inputs, K hidden units.
+    pub fn layout(&self) -> MlpLayout {
+        MlpLayout::new(self.inputs(), self.hidden)
+    }
+
+    /// Genome length `K*I + K + 2*K + 2` ([`MlpLayout::genome_len`]).
     pub fn genome_len(&self) -> usize {
-        Mlp::genome_len(self.inputs(), self.hidden)
+        self.layout().genome_len()
     }
 
     /// Checks the settings against the arena and frame rate the simulator runs in, and gives the

@@ -55,7 +55,7 @@ pub fn single_step(
     arena: Arena,
     fps: f64,
 ) -> Result<Vec<AgentStep>> {
-    let mlp = Mlp::new(genome, settings.inputs(), settings.hidden)?;
+    let mlp = Mlp::new(genome, settings.layout())?;
     state.validate(settings, arena)?;
     let mut engine = Engine::<f32, 1>::new(settings, arena, fps);
     engine.load(0, &mlp, state);
