@@ -275,11 +275,9 @@ pub(crate) fn document(data: &BatchReportData) -> Document {
             .into_iter()
             .map(|(group, members)| {
                 let mut row = vec![group.to_string(), members.len().to_string()];
-                row.extend(
-                    ScoreName::ALL
-                        .iter()
-                        .map(|&name| fixed3(median(&finite(members.iter().map(|t| t.scores.get(name)))))),
-                );
+                row.extend(ScoreName::ALL.iter().map(|&name| {
+                    fixed3(median(&finite(members.iter().map(|t| t.scores.get(name)))))
+                }));
                 row
             })
             .collect(),

@@ -187,8 +187,14 @@ pub fn distributions_table(c: &Comparison) -> Table {
         .with("quantity", ColumnData::Str(d.iter().map(|d| d.quantity.to_string()).collect()))
         .with("unit", ColumnData::Str(d.iter().map(|d| d.unit.to_string()).collect()))
         .with("similarity", ColumnData::F64(d.iter().map(|d| d.similarity).collect()))
-        .with("median_fish", ColumnData::F64(d.iter().map(|d| d.fish.median_bin_centre()).collect()))
-        .with("median_robots", ColumnData::F64(d.iter().map(|d| d.robots.median_bin_centre()).collect()))
+        .with(
+            "median_fish",
+            ColumnData::F64(d.iter().map(|d| d.fish.median_bin_centre()).collect()),
+        )
+        .with(
+            "median_robots",
+            ColumnData::F64(d.iter().map(|d| d.robots.median_bin_centre()).collect()),
+        )
         .with("samples_fish", ColumnData::U64(d.iter().map(|d| d.fish.total()).collect()))
         .with("samples_robots", ColumnData::U64(d.iter().map(|d| d.robots.total()).collect()))
 }

@@ -27,6 +27,100 @@ impl MlpLayout {
     }
 
     /// Number of inputs I.
+    pub const fn inputs(&self) -> usize {
+        self.inputs
+    }
+
+    /// Number of hidden units K.
+    pub const fn hidden(&self) -> usize {
+        self.hidden
+    }
+
+    /// Offset of W1 (K x I, row-major: row k holds hidden unit k's input weights).
+    pub const fn w1_offset(&self) -> usize {
+        0
+    }
+
+    /// Offset of b1 (K).
+    pub const fn b1_offset(&self) -> usize {
+        self.w1_offset() + self.hidden * self.inputs
+    }
+
+    /// Offset of W2 (2 x K, row-major: row o holds output o's weights).
+    pub const fn w2_offset(&self) -> usize {
+        self.b1_offset() + self.hidden
+    }
+
+    /// Offset of b2 (2).
+    pub const fn b2_offset(&self) -> usize {
+        self.w2_offset() + MlpLayout::OUTPUTS * self.hidden
+    }
+
+    /// Number of genome values, `K * I + K + 2 * K + 2`.
+    pub const fn genome_len(&self) -> usize {
+        self.b2_offset() + MlpLayout::OUTPUTS
+    }
+
+    /// Index of the weight from input `i` to hidden unit `k`.
+    pub const fn w1(&self, k: usize, i: usize) -> usize {
+        self.w1_offset() + k * self.inputs + i
+    }
+
+    /// Index of the bias of hidden unit `k`.
+    pub const fn b1(&self, k: usize) -> usize {
+        self.b1_offset() + k
+    }
+
+    /// Index of the weight from hidden unit `k` to output `o`.
+    pub const fn w2(&self, o: usize, k: usize) -> usize {
+        self.w2_offset() + o * self.hidden + k
+    }
+
+    /// Index of the bias of output `o`.
+    pub const fn b2(&self, o: usize) -> usize {
+        self.b2_offset() + o
+    }
+}
+
+/// An MLP with `inputs` inputs, `hidden` tanh units and 2 tanh outputs read from a genome laid
+/// out as [`MlpLayout`] says.
+#[derive(Debug, Clone, Copy)]
+pub struct Mlp<'a> {
+    genome: &'a [f64],
+    layout: MlpLayout,
+}
+
+impl<'a> Mlp<'a> {
+    /// Wraps `genome`, checking its length against `layout` and that every weight is finite.
+    pub fn new(genome: &'a [f64], layout: MlpLayout) -> Result<Mlp<'a>> {
+        let expected = layout.genome_len();
+        if genome.len() != expected {
+            return Err(Error::Data(DataError::file(
+                "genome",
+                format!(
+                    "has {} values, expected {expected} for {} inputs and {} hidden units",
+                    genome.len(),
+                    layout.inputs(),
+                    layout.hidden()
+                ),
+            )));
+        }
+        if let Some(k) = genome.iter().position(|w| !w.is_finite()) {
+            return Err(Error::Data(DataError::at(
+                "genome",
+                format!("value {k}"),
+                format!("{} is not a finite number", genome[k]),
+            )));
+        }
+        Ok(Mlp { genome, layout })
+    }
+
+    /// The genome's layout.
+    pub fn layout(&self) -> MlpLayout {
+        self.layout
+    }
+
+    /// Number of inputs I.
     pub fn inputs(&self) -> usize {
         self.layout.inputs()
     }

@@ -11,7 +11,7 @@ use std::io::Read;
 use std::path::Path;
 
 use super::column_base;
-use super::numpy_header::NpyHeader;
+use super::npy::NpyHeader;
 use super::table::{check_text, magic_name};
 use crate::data::source::{Format, LongColumns};
 use crate::error::{DataError, Error, Result};

@@ -9,7 +9,7 @@
 
 use std::path::Path;
 
-use super::numpy_header::NpyHeader;
+use super::npy::NpyHeader;
 use super::pickle::Pickle;
 use super::{frame_count, RawRecording};
 use crate::data::source::Format;

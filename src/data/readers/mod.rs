@@ -11,7 +11,6 @@ mod idtracker_h5;
 mod idtracker_npy;
 mod long_csv;
 mod npy;
-mod numpy_header;
 mod per_fish_csv;
 mod pickle;
 mod table;

@@ -165,7 +165,8 @@ impl Stage for Evaluate {
         write_json(&json, &run)?;
         outputs.push(json);
         if ctx.shows_progress() {
-            let median = crate::numeric::median(&run.scores.iter().map(|x| x.s).collect::<Vec<_>>());
+            let median =
+                crate::numeric::median(&run.scores.iter().map(|x| x.s).collect::<Vec<_>>());
             eprintln!(
                 "{}: S {:.4} in calibration, median {median:.4} over {repeats} fresh trials -> {}",
                 unit.id,
