@@ -29,6 +29,7 @@ pub mod atomic;
 pub mod choice;
 pub mod error;
 pub mod interrupt;
+pub mod numeric;
 pub mod seed;
 pub mod simd;
 pub mod validate;

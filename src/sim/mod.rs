@@ -20,7 +20,7 @@ pub mod single;
 pub mod state;
 
 pub use evaluate::{simulate, Evaluator};
-pub use mlp::Mlp;
+pub use mlp::{Mlp, MlpLayout};
 pub use state::InitialState;
 
 use crate::data::trial::Arena;
@@ -76,9 +76,14 @@ impl SimSettings {
         4 * self.agents
     }
 
-    /// Genome length `K*I + K + 2*K + 2`.
+    /// The genome layout of the controller: 4N inputs, K hidden units.
+    pub fn layout(&self) -> MlpLayout {
+        MlpLayout::new(self.inputs(), self.hidden)
+    }
+
+    /// Genome length `K*I + K + 2*K + 2` ([`MlpLayout::genome_len`]).
     pub fn genome_len(&self) -> usize {
-        Mlp::genome_len(self.inputs(), self.hidden)
+        self.layout().genome_len()
     }
 
     /// Checks the settings against the arena and frame rate the simulator runs in, and gives the
