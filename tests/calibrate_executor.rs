@@ -3,6 +3,59 @@
 
 use shoal::calibrate::*;
 use shoal::seed::evaluation_seed;
+use shoal::seed::Rng;
+
+/// Any of the four emitters, so that one executor type runs (and checkpoints) each of them.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum AnyEmitter {
+    MapElites(MapElites),
+    CmaEs(Box<CmaEs>),
+    Nsga3(Nsga3),
+    RandomSearch(RandomSearch),
+}
+
+impl AnyEmitter {
+    fn inner(&mut self) -> &mut dyn Emitter {
+        match self {
+            AnyEmitter::MapElites(e) => e,
+            AnyEmitter::CmaEs(e) => e.as_mut(),
+            AnyEmitter::Nsga3(e) => e,
+            AnyEmitter::RandomSearch(e) => e,
+        }
+    }
+
+    fn inner_ref(&self) -> &dyn Emitter {
+        match self {
+            AnyEmitter::MapElites(e) => e,
+            AnyEmitter::CmaEs(e) => e.as_ref(),
+            AnyEmitter::Nsga3(e) => e,
+            AnyEmitter::RandomSearch(e) => e,
+        }
+    }
+}
+
+impl Emitter for AnyEmitter {
+    fn ask(&mut self, archive: Option<&CvtArchive>, rng: &mut Rng) -> shoal::Result<Vec<Vec<f64>>> {
+        self.inner().ask(archive, rng)
+    }
+
+    fn tell(&mut self, genomes: &[Vec<f64>], evaluations: &[Evaluation], first: u64, rng: &mut Rng) {
+        self.inner().tell(genomes, evaluations, first, rng)
+    }
+
+    fn needs_archive(&self) -> bool {
+        self.inner_ref().needs_archive()
+    }
+
+    fn population(&self) -> Vec<Member> {
+        self.inner_ref().population()
+    }
+
+    fn log(&self) -> Vec<(String, f64)> {
+        self.inner_ref().log()
+    }
+}
 
 /// A stochastic problem: its noise comes from the evaluation index, as the simulator's initial
 /// state does. Two features in [0, 1]; about one evaluation in 50 is NaN.

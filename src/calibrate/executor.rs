@@ -185,7 +185,7 @@ struct RunState<E> {
 pub type Observer<'a> = Box<dyn FnMut(&Progress) + 'a>;
 
 /// Runs an [`Emitter`] on a [`Problem`] within a budget.
-pub struct Executor<'a, P: Problem, E: Emitter> {
+pub struct Executor<'a, P: Problem + ?Sized, E: Emitter> {
     problem: &'a P,
     state: RunState<E>,
     checkpoint: Option<CheckpointSettings>,
@@ -193,7 +193,7 @@ pub struct Executor<'a, P: Problem, E: Emitter> {
     observer: Option<Observer<'a>>,
 }
 
-impl<'a, P: Problem, E: Emitter + Serialize> Executor<'a, P, E> {
+impl<'a, P: Problem + ?Sized, E: Emitter + Serialize> Executor<'a, P, E> {
     /// A new run of `emitter` on `problem`.
     pub fn new(problem: &'a P, emitter: E, settings: ExecutorSettings) -> Self {
         Executor {

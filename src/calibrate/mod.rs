@@ -8,7 +8,9 @@
 //! - [`CvtArchive`]: storage, the insertion rule and statistics (coverage, QD score, best);
 //! - an [`Emitter`]: `ask` proposes a batch of genomes, `tell` receives their evaluations;
 //! - the [`Executor`]: the loop, the budget (the last batch is cut to fit it exactly), the
-//!   evaluation index, the history, progress and checkpoint/resume.
+//!   evaluation index, the history, progress and checkpoint/resume;
+//! - a [`Method`] of the registry ([`methods`]): a method's name, settings and runs, one file
+//!   each, so that the configuration and the pipeline know every method without listing them.
 //!
 //! Rules every method shares: an evaluation with a NaN objective or feature is *invalid*: it is
 //! counted (history, archive statistics) but never enters an archive, a ranking (CMA-ES ranks it
@@ -33,6 +35,7 @@ pub mod exact;
 mod executor;
 mod linalg;
 mod map_elites;
+pub mod methods;
 mod nsga3;
 mod problem;
 mod random_search;
@@ -51,73 +54,13 @@ pub use executor::{
 };
 pub use linalg::{symmetric_eigen, SymmetricEigen};
 pub use map_elites::{MapElites, MapElitesSettings};
+pub use methods::{
+    register, CvtMapElitesSettings, Job, MemoryEstimate, Method, MethodName, MethodSettings,
+    RunShape, Tagged,
+};
 pub use nsga3::{das_dennis, non_dominated_fronts, Nsga3, Nsga3Settings};
 pub use problem::{Bounds, Evaluation, FnProblem, Problem};
 pub use random_search::RandomSearch;
-pub use settings::{CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings};
+pub use settings::{CalibrateSettings, CentroidSettings, ReevaluateSettings};
 pub use variation::{polynomial_bounded, sbx_bounded, Mutation};
 
-use crate::seed::Rng;
-
-/// Any of the four methods of MODEL.md section 7, so that one executor type runs whichever the
-/// configuration names (and checkpoints it).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum AnyEmitter {
-    /// CVT-MAP-Elites.
-    MapElites(MapElites),
-    /// CMA-ES with IPOP restarts.
-    CmaEs(Box<CmaEs>),
-    /// NSGA-III.
-    Nsga3(Nsga3),
-    /// Random search.
-    RandomSearch(RandomSearch),
-}
-
-impl AnyEmitter {
-    fn inner(&self) -> &dyn Emitter {
-        match self {
-            AnyEmitter::MapElites(e) => e,
-            AnyEmitter::CmaEs(e) => e.as_ref(),
-            AnyEmitter::Nsga3(e) => e,
-            AnyEmitter::RandomSearch(e) => e,
-        }
-    }
-
-    fn inner_mut(&mut self) -> &mut dyn Emitter {
-        match self {
-            AnyEmitter::MapElites(e) => e,
-            AnyEmitter::CmaEs(e) => e.as_mut(),
-            AnyEmitter::Nsga3(e) => e,
-            AnyEmitter::RandomSearch(e) => e,
-        }
-    }
-}
-
-impl Emitter for AnyEmitter {
-    fn ask(&mut self, archive: Option<&CvtArchive>, rng: &mut Rng) -> crate::Result<Vec<Vec<f64>>> {
-        self.inner_mut().ask(archive, rng)
-    }
-
-    fn tell(
-        &mut self,
-        genomes: &[Vec<f64>],
-        evaluations: &[Evaluation],
-        first_index: u64,
-        rng: &mut Rng,
-    ) {
-        self.inner_mut().tell(genomes, evaluations, first_index, rng)
-    }
-
-    fn needs_archive(&self) -> bool {
-        self.inner().needs_archive()
-    }
-
-    fn population(&self) -> Vec<Member> {
-        self.inner().population()
-    }
-
-    fn log(&self) -> Vec<(String, f64)> {
-        self.inner().log()
-    }
-}

@@ -1,66 +1,21 @@
 //! The calibrate stage's settings (pipeline.toml `[calibrate]`): the methods, the runs, the
 //! budget and batch shared by every method, the genome domain, checkpoints and re-evaluation,
-//! with each method's settings in the optimisers' own types. [`CalibrateSettings::validate`]
-//! checks them, once, besides CVT-MAP-Elites' and NSGA-III's, which arrive checked
-//! ([`crate::validate::Valid`]).
+//! with each method's settings as its [`Method`](super::Method) checked them
+//! ([`MethodSettings`]). [`CalibrateSettings::validate`] checks the run's own, once.
 
-use super::{CmaEsSettings, MapElitesSettings, Nsga3Settings};
-use crate::validate::{at_least, positive, range, Checked, SettingsError, Valid};
+use super::methods::{MethodName, MethodSettings};
+use crate::validate::{at_least, positive, range, Checked, SettingsError};
 use serde::{Deserialize, Serialize};
-
-/// A calibration method (MODEL.md section 7).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-pub enum MethodName {
-    /// CVT-MAP-Elites (quality diversity).
-    #[serde(rename = "cvt-map-elites")]
-    CvtMapElites,
-    /// CMA-ES with IPOP restarts.
-    #[serde(rename = "cma-es")]
-    CmaEs,
-    /// NSGA-III on the four similarity scores.
-    #[serde(rename = "nsga3")]
-    Nsga3,
-    /// Uniform random search (the floor).
-    #[serde(rename = "random")]
-    Random,
-}
-
-impl MethodName {
-    /// Every method, in the order of the report.
-    pub const ALL: [MethodName; 4] =
-        [MethodName::CvtMapElites, MethodName::CmaEs, MethodName::Nsga3, MethodName::Random];
-
-    /// The name used in pipeline.toml, on the command line and in artefact paths.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            MethodName::CvtMapElites => "cvt-map-elites",
-            MethodName::CmaEs => "cma-es",
-            MethodName::Nsga3 => "nsga3",
-            MethodName::Random => "random",
-        }
-    }
-
-    /// Parses a method name.
-    pub fn parse(name: &str) -> Option<MethodName> {
-        MethodName::ALL.into_iter().find(|m| m.as_str() == name)
-    }
-}
 
 /// The command line's `--method` takes the same names ([`MethodName::as_str`]), parsed once by
 /// clap, which lists them when a word is not one.
 impl clap::ValueEnum for MethodName {
     fn value_variants<'a>() -> &'a [Self] {
-        &MethodName::ALL
+        &MethodName::BUILTIN
     }
 
     fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
         Some(clap::builder::PossibleValue::new(self.as_str()))
-    }
-}
-
-impl std::fmt::Display for MethodName {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
     }
 }
 
@@ -75,9 +30,10 @@ pub struct CentroidSettings {
     pub seed: u64,
 }
 
-/// Calibration settings (pipeline.toml `[calibrate]`), with each method's settings in the
-/// optimiser library's own types.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// Calibration settings (pipeline.toml `[calibrate]`), with each registered method's settings.
+/// Serialised as one object: the run's keys and each method's (its
+/// [`MethodSettings::fingerprint`]: `map_elites`, `centroids`, `cma_es`, `nsga3`).
+#[derive(Debug, Clone, PartialEq)]
 pub struct CalibrateSettings {
     /// Methods to run.
     pub methods: Vec<MethodName>,
@@ -96,15 +52,9 @@ pub struct CalibrateSettings {
     pub simulations_per_eval: usize,
     /// Re-evaluation of the final candidates on fresh seeds.
     pub reevaluate: ReevaluateSettings,
-    /// CVT-MAP-Elites, checked by its own [`crate::validate::Validate`].
-    pub map_elites: Valid<MapElitesSettings>,
-    /// Its centroids.
-    pub centroids: CentroidSettings,
-    /// CMA-ES (the start is uniform in the domain), checked by its own
-    /// [`crate::validate::Validate`].
-    pub cma_es: Valid<CmaEsSettings>,
-    /// NSGA-III, checked by its own [`crate::validate::Validate`].
-    pub nsga3: Valid<Nsga3Settings>,
+    /// The settings of every registered method (listed in `methods` or not), in the order of
+    /// the registry.
+    pub method_settings: Vec<(MethodName, MethodSettings)>,
 }
 
 /// Re-evaluation at the end of a calibration run (`[calibrate.reevaluate]`): the best genomes
@@ -125,11 +75,42 @@ impl ReevaluateSettings {
     }
 }
 
+impl Serialize for CalibrateSettings {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(None)?;
+        map.serialize_entry("methods", &self.methods)?;
+        map.serialize_entry("runs", &self.runs)?;
+        map.serialize_entry("budget", &self.budget)?;
+        map.serialize_entry("batch", &self.batch)?;
+        map.serialize_entry("domain", &self.domain)?;
+        map.serialize_entry("checkpoint_every_s", &self.checkpoint_every_s)?;
+        map.serialize_entry("simulations_per_eval", &self.simulations_per_eval)?;
+        map.serialize_entry("reevaluate", &self.reevaluate)?;
+        for (_, settings) in &self.method_settings {
+            for (key, value) in settings.fingerprint() {
+                map.serialize_entry(key, value)?;
+            }
+        }
+        map.end()
+    }
+}
+
 impl CalibrateSettings {
-    /// Checks every setting, with its key in `[calibrate]` (`budget`, `map_elites.centroids`,
-    /// `cma_es.sigma0`...), CMA-ES's by its own `validate`; CVT-MAP-Elites' and NSGA-III's arrive
-    /// checked ([`Valid`]), and only how they fit the run (`map_elites.initial_batch` within the
-    /// budget) is checked here.
+    /// The settings of `method`, when it was registered before these settings were checked.
+    pub fn settings_of(&self, method: MethodName) -> Option<&MethodSettings> {
+        self.method_settings.iter().find(|(m, _)| *m == method).map(|(_, s)| s)
+    }
+
+    /// The settings of `method` as their own type `T` (e.g.
+    /// [`CvtMapElitesSettings`](super::CvtMapElitesSettings) for CVT-MAP-Elites).
+    pub fn settings_as<T: std::any::Any>(&self, method: MethodName) -> Option<&T> {
+        self.settings_of(method)?.get()
+    }
+
+    /// Checks the run's own settings, with their key in `[calibrate]` (`budget`,
+    /// `reevaluate.top`...); each method's arrive checked by its [`Method`](super::Method),
+    /// which checks how they fit the run after these ([`Method::validate_run`](super::Method)).
     pub fn validate(&self) -> Checked {
         if self.methods.is_empty() {
             return Err(SettingsError::new("methods", "expected at least one method"));
@@ -158,45 +139,34 @@ impl CalibrateSettings {
         positive("checkpoint_every_s", self.checkpoint_every_s)?;
         at_least("simulations_per_eval", self.simulations_per_eval, 1)?;
         at_least("reevaluate.top", self.reevaluate.top, 1)?;
-        if self.map_elites.initial_batch > self.budget {
-            return Err(SettingsError::new(
-                "map_elites.initial_batch",
-                format!(
-                    "expected at most the budget ({}), found {}",
-                    self.budget, self.map_elites.initial_batch
-                ),
-            ));
-        }
-        let CentroidSettings { cells, samples, .. } = self.centroids;
-        at_least("map_elites.centroids", cells, 1)?;
-        at_least("map_elites.kmeans_samples", samples, 1)?;
-        if samples < cells {
-            return Err(SettingsError::new(
-                "map_elites.kmeans_samples",
-                format!("expected at least as many samples as centroids ({cells})"),
-            ));
-        }
         Ok(())
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::methods::{CmaEsMethodSettings, CvtMapElitesSettings, Nsga3MethodSettings};
+    use super::super::{CmaEsSettings, MapElitesSettings, Nsga3Settings};
     use super::*;
     use crate::validate::{assert_spoils_name_their_keys, Spoil, Validate};
 
     #[test]
     fn validate_names_the_key_in_the_calibrate_table() {
         let good = crate::config::Settings::embedded("paper").unwrap().calibrate;
-        let cases: [(Spoil<CalibrateSettings>, &str); 6] = [
+        let cases: [(Spoil<CalibrateSettings>, &str); 4] = [
             (|c| c.methods.clear(), "methods"),
-            (|c| c.methods.push(MethodName::CmaEs), "methods[4]"),
+            (|c| c.methods.push(MethodName::CMA_ES), "methods[4]"),
             (|c| c.budget = c.batch - 1, "budget"),
             (|c| c.domain = (1.0, -1.0), "domain"),
+        ];
+        assert_spoils_name_their_keys(&good, CalibrateSettings::validate, &cases);
+        // How CVT-MAP-Elites' settings fit the run (its `validate_run`), keys in `[calibrate]`.
+        let cvt = good.settings_as::<CvtMapElitesSettings>(MethodName::CVT_MAP_ELITES).unwrap();
+        let cases: [(Spoil<CvtMapElitesSettings>, &str); 2] = [
             (
                 |c| {
                     let elites = MapElitesSettings {
-                        initial_batch: c.budget + 1,
+                        initial_batch: 1_000_000_000,
                         ..c.map_elites.clone().into_inner()
                     };
                     c.map_elites = elites.check().unwrap();
@@ -205,31 +175,35 @@ mod tests {
             ),
             (|c| c.centroids.samples = c.centroids.cells - 1, "map_elites.kmeans_samples"),
         ];
-        assert_spoils_name_their_keys(&good, CalibrateSettings::validate, &cases);
+        let budget = good.budget;
+        assert_spoils_name_their_keys(cvt, |c| c.validate(budget), &cases);
     }
 
     #[test]
     fn method_settings_check_names_the_key_in_their_table() {
         let good = crate::config::Settings::embedded("paper").unwrap().calibrate;
+        let cvt = good.settings_as::<CvtMapElitesSettings>(MethodName::CVT_MAP_ELITES).unwrap();
         let elites: [(Spoil<MapElitesSettings>, &str); 2] = [
             (|m| m.initial_batch = 0, "initial_batch"),
             (|m| m.mutation = super::super::Mutation::Gaussian { sigma: 0.0, clip: true }, "sigma"),
         ];
         let check = |m: &MapElitesSettings| m.clone().check().map(drop);
-        assert_spoils_name_their_keys(&good.map_elites.clone().into_inner(), check, &elites);
+        assert_spoils_name_their_keys(&cvt.map_elites.clone().into_inner(), check, &elites);
         let nsga3: [(Spoil<Nsga3Settings>, &str); 2] = [
             (|n| n.population = 3, "population"),
             (|n| n.mutation_probability = Some(1.5), "mutation_prob"),
         ];
         let check = |n: &Nsga3Settings| n.clone().check().map(drop);
-        assert_spoils_name_their_keys(&good.nsga3.clone().into_inner(), check, &nsga3);
+        let ns = good.settings_as::<Nsga3MethodSettings>(MethodName::NSGA3).unwrap();
+        assert_spoils_name_their_keys(&ns.nsga3.clone().into_inner(), check, &nsga3);
         let cma_es: [(Spoil<CmaEsSettings>, &str); 3] = [
             (|c| c.sigma0 = f64::INFINITY, "sigma0"),
             (|c| c.population = Some(1), "population"),
             (|c| c.population_increase = 0.5, "population_increase"),
         ];
         let check = |c: &CmaEsSettings| c.clone().check().map(drop);
-        assert_spoils_name_their_keys(&good.cma_es.clone().into_inner(), check, &cma_es);
+        let cm = good.settings_as::<CmaEsMethodSettings>(MethodName::CMA_ES).unwrap();
+        assert_spoils_name_their_keys(&cm.cma_es.clone().into_inner(), check, &cma_es);
     }
 
     #[test]

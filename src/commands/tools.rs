@@ -1,6 +1,7 @@
 //! The tool commands that work on files a user brings: `import`, `metrics TRIAL`, `score`,
 //! `simulate`, `compare`, `bench` and the batch `report --trials`.
 
+use crate::pipeline::StageId;
 use super::inputs::{read_trial, trial_name, ImportOptions, TrialInput};
 use super::{run_pipeline, Global};
 use crate::atomic::write_atomic_with;
@@ -745,7 +746,7 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
     }
     // The Control trials that built the reference, each scored against the others.
     let all_sets: Vec<metrics::HistogramSet> =
-        crate::atomic::read_json(&ctx.stage_dir("metrics").join("histograms.json"))?;
+        crate::atomic::read_json(&ctx.stage_dir(StageId::Metrics).join("histograms.json"))?;
     let control_sets: Vec<metrics::HistogramSet> =
         all_sets.into_iter().filter(|h| reference.trials.contains(&h.name)).collect();
     let control_agents = control_sets.first().map(|h| h.agents);

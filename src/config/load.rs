@@ -424,15 +424,22 @@ fn merge_without_profile(
 
 /// The raw configuration of a merged table, errors located by `locator`.
 fn deserialize_raw(table: &toml::Table, locator: &Locator) -> Result<RawConfig, ConfigError> {
-    serde_path_to_error::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
-        let key = e.path().to_string();
-        let message = describe_serde_error(&e.inner().to_string());
-        locator.error(if key == "." { "" } else { &key }, message)
-    })
+    let raw: RawConfig =
+        serde_path_to_error::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
+            let key = e.path().to_string();
+            let message = describe_serde_error(&e.inner().to_string());
+            locator.error(if key == "." { "" } else { &key }, message)
+        })?;
+    // The methods' tables are the registry's: one that no method owns is refused here, as
+    // serde refuses an unknown key.
+    if let Some((key, message)) = raw.calibrate.unknown_table() {
+        return Err(locator.error(&format!("calibrate.{key}"), describe_serde_error(&message)));
+    }
+    Ok(raw)
 }
 
 /// Turns a serde message into one that says what was expected.
-fn describe_serde_error(message: &str) -> String {
+pub(super) fn describe_serde_error(message: &str) -> String {
     if message.starts_with("unknown field") {
         format!("{message} (unknown key: check its spelling against pipeline.toml)")
     } else {

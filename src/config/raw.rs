@@ -174,8 +174,10 @@ pub struct RawSim {
     pub precision: String,
 }
 
+/// `[calibrate]`: the run's keys, and the tables of the methods (`[calibrate.cma_es]`...), kept
+/// as written for each method to read ([`crate::calibrate::Method::check`]); a table that no
+/// registered method owns is an unknown key ([`RawCalibrate::unknown_table`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct RawCalibrate {
     pub methods: Vec<String>,
     pub runs: i64,
@@ -185,9 +187,37 @@ pub struct RawCalibrate {
     pub checkpoint_every_s: f64,
     pub simulations_per_eval: i64,
     pub reevaluate: RawReevaluate,
-    pub map_elites: RawMapElites,
-    pub cma_es: RawCmaEs,
-    pub nsga3: RawNsga3,
+    /// The methods' tables, by key.
+    #[serde(flatten)]
+    pub tables: BTreeMap<String, toml::Value>,
+}
+
+impl RawCalibrate {
+    /// The keys of `[calibrate]` itself, in the order serde lists them.
+    const KEYS: [&'static str; 8] = [
+        "methods",
+        "runs",
+        "budget",
+        "batch",
+        "domain",
+        "checkpoint_every_s",
+        "simulations_per_eval",
+        "reevaluate",
+    ];
+
+    /// The first key that is neither one of `[calibrate]` nor the table of a registered method,
+    /// with serde's message for an unknown field (as when every table was a field).
+    pub fn unknown_table(&self) -> Option<(String, String)> {
+        let methods = crate::calibrate::MethodName::all();
+        let tables: Vec<&str> = methods.iter().filter_map(|m| m.method().table()).collect();
+        let key = self.tables.keys().find(|k| !tables.contains(&k.as_str()))?;
+        let expected: Vec<&str> = Self::KEYS.iter().copied().chain(tables).collect();
+        let message = format!(
+            "unknown field `{key}`, {}",
+            crate::calibrate::methods::expected_one_of(&expected)
+        );
+        Some((key.clone(), message))
+    }
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -195,41 +225,6 @@ pub struct RawCalibrate {
 pub struct RawReevaluate {
     pub top: i64,
     pub repeats: i64,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawMapElites {
-    pub initial_batch: i64,
-    pub centroids: i64,
-    pub kmeans_samples: i64,
-    pub kmeans_seed: i64,
-    pub operator: String,
-    pub eta: f64,
-    pub mutation_prob: f64,
-    pub sigma: f64,
-    pub sigma_iso: f64,
-    pub sigma_line: f64,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawCmaEs {
-    pub population: i64,
-    pub sigma0: f64,
-    pub ipop: bool,
-    pub bounded: bool,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawNsga3 {
-    pub population: i64,
-    pub divisions: i64,
-    pub crossover_prob: f64,
-    pub crossover_eta: f64,
-    pub mutation_eta: f64,
-    pub mutation_prob: f64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]

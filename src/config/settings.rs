@@ -11,7 +11,7 @@
 
 use super::load::MergedConfig;
 use super::raw::{RawBinSpec, RawConfig, RawHoldout, RawSource};
-use crate::calibrate::{self, CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings};
+use crate::calibrate::{self, CalibrateSettings, MethodName, ReevaluateSettings};
 use crate::data::clean::CleanSettings;
 use crate::data::synth::{FishModelParams, SynthSettings};
 use crate::data::{Arena, Format, FormatName, LongColumns, SourceSpec, Units, UnitsName};
@@ -823,15 +823,16 @@ impl Validator<'_> {
         })
     }
 
-    /// The calibrate settings as written (method names and operators into their enums, whole
-    /// numbers held to shoal's limits); their rules are [`CalibrateSettings::validate`]'s, and
+    /// The calibrate settings as written (method names into their handles, whole numbers held
+    /// to shoal's limits), each registered method's table checked by the method
+    /// ([`calibrate::Method::check`]); the run's rules are [`CalibrateSettings::validate`]'s, and
     /// the memory estimates are checked here, on validated values.
     fn calibrate(&self, genome_len: usize) -> Result<CalibrateSettings, ConfigError> {
         let c = &self.merged.raw.calibrate;
         let mut methods = Vec::new();
         for (i, m) in c.methods.iter().enumerate() {
             let Some(method) = MethodName::parse(m) else {
-                let names: Vec<&str> = MethodName::ALL.iter().map(|m| m.as_str()).collect();
+                let names = MethodName::names();
                 return Err(self.err(
                     &format!("calibrate.methods[{i}]"),
                     format!("expected one of {names:?}, found \"{m}\""),
@@ -840,42 +841,32 @@ impl Validator<'_> {
             methods.push(method);
         }
         let batch = self.whole("calibrate.batch", c.batch)?;
-        let me = &c.map_elites;
-        let mutation = match self.one_of(
-            "calibrate.map_elites.operator",
-            &me.operator,
-            &["polynomial", "gaussian", "iso-line-dd"],
-        )? {
-            "polynomial" => {
-                calibrate::Mutation::Polynomial { eta: me.eta, probability: me.mutation_prob }
-            }
-            // The genome domain bounds the weights, so Gaussian offspring are clamped into it.
-            "gaussian" => calibrate::Mutation::Gaussian { sigma: me.sigma, clip: true },
-            _ => calibrate::Mutation::IsoLineDd {
-                sigma_iso: me.sigma_iso,
-                sigma_line: me.sigma_line,
-            },
+        let budget = self.whole("calibrate.budget", c.budget)?;
+        let calibrate_error = |e: SettingsError| {
+            let e = e.within("calibrate");
+            self.err(&e.key, super::load::describe_serde_error(&e.message))
         };
-        let cm = &c.cma_es;
-        let mut cma_es = calibrate::CmaEsSettings::new(calibrate::Start::Uniform, cm.sigma0);
-        cma_es.population = Some(self.whole("calibrate.cma_es.population", cm.population)?);
-        cma_es.reflect_into_domain = cm.bounded;
-        if !cm.ipop {
-            cma_es.max_restarts = Some(0);
+        let whole = |key: &str, v: i64| {
+            self.whole(&format!("calibrate.{key}"), v)
+                .map_err(|e| SettingsError::new(key, e.message))
+        };
+        let run = calibrate::RunShape {
+            budget,
+            batch,
+            domain: (c.domain[0], c.domain[1]),
+            genome_len,
+            whole: &whole,
+        };
+        let mut method_settings = Vec::new();
+        for method in MethodName::all() {
+            let table = method.method().table().and_then(|t| c.tables.get(t));
+            let checked = method.method().check(table, &run).map_err(calibrate_error)?;
+            method_settings.push((method, checked));
         }
-        // The domain places CMA-ES's uniform start. A range that is not one is left for
-        // `CalibrateSettings::validate` to name (`calibrate.domain`).
-        let (lo, hi) = (c.domain[0], c.domain[1]);
-        if lo.is_finite() && hi.is_finite() && lo < hi {
-            let domain = calibrate::Bounds::uniform(genome_len, lo, hi)
-                .map_err(|e| self.err("calibrate.domain", e.to_string()))?;
-            cma_es.domain = Some(domain);
-        }
-        let ns = &c.nsga3;
         let settings = CalibrateSettings {
             methods,
             runs: self.whole("calibrate.runs", c.runs)? as u64,
-            budget: self.whole("calibrate.budget", c.budget)?,
+            budget,
             batch,
             domain: (c.domain[0], c.domain[1]),
             checkpoint_every_s: c.checkpoint_every_s,
@@ -885,65 +876,27 @@ impl Validator<'_> {
                 top: self.whole("calibrate.reevaluate.top", c.reevaluate.top)?,
                 repeats: self.whole("calibrate.reevaluate.repeats", c.reevaluate.repeats)?,
             },
-            map_elites: calibrate::MapElitesSettings {
-                initial_batch: self
-                    .whole("calibrate.map_elites.initial_batch", me.initial_batch)?,
-                batch,
-                mutation,
-            }
-            .check()
-            .map_err(|e| self.delegated("calibrate", e.within("map_elites")))?,
-            centroids: CentroidSettings {
-                cells: self.whole("calibrate.map_elites.centroids", me.centroids)?,
-                samples: self.whole("calibrate.map_elites.kmeans_samples", me.kmeans_samples)?,
-                seed: self.whole("calibrate.map_elites.kmeans_seed", me.kmeans_seed)? as u64,
-            },
-            cma_es: cma_es.check().map_err(|e| self.delegated("calibrate", e.within("cma_es")))?,
-            nsga3: calibrate::Nsga3Settings {
-                population: self.whole("calibrate.nsga3.population", ns.population)?,
-                divisions: self.whole("calibrate.nsga3.divisions", ns.divisions)?,
-                crossover_probability: ns.crossover_prob,
-                eta_crossover: ns.crossover_eta,
-                eta_mutation: ns.mutation_eta,
-                mutation_probability: match ns.mutation_prob {
-                    0.0 => None,
-                    p => Some(p),
-                },
-            }
-            .check()
-            .map_err(|e| self.delegated("calibrate", e.within("nsga3")))?,
+            method_settings,
         };
         settings.validate().map_err(|e| self.delegated("calibrate", e))?;
-
-        // CMA-ES keeps the covariance, its eigenvectors and a work matrix: 3 n^2 f64.
-        if settings.methods.contains(&MethodName::CmaEs) {
-            let n = genome_len as u64;
-            self.memory(
-                "sim.hidden",
-                3 * n * n * 8,
-                &format!("CMA-ES on a genome of {genome_len} weights (3 matrices of n^2)"),
-            )?;
+        for (method, s) in &settings.method_settings {
+            method.method().validate_run(s, &run).map_err(calibrate_error)?;
         }
-        if settings.methods.contains(&MethodName::Nsga3) {
-            // Das-Dennis points on the 4-objective simplex: C(divisions + 3, 3), each kept with
-            // its niche counts and distances to the population.
-            let d = settings.nsga3.divisions as u64;
-            let points = (d + 3) * (d + 2) * (d + 1) / 6;
-            let pop = settings.nsga3.population as u64;
-            self.memory(
-                "calibrate.nsga3.divisions",
-                points * (4 * 8 + 2 * pop * 8),
-                &format!("NSGA-III with {points} reference points"),
-            )?;
+
+        let estimates: Vec<calibrate::MemoryEstimate> = settings
+            .method_settings
+            .iter()
+            .filter_map(|(m, s)| m.method().memory(s, genome_len, settings.methods.contains(m)))
+            .collect();
+        let refuse = |e: &calibrate::MemoryEstimate| self.memory(e.key, e.bytes, &e.what);
+        for e in estimates.iter().filter(|e| !e.after_batch) {
+            refuse(e)?;
         }
         let pop_bytes = |p: usize| p as u64 * genome_len as u64 * 8 * 2;
         self.memory("calibrate.batch", pop_bytes(batch), "a batch of genomes")?;
-        let CentroidSettings { cells, samples, .. } = settings.centroids;
-        self.memory(
-            "calibrate.map_elites.kmeans_samples",
-            samples as u64 * 4 * 8 + cells as u64 * genome_len as u64 * 8,
-            "the CVT and archive",
-        )?;
+        for e in estimates.iter().filter(|e| e.after_batch) {
+            refuse(e)?;
+        }
         Ok(settings)
     }
 }
@@ -1115,7 +1068,7 @@ mod tests {
 
     #[test]
     fn method_names_round_trip() {
-        for m in MethodName::ALL {
+        for m in MethodName::all() {
             assert_eq!(MethodName::parse(m.as_str()), Some(m));
         }
     }

@@ -30,8 +30,11 @@ pub enum Metric {
 }
 
 impl Metric {
+    /// The number of metrics: the length of [`Metric::ALL`], the one place it is written.
+    pub const COUNT: usize = 6;
+
     /// Every metric, in the order of MODEL.md (and of every table and JSON object).
-    pub const ALL: [Metric; 6] = [Metric::D, Metric::L, Metric::P, Metric::E, Metric::A, Metric::W];
+    pub const ALL: [Metric; Metric::COUNT] = [Metric::D, Metric::L, Metric::P, Metric::E, Metric::A, Metric::W];
 
     /// The four calibration features, whose similarities make up `S`.
     pub const FEATURES: [Metric; 4] = [Metric::D, Metric::L, Metric::P, Metric::E];
@@ -69,7 +72,7 @@ impl fmt::Display for Metric {
 }
 
 /// Each metric's histogram key, JSON key and score name, in [`Metric::ALL`] order.
-const NAMES: [(&str, &str, &str); 6] = [
+const NAMES: [(&str, &str, &str); Metric::COUNT] = [
     ("D", "d", "I_D"),
     ("L", "l", "I_L"),
     ("P", "p", "I_P"),
@@ -83,11 +86,11 @@ const NAMES: [(&str, &str, &str); 6] = [
 /// Serialised as a JSON object keyed by [`Metric::key`] (`{"d": .., "l": .., ...}`); reading
 /// needs every key exactly once.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub struct PerMetric<T>([T; 6]);
+pub struct PerMetric<T>([T; Metric::COUNT]);
 
 impl<T> PerMetric<T> {
     /// The values in [`Metric::ALL`] order.
-    pub const fn new(values: [T; 6]) -> Self {
+    pub const fn new(values: [T; Metric::COUNT]) -> Self {
         PerMetric(values)
     }
 
@@ -123,12 +126,17 @@ impl<T> PerMetric<T> {
     }
 
     /// The values as an array, in [`Metric::ALL`] order.
-    pub fn into_array(self) -> [T; 6] {
+    pub fn into_array(self) -> [T; Metric::COUNT] {
         self.0
     }
 }
 
 impl<T: Copy> PerMetric<T> {
+    /// `value` for every metric.
+    pub const fn splat(value: T) -> Self {
+        PerMetric([value; Metric::COUNT])
+    }
+
     /// The values of the four calibration features ([`Metric::FEATURES`]).
     pub fn features(&self) -> [T; 4] {
         Metric::FEATURES.map(|m| self[m])
@@ -151,7 +159,7 @@ impl<T> IndexMut<Metric> for PerMetric<T> {
 
 impl<T: Serialize> Serialize for PerMetric<T> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let mut map = s.serialize_map(Some(6))?;
+        let mut map = s.serialize_map(Some(Metric::COUNT))?;
         for (metric, value) in self.iter() {
             map.serialize_entry(metric.key(), value)?;
         }
@@ -171,7 +179,7 @@ impl<'de, T: Deserialize<'de>> Deserialize<'de> for PerMetric<T> {
             }
 
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
-                let mut values: [Option<T>; 6] = Default::default();
+                let mut values: [Option<T>; Metric::COUNT] = Default::default();
                 while let Some(key) = map.next_key::<String>()? {
                     let metric = Metric::from_key(&key).ok_or_else(|| {
                         let keys: Vec<&str> = Metric::ALL.iter().map(|m| m.key()).collect();

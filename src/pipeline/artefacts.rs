@@ -16,11 +16,12 @@
 //! Tables of scores (`scores.csv|parquet`) are written by [`scores_table`]; the raw files of a
 //! data source (Control or `mixed.trials`) are listed by [`source_inputs`].
 
+use crate::pipeline::StageId;
 use crate::atomic::read_json;
 use crate::config::MethodName;
 use crate::data::{Arena, Trial};
 use crate::error::{DataError, Error, Result};
-use crate::metrics::{MetricsSettings, PerMetric, Reference, ScoreName, Scores};
+use crate::metrics::{Metric, MetricsSettings, PerMetric, Reference, ScoreName, Scores};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::stage::stage_outputs;
 use crate::pipeline::table::{ColumnData, Table};
@@ -80,7 +81,7 @@ pub struct HeldOutArtefact {
 impl HeldOutArtefact {
     /// Path of the artefact under a project root.
     pub fn path(ctx: &Context) -> PathBuf {
-        ctx.stage_dir("metrics").join("heldout.json")
+        ctx.stage_dir(StageId::Metrics).join("heldout.json")
     }
 
     /// Reads the artefact.
@@ -110,7 +111,7 @@ pub struct ReferenceArtefact {
 impl ReferenceArtefact {
     /// Path of the artefact under a project root.
     pub fn path(ctx: &Context) -> PathBuf {
-        ctx.stage_dir("metrics").join("reference.json")
+        ctx.stage_dir(StageId::Metrics).join("reference.json")
     }
 
     /// Reads the artefact.
@@ -135,7 +136,7 @@ pub fn scores_table(names: &[String], scores: &[Scores]) -> Table {
 
 /// The cleaned Control trials listed by the lock, in name order.
 pub fn clean_trials(ctx: &Context, lock: &Lock) -> Vec<PathBuf> {
-    stage_outputs(ctx, lock, "clean")
+    stage_outputs(ctx, lock, StageId::Clean)
         .into_iter()
         .filter(|p| p.extension().is_some_and(|e| e == "csv"))
         .collect()
@@ -153,7 +154,7 @@ pub fn read_clean_trial(ctx: &Context, path: &Path) -> Result<Trial> {
 
 /// Folder of one run.
 pub fn run_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
-    RunKey { method, seed }.dir(ctx, "calibrate")
+    RunKey { method, seed }.dir(ctx, StageId::Calibrate)
 }
 
 /// `best.json`: the best genome of a run, usable by `shoal simulate --genome`.
@@ -196,7 +197,7 @@ fn similarities_of_any_version<'de, D: serde::Deserializer<'de>>(
     #[serde(untagged)]
     enum Stored {
         Labelled(PerMetric<f64>),
-        Unlabelled([f64; 6]),
+        Unlabelled([f64; Metric::COUNT]),
     }
     match Stored::deserialize(d).map_err(|_| {
         serde::de::Error::custom(
@@ -248,7 +249,7 @@ pub fn read_best(path: &Path) -> Result<BestGenome> {
 
 /// Folder of the evaluation of one run.
 pub fn eval_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
-    RunKey { method, seed }.dir(ctx, "evaluate")
+    RunKey { method, seed }.dir(ctx, StageId::Evaluate)
 }
 
 /// `scores.json` of an evaluated run: one entry per fresh trial.
@@ -304,7 +305,7 @@ impl EvaluatedRun {
 
 /// `derived/mixed/<method>`.
 pub fn mixed_dir(ctx: &Context, method: MethodName) -> PathBuf {
-    ctx.stage_dir("mixed").join(method.as_str())
+    ctx.stage_dir(StageId::Mixed).join(method.as_str())
 }
 
 /// Stem of the trajectories of every mixed group of a method.
@@ -468,7 +469,7 @@ pub fn read_group(
 /// scores.
 pub fn evaluated_inputs(ctx: &Context) -> Vec<PathBuf> {
     let c = &ctx.settings.calibrate;
-    let mut inputs = vec![ctx.stage_dir("metrics").join("scores.json")];
+    let mut inputs = vec![ctx.stage_dir(StageId::Metrics).join("scores.json")];
     for &m in &c.methods {
         for seed in 0..c.runs {
             inputs.push(run_dir(ctx, m, seed).join("best.json"));
@@ -597,7 +598,7 @@ pub struct StatsArtefact {
 impl StatsArtefact {
     /// Path under the project.
     pub fn path(ctx: &Context) -> PathBuf {
-        ctx.stage_dir("stats").join("stats.json")
+        ctx.stage_dir(StageId::Stats).join("stats.json")
     }
 
     /// Reads the artefact.

@@ -7,6 +7,7 @@
 //! `--jobs` and the settings in use. The other stages read and write files in seconds and are
 //! not estimated.
 
+use super::StageId;
 use crate::config::Settings;
 use crate::error::Result;
 use crate::pipeline::UnitId;
@@ -43,21 +44,21 @@ pub fn agent_steps(settings: &Settings, id: &UnitId) -> Option<f64> {
     };
     let sim_steps = settings.sim.agents as f64 * settings.sim.frames.saturating_sub(1) as f64;
     match stage {
-        "synth" => Some(
+        StageId::Synth => Some(
             settings.synth.trials as f64
                 * settings.synth.agents as f64
                 * settings.synth.frames.saturating_sub(1) as f64,
         ),
-        "calibrate" => Some(units(true) * settings.calibrate.budget as f64 * sim_steps),
-        "evaluate" => Some(units(true) * settings.evaluate.repeats as f64 * sim_steps),
+        StageId::Calibrate => Some(units(true) * settings.calibrate.budget as f64 * sim_steps),
+        StageId::Evaluate => Some(units(true) * settings.evaluate.repeats as f64 * sim_steps),
         _ => None,
     }
 }
 
 /// Estimated seconds per stage for the ids a dry run lists, in their order, at `rate` agent
 /// steps per second; stages without an estimate are left out.
-pub fn stage_seconds(settings: &Settings, ids: &[UnitId], rate: f64) -> Vec<(&'static str, f64)> {
-    let mut out: Vec<(&'static str, f64)> = Vec::new();
+pub fn stage_seconds(settings: &Settings, ids: &[UnitId], rate: f64) -> Vec<(StageId, f64)> {
+    let mut out: Vec<(StageId, f64)> = Vec::new();
     for id in ids {
         let Some(steps) = agent_steps(settings, id) else { continue };
         let stage = id.stage;
@@ -97,7 +98,7 @@ mod tests {
         assert_eq!(all, one * 4.0 * 10.0);
         assert_eq!(agent_steps(&s, &id("metrics")), None);
         let ids = [id("calibrate/cma-es/run-0"), id("calibrate/random/run-1")];
-        assert_eq!(stage_seconds(&s, &ids, one), vec![("calibrate", 2.0)]);
+        assert_eq!(stage_seconds(&s, &ids, one), vec![(StageId::Calibrate, 2.0)]);
     }
 
     #[test]

@@ -8,6 +8,7 @@
 //! and every output still has the recorded hash.
 
 use super::lease;
+pub use super::stages::StageId;
 use super::lock::{hash_file, relative, FileHash, Lock, UnitRecord};
 use super::UnitId;
 use crate::config::Settings;
@@ -50,8 +51,8 @@ impl Context<'_> {
     }
 
     /// `root/derived/<stage>`.
-    pub fn stage_dir(&self, stage: &str) -> PathBuf {
-        self.derived().join(stage)
+    pub fn stage_dir(&self, stage: StageId) -> PathBuf {
+        self.derived().join(stage.as_str())
     }
 
     /// `root/reports`.
@@ -118,12 +119,12 @@ pub struct RunKey {
 
 impl RunKey {
     /// The id of this run's unit in `stage`: `<stage>/<method>/run-<seed>`.
-    pub fn unit_id(self, stage: &'static str) -> UnitId {
+    pub fn unit_id(self, stage: StageId) -> UnitId {
         UnitId::of_run(stage, self)
     }
 
     /// This run's folder under `stage`'s: `derived/<stage>/<method>/run-<seed>`.
-    pub fn dir(self, ctx: &Context, stage: &str) -> PathBuf {
+    pub fn dir(self, ctx: &Context, stage: StageId) -> PathBuf {
         ctx.stage_dir(stage).join(self.method.as_str()).join(format!("run-{}", self.seed))
     }
 
@@ -152,14 +153,18 @@ pub struct Unit {
 
 /// A stage of the pipeline.
 pub trait Stage: Sync {
+    /// Which stage.
+    fn id(&self) -> StageId;
     /// Name (also the subcommand and the folder under `derived/`).
-    fn name(&self) -> &'static str;
+    fn name(&self) -> &'static str {
+        self.id().as_str()
+    }
     /// One line for `shoal status` and `--help`.
     fn about(&self) -> &'static str;
     /// Version of the stage's algorithm; bump it when outputs would change.
     fn version(&self) -> u32;
     /// Stages whose outputs this one reads.
-    fn upstream(&self) -> &'static [&'static str];
+    fn upstream(&self) -> &'static [StageId];
     /// The units of work, given the lock (which records upstream outputs).
     fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>>;
     /// Runs one unit and returns the files it wrote.
@@ -172,11 +177,11 @@ pub trait Stage: Sync {
 }
 
 /// The outputs that the lock records for every unit of `stage`, sorted.
-pub fn stage_outputs(ctx: &Context, lock: &Lock, stage: &str) -> Vec<PathBuf> {
+pub fn stage_outputs(ctx: &Context, lock: &Lock, stage: StageId) -> Vec<PathBuf> {
     let mut out: Vec<PathBuf> = lock
         .units
         .values()
-        .filter(|r| r.stage == stage)
+        .filter(|r| r.stage == stage.as_str())
         .flat_map(|r| r.outputs.keys().map(|k| ctx.root.join(k)))
         .collect();
     out.sort();
@@ -309,29 +314,28 @@ fn assess(ctx: &Context, stage: &dyn Stage, unit: &Unit, lock: &Lock) -> Result<
 pub fn status(ctx: &Context, stages: &[&dyn Stage]) -> Result<Vec<(UnitId, UnitState)>> {
     let lock = Lock::read(&ctx.lock_path())?;
     let mut out = Vec::new();
-    let mut not_fresh: BTreeSet<&str> = BTreeSet::new();
+    let mut not_fresh: BTreeSet<StageId> = BTreeSet::new();
     for stage in stages {
         if !stage.enabled(ctx.settings) {
             continue;
         }
-        let waits: Vec<&str> =
-            stage.upstream().iter().copied().filter(|u| not_fresh.contains(u)).collect();
+        let waits = names(stage.upstream().iter().filter(|u| not_fresh.contains(u)));
         if !waits.is_empty() {
-            let reason = format!("upstream {} will re-run", waits.join(", "));
+            let reason = format!("upstream {waits} will re-run");
             let state = if lock.units.values().any(|r| r.stage == stage.name()) {
                 UnitState::Stale(vec![reason])
             } else {
                 UnitState::NeverRun
             };
-            out.push((UnitId::whole(stage.name()), state));
-            not_fresh.insert(stage.name());
+            out.push((UnitId::whole(stage.id()), state));
+            not_fresh.insert(stage.id());
             continue;
         }
         let units = stage.plan(ctx, &lock)?;
         for unit in &units {
             let a = assess(ctx, *stage, unit, &lock)?;
             if a.state != UnitState::Fresh {
-                not_fresh.insert(stage.name());
+                not_fresh.insert(stage.id());
             }
             out.push((unit.id, a.state));
         }
@@ -415,21 +419,26 @@ impl UnitFilter {
     }
 }
 
-fn downstream_closure(stages: &[&dyn Stage], roots: &[String]) -> BTreeSet<String> {
-    let mut set: BTreeSet<String> = roots.iter().cloned().collect();
+/// The names of `ids`, joined with commas (for messages).
+fn names<'s>(ids: impl Iterator<Item = &'s StageId>) -> String {
+    ids.map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+}
+
+fn downstream_closure(stages: &[&dyn Stage], roots: &[StageId]) -> BTreeSet<StageId> {
+    let mut set: BTreeSet<StageId> = roots.iter().copied().collect();
     for stage in stages {
-        if stage.upstream().iter().any(|u| set.contains(*u)) {
-            set.insert(stage.name().to_string());
+        if stage.upstream().iter().any(|u| set.contains(u)) {
+            set.insert(stage.id());
         }
     }
     set
 }
 
-fn upstream_closure(stages: &[&dyn Stage], targets: &[String]) -> BTreeSet<String> {
-    let mut set: BTreeSet<String> = targets.iter().cloned().collect();
+fn upstream_closure(stages: &[&dyn Stage], targets: &[StageId]) -> BTreeSet<StageId> {
+    let mut set: BTreeSet<StageId> = targets.iter().copied().collect();
     for stage in stages.iter().rev() {
-        if set.contains(stage.name()) {
-            set.extend(stage.upstream().iter().map(|s| s.to_string()));
+        if set.contains(&stage.id()) {
+            set.extend(stage.upstream().iter().copied());
         }
     }
     set
@@ -466,46 +475,45 @@ pub fn unit_states(
 /// A unit that another process holds (its lease) is skipped, with a message, and waited for at
 /// the end of the stage; if that process did not complete it, this one runs it.
 pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result<RunSummary> {
-    for name in options.targets.iter().chain(&options.force) {
-        if !stages.iter().any(|s| s.name() == name) {
-            let names: Vec<&str> = stages.iter().map(|s| s.name()).collect();
-            return Err(Error::Usage(format!("unknown stage `{name}`; stages: {names:?}")));
-        }
-    }
-    let wanted = if options.targets.is_empty() {
-        None
-    } else {
-        Some(upstream_closure(stages, &options.targets))
+    let ids = |names: &[String]| -> Result<Vec<StageId>> {
+        names
+            .iter()
+            .map(|name| {
+                stages.iter().find(|s| s.name() == name).map(|s| s.id()).ok_or_else(|| {
+                    let names: Vec<&str> = stages.iter().map(|s| s.name()).collect();
+                    Error::Usage(format!("unknown stage `{name}`; stages: {names:?}"))
+                })
+            })
+            .collect()
     };
-    let forced = downstream_closure(stages, &options.force);
+    let targets = ids(&options.targets)?;
+    let force = ids(&options.force)?;
+    let wanted = if targets.is_empty() { None } else { Some(upstream_closure(stages, &targets)) };
+    let forced = downstream_closure(stages, &force);
     if !options.dry_run {
         sweep_project_temporaries(ctx);
     }
     let lock_path = ctx.lock_path();
     let mut lock = Lock::read(&lock_path)?;
     let mut summary = RunSummary::default();
-    let mut pending: BTreeSet<&str> = BTreeSet::new();
+    let mut pending: BTreeSet<StageId> = BTreeSet::new();
     for stage in stages {
-        if !stage.enabled(ctx.settings)
-            || wanted.as_ref().is_some_and(|w| !w.contains(stage.name()))
+        if !stage.enabled(ctx.settings) || wanted.as_ref().is_some_and(|w| !w.contains(&stage.id()))
         {
             continue;
         }
         if options.dry_run && stage.upstream().iter().any(|u| pending.contains(u)) {
-            let waits: Vec<&str> =
-                stage.upstream().iter().copied().filter(|u| pending.contains(u)).collect();
+            let waits = names(stage.upstream().iter().filter(|u| pending.contains(u)));
             summary.would_run.push((
-                UnitId::whole(stage.name()),
-                vec![format!("upstream {} will re-run", waits.join(", "))],
+                UnitId::whole(stage.id()),
+                vec![format!("upstream {waits} will re-run")],
             ));
-            pending.insert(stage.name());
+            pending.insert(stage.id());
             continue;
         }
-        let filter = options
-            .unit_filter
-            .as_ref()
-            .filter(|_| options.targets.iter().any(|t| t == stage.name()));
-        let is_forced = forced.contains(stage.name());
+        let filter =
+            options.unit_filter.as_ref().filter(|_| targets.contains(&stage.id()));
+        let is_forced = forced.contains(&stage.id());
         let mut todo = Vec::new();
         for unit in stage.plan(ctx, &lock)? {
             if filter.is_some_and(|f| !f.matches(&unit)) {
@@ -515,7 +523,7 @@ pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result
                 None => summary.fresh.push(unit.id),
                 Some(reasons) if options.dry_run => {
                     summary.would_run.push((unit.id, reasons));
-                    pending.insert(stage.name());
+                    pending.insert(stage.id());
                 }
                 Some(reasons) => todo.push((unit, reasons)),
             }
@@ -765,10 +773,10 @@ mod tests {
 
     #[test]
     fn a_unit_of_one_run_carries_its_run_key() {
-        let run = RunKey { method: MethodName::CmaEs, seed: 3 };
+        let run = RunKey { method: MethodName::CMA_ES, seed: 3 };
         let unit = |id: UnitId| Unit { id, inputs: Vec::new(), params: BTreeMap::new() };
-        assert_eq!(RunKey::of(&unit(run.unit_id("evaluate"))), Some(run));
-        assert_eq!(RunKey::of(&unit(UnitId::whole("clean"))), None);
-        assert_eq!(run.unit_id("evaluate").to_string(), "evaluate/cma-es/run-3");
+        assert_eq!(RunKey::of(&unit(run.unit_id(StageId::Evaluate))), Some(run));
+        assert_eq!(RunKey::of(&unit(UnitId::whole(StageId::Clean))), None);
+        assert_eq!(run.unit_id(StageId::Evaluate).to_string(), "evaluate/cma-es/run-3");
     }
 }

@@ -5,6 +5,7 @@
 //! and read back, once, by its `FromStr` (where the lock file is read). Everything in between
 //! compares the typed fields.
 
+use super::stages::StageId;
 use super::RunKey;
 use crate::config::MethodName;
 use crate::error::{Error, Result};
@@ -13,8 +14,8 @@ use std::cmp::Ordering;
 /// Which unit of work: `<stage>[/<method>[/run-<seed>]]`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct UnitId {
-    /// The stage's name ([`super::Stage::name`]).
-    pub stage: &'static str,
+    /// The stage.
+    pub stage: StageId,
     /// The method, for the units of one method (mixed) or one run (calibrate, evaluate).
     pub method: Option<MethodName>,
     /// The run (its seed), for the units of one run.
@@ -23,17 +24,17 @@ pub struct UnitId {
 
 impl UnitId {
     /// The one unit of a stage that does not split its work (`clean`, `stats`...).
-    pub fn whole(stage: &'static str) -> UnitId {
+    pub fn whole(stage: StageId) -> UnitId {
         UnitId { stage, method: None, run: None }
     }
 
     /// The unit of one method in `stage` (`mixed/<method>`).
-    pub fn of_method(stage: &'static str, method: MethodName) -> UnitId {
+    pub fn of_method(stage: StageId, method: MethodName) -> UnitId {
         UnitId { stage, method: Some(method), run: None }
     }
 
     /// The unit of one run in `stage` (`<stage>/<method>/run-<seed>`).
-    pub fn of_run(stage: &'static str, run: RunKey) -> UnitId {
+    pub fn of_run(stage: StageId, run: RunKey) -> UnitId {
         UnitId { stage, method: Some(run.method), run: Some(run.seed) }
     }
 
@@ -45,7 +46,7 @@ impl UnitId {
 
 impl std::fmt::Display for UnitId {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let mut text = self.stage.to_string();
+        let mut text = self.stage.as_str().to_string();
         if let Some(method) = self.method {
             text.push('/');
             text.push_str(method.as_str());
@@ -72,7 +73,7 @@ impl std::str::FromStr for UnitId {
         let method = match parts.next() {
             None => None,
             Some(name) => Some(MethodName::parse(name).ok_or_else(|| {
-                let names: Vec<&str> = MethodName::ALL.iter().map(|m| m.as_str()).collect();
+                let names = MethodName::names();
                 bad(format!("`{name}` is not a method; methods: {}", names.join(", ")))
             })?),
         };
@@ -88,7 +89,7 @@ impl std::str::FromStr for UnitId {
         if parts.next().is_some() {
             return Err(bad("expected <stage>[/<method>[/run-<seed>]]".into()));
         }
-        Ok(UnitId { stage: stage.name(), method, run })
+        Ok(UnitId { stage: stage.id(), method, run })
     }
 }
 
@@ -131,19 +132,19 @@ mod tests {
 
     #[test]
     fn unit_ids_print_and_parse_as_the_lock_names_them() {
-        let run = RunKey { method: MethodName::CmaEs, seed: 3 };
+        let run = RunKey { method: MethodName::CMA_ES, seed: 3 };
         for (id, text) in [
-            (UnitId::whole("clean"), "clean"),
-            (UnitId::of_method("mixed", MethodName::Nsga3), "mixed/nsga3"),
-            (UnitId::of_run("calibrate", run), "calibrate/cma-es/run-3"),
-            (UnitId::of_run("evaluate", run), "evaluate/cma-es/run-3"),
+            (UnitId::whole(StageId::Clean), "clean"),
+            (UnitId::of_method(StageId::Mixed, MethodName::NSGA3), "mixed/nsga3"),
+            (UnitId::of_run(StageId::Calibrate, run), "calibrate/cma-es/run-3"),
+            (UnitId::of_run(StageId::Evaluate, run), "evaluate/cma-es/run-3"),
         ] {
             assert_eq!(id.to_string(), text);
             assert_eq!(text.parse::<UnitId>().unwrap(), id);
         }
-        assert_eq!(format!("{:<10}|", UnitId::whole("stats")), "stats     |");
-        assert_eq!(UnitId::of_run("calibrate", run).run_key(), Some(run));
-        assert_eq!(UnitId::of_method("mixed", MethodName::CmaEs).run_key(), None);
+        assert_eq!(format!("{:<10}|", UnitId::whole(StageId::Stats)), "stats     |");
+        assert_eq!(UnitId::of_run(StageId::Calibrate, run).run_key(), Some(run));
+        assert_eq!(UnitId::of_method(StageId::Mixed, MethodName::CMA_ES).run_key(), None);
     }
 
     #[test]

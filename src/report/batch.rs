@@ -347,7 +347,7 @@ mod tests {
         TrialRow {
             name: name.into(),
             group: group.map(Into::into),
-            scores: Scores { similarity: PerMetric::new([s; 6]), s },
+            scores: Scores { similarity: PerMetric::splat(s), s },
             agents: 5,
             frames: 900,
             fps: 60.0,

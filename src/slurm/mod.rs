@@ -14,6 +14,7 @@
 
 pub mod script;
 
+use crate::pipeline::StageId;
 use crate::commands::Global;
 use crate::error::{Error, Result};
 use crate::pipeline::lock::Lock;
@@ -261,8 +262,8 @@ struct Stale {
 fn stale(ctx: &crate::pipeline::Context) -> Result<Stale> {
     let lock = Lock::read(&ctx.lock_path())?;
     let mut upstream = false;
-    for name in ["synth", "clean", "metrics"] {
-        let Some(stage) = stages::by_name(name) else { continue };
+    for id in [StageId::Synth, StageId::Clean, StageId::Metrics] {
+        let stage = stages::by_id(id);
         if !stage.enabled(ctx.settings) {
             continue;
         }
@@ -271,8 +272,7 @@ fn stale(ctx: &crate::pipeline::Context) -> Result<Stale> {
             break;
         }
     }
-    let calibrate =
-        stages::by_name("calibrate").ok_or_else(|| Error::Other("no calibrate stage".into()))?;
+    let calibrate = stages::by_id(StageId::Calibrate);
     let units = if upstream {
         calibrate.plan(ctx, &lock)?.into_iter().map(|u| (u, UnitState::NeverRun)).collect()
     } else {
@@ -626,8 +626,7 @@ pub fn status(global: &Global, id: Option<&str>) -> Result<()> {
     if let Some(s) = &submission {
         job_line("upstream job", &s.upstream_job, "upstream");
     }
-    let calibrate =
-        stages::by_name("calibrate").ok_or_else(|| Error::Other("no calibrate stage".into()))?;
+    let calibrate = stages::by_id(StageId::Calibrate);
     let units = unit_states(&ctx, calibrate, &lock)?;
     for (unit, state) in units {
         let task = submission.as_ref().and_then(|s| s.tasks.iter().find(|t| t.unit == unit.id));

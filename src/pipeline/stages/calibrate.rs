@@ -2,16 +2,16 @@
 //! MLP's weights against the Control reference, each its own cached unit under
 //! `derived/calibrate/<method>/run-<seed>/`, checkpointed and resumable.
 
+use super::StageId;
 use crate::atomic::write_json;
 use crate::calibrate::{
-    self, Bounds, Centroids, CheckpointSettings, CvtArchive, Executor, ExecutorSettings, Member,
-    Problem, RunResult,
+    self, Bounds, Centroids, CheckpointSettings, ExecutorSettings, Member, Problem, RunResult,
 };
 use crate::config::{
     CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings, Settings,
 };
 use crate::error::{Error, Result};
-use crate::metrics::{PerMetric, Scores};
+use crate::metrics::{Metric, PerMetric, Scores};
 use crate::pipeline::artefacts::{read_best, run_dir, BestGenome, Reevaluated, ReferenceArtefact};
 use crate::pipeline::lock::{hash_file, Lock};
 use crate::pipeline::table::{ColumnData, Table};
@@ -26,6 +26,8 @@ pub struct Calibrate;
 
 /// The calibration settings one run of `method` reads. `runs` and `methods` are not among
 /// them: adding a seed or a method runs only the new units; nor are other methods' settings.
+/// The method's own are its [`calibrate::MethodSettings::fingerprint`] (`map_elites` and
+/// `centroids`, `cma_es`, `nsga3`, or none), beside the run's.
 #[derive(Debug, Serialize)]
 struct RunSettings<'a> {
     budget: usize,
@@ -33,36 +35,36 @@ struct RunSettings<'a> {
     domain: (f64, f64),
     simulations_per_eval: usize,
     reevaluate: &'a ReevaluateSettings,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    map_elites: Option<&'a calibrate::MapElitesSettings>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    centroids: Option<&'a CentroidSettings>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    cma_es: Option<&'a calibrate::CmaEsSettings>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    nsga3: Option<&'a calibrate::Nsga3Settings>,
+    #[serde(flatten)]
+    method: &'a serde_json::Map<String, serde_json::Value>,
 }
 
 impl<'a> RunSettings<'a> {
-    fn of(c: &'a CalibrateSettings, method: MethodName) -> RunSettings<'a> {
-        let elites = method == MethodName::CvtMapElites;
+    fn of(c: &'a CalibrateSettings, method: &'a calibrate::MethodSettings) -> RunSettings<'a> {
         RunSettings {
             budget: c.budget,
             batch: c.batch,
             domain: c.domain,
             simulations_per_eval: c.simulations_per_eval,
             reevaluate: &c.reevaluate,
-            map_elites: elites.then_some(&*c.map_elites),
-            centroids: elites.then_some(&c.centroids),
-            cma_es: (method == MethodName::CmaEs).then_some(&c.cma_es),
-            nsga3: (method == MethodName::Nsga3).then_some(&*c.nsga3),
+            method: method.fingerprint(),
         }
     }
 }
 
+/// The settings of `method`, which must have been registered before the settings were loaded.
+fn method_settings(c: &CalibrateSettings, method: MethodName) -> Result<&calibrate::MethodSettings> {
+    c.settings_of(method).ok_or_else(|| {
+        Error::Usage(format!(
+            "method `{method}` was registered after the configuration was loaded; register it \
+             first"
+        ))
+    })
+}
+
 /// The unit id of one run.
 pub fn unit_id(method: MethodName, seed: u64) -> crate::pipeline::UnitId {
-    RunKey { method, seed }.unit_id("calibrate")
+    RunKey { method, seed }.unit_id(StageId::Calibrate)
 }
 
 /// A genome re-evaluated at the end of a run, with its calibration evaluation.
@@ -187,7 +189,7 @@ impl Problem for SimProblem {
     }
 
     fn n_features(&self) -> usize {
-        4
+        Metric::FEATURES.len()
     }
 
     fn evaluate(&self, genome: &[f64], index: u64) -> calibrate::Evaluation {
@@ -203,45 +205,23 @@ impl Problem for SimProblem {
 
 /// The centroids of the CVT, computed once per (cells, samples, seed) and kept as an artefact
 /// under `derived/calibrate/centroids/`.
-pub fn centroids(ctx: &Context) -> Result<Centroids> {
+pub fn centroids(ctx: &Context, c: &CentroidSettings) -> Result<Centroids> {
     // Concurrent runs of one process compute them once.
     static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _once = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let c = &ctx.settings.calibrate.centroids;
     let path = ctx
-        .stage_dir("calibrate")
+        .stage_dir(StageId::Calibrate)
         .join("centroids")
         .join(format!("cvt-{}-{}-{}.json", c.cells, c.samples, c.seed));
     if let Ok(saved) = Centroids::load(&path) {
-        if saved.len() == c.cells && saved.n_features() == 4 {
+        if saved.len() == c.cells && saved.n_features() == Metric::FEATURES.len() {
             return Ok(saved);
         }
     }
-    let domain = Bounds::uniform(4, 0.0, 1.0)?;
+    let domain = Bounds::uniform(Metric::FEATURES.len(), 0.0, 1.0)?;
     let centroids = Centroids::kmeans(&domain, c.cells, c.samples, c.seed)?;
     centroids.save(&path)?;
     Ok(centroids)
-}
-
-fn emitter(settings: &Settings, method: MethodName) -> Result<calibrate::AnyEmitter> {
-    let c = &settings.calibrate;
-    let domain = Bounds::uniform(settings.sim.genome_len(), c.domain.0, c.domain.1)?;
-    Ok(match method {
-        MethodName::CvtMapElites => calibrate::AnyEmitter::MapElites(calibrate::MapElites::new(
-            c.map_elites.clone(),
-            domain,
-        )),
-        MethodName::CmaEs => calibrate::AnyEmitter::CmaEs(Box::new(calibrate::CmaEs::new(
-            c.cma_es.clone(),
-            settings.sim.genome_len(),
-        )?)),
-        MethodName::Nsga3 => {
-            calibrate::AnyEmitter::Nsga3(calibrate::Nsga3::new(c.nsga3.clone(), domain, 4)?)
-        }
-        MethodName::Random => {
-            calibrate::AnyEmitter::RandomSearch(calibrate::RandomSearch::new(domain, c.batch)?)
-        }
-    })
 }
 
 fn genome_columns(mut table: Table, members: &[(u64, &[f64])]) -> Table {
@@ -259,7 +239,7 @@ fn score_columns(table: Table, evaluations: &[&calibrate::Evaluation]) -> Table 
     let scores: Vec<Scores> = evaluations
         .iter()
         .map(|e| Scores {
-            similarity: e.scores.map_or(PerMetric::new([f64::NAN; 6]), |s| s.similarity),
+            similarity: e.scores.map_or(PerMetric::splat(f64::NAN), |s| s.similarity),
             s: e.objective,
         })
         .collect();
@@ -294,7 +274,7 @@ fn write_outputs(
         Some(c) => (c.index, c.genome, c.evaluation, Some(c.reevaluated)),
         None => (best.index, best.genome.as_slice(), &best.evaluation, None),
     };
-    let scores = evaluation.scores.map_or(PerMetric::new([0.0; 6]), |s| s.similarity);
+    let scores = evaluation.scores.map_or(PerMetric::splat(0.0), |s| s.similarity);
     let best_genome = BestGenome {
         method,
         run: seed,
@@ -325,7 +305,8 @@ fn write_outputs(
     let opt = |f: fn(&calibrate::HistoryRow) -> Option<f64>| {
         ColumnData::F64(h.iter().map(|r| f(r).unwrap_or(f64::NAN)).collect())
     };
-    let cells = ctx.settings.calibrate.centroids.cells as f64;
+    // The archive's cells (a run without an archive has no QD score to normalise).
+    let cells = result.archive_stats.as_ref().map_or(f64::NAN, |a| a.cells as f64);
     let history = Table::new()
         .with("batch", ColumnData::U64(h.iter().map(|r| r.batch).collect()))
         .with("evaluations", ColumnData::U64(h.iter().map(|r| r.evaluations).collect()))
@@ -393,8 +374,8 @@ fn checkpoint_key(unit: &Unit, reference_path: &Path) -> Result<String> {
 }
 
 impl Stage for Calibrate {
-    fn name(&self) -> &'static str {
-        "calibrate"
+    fn id(&self) -> StageId {
+        StageId::Calibrate
     }
 
     fn about(&self) -> &'static str {
@@ -405,8 +386,8 @@ impl Stage for Calibrate {
         1
     }
 
-    fn upstream(&self) -> &'static [&'static str] {
-        &["metrics"]
+    fn upstream(&self) -> &'static [StageId] {
+        &[StageId::Metrics]
     }
 
     fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
@@ -420,7 +401,7 @@ impl Stage for Calibrate {
                     .with("sim", &s.sim)
                     .with("arena", &s.arena)
                     .with("fps", &s.fps)
-                    .with("calibrate", &RunSettings::of(c, method))
+                    .with("calibrate", &RunSettings::of(c, method_settings(c, method)?))
                     .with_run(RunKey { method, seed })
                     .into();
                 units.push(Unit {
@@ -459,24 +440,17 @@ impl Stage for Calibrate {
             && std::fs::read_to_string(&key_path).map(|k| k.trim() == key).unwrap_or(false);
         let bar = progress_bar(ctx, &unit.id.to_string(), settings.calibrate.budget as u64);
         let started = std::time::Instant::now();
+        let method_settings = method_settings(&settings.calibrate, method)?;
         let result = crate::parallel::install(ctx.jobs, || {
-            let executor = if resumable {
+            if resumable {
                 if ctx.shows_progress() {
                     eprintln!("{}: resuming from {}", unit.id, checkpoint.display());
                 }
-                Executor::resume(&problem, &checkpoint, exec_settings.clone())?
             } else {
                 crate::atomic::write_atomic(&key_path, key.as_bytes())?;
-                let e = Executor::new(&problem, emitter(settings, method)?, exec_settings.clone());
-                if method == MethodName::CvtMapElites {
-                    let archive = CvtArchive::new(centroids(ctx)?, problem.dimension(), 0.0);
-                    e.with_archive(archive)?
-                } else {
-                    e
-                }
-            };
+            }
             let bar = bar.clone();
-            let mut executor = executor.on_progress(move |p| {
+            let observer: calibrate::Observer = Box::new(move |p: &calibrate::Progress| {
                 if let Some(bar) = &bar {
                     bar.set_position(p.evaluations);
                     bar.set_message(format!(
@@ -486,7 +460,17 @@ impl Stage for Calibrate {
                     ));
                 }
             });
-            executor.run()
+            let centroids = |c: &CentroidSettings| centroids(ctx, c);
+            let job = calibrate::Job {
+                problem: &problem,
+                domain: settings.calibrate.domain,
+                batch: settings.calibrate.batch,
+                executor: exec_settings.clone(),
+                resume: resumable.then_some(checkpoint.as_path()),
+                observer: Some(observer),
+                centroids: &centroids,
+            };
+            method.method().run(method_settings, job)
         })
         .map_err(|e| match e {
             Error::Interrupted { signal, what } => {
@@ -561,7 +545,6 @@ pub fn progress_bar(ctx: &Context, label: &str, len: u64) -> Option<indicatif::P
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::metrics::Metric;
 
     /// A best.json as `shoal` writes it, with `scores` replaced by `scores`.
     fn best_json(scores: &str) -> String {

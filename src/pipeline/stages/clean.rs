@@ -2,6 +2,7 @@
 //! (MODEL.md section 6), one canonical CSV and one Parquet file per trial, plus
 //! `derived/clean/report.json` of what was changed.
 
+use super::StageId;
 use crate::atomic::{write_atomic_with, write_json};
 use crate::config::Settings;
 use crate::data::{clean, import};
@@ -24,8 +25,8 @@ pub fn params(s: &Settings) -> Params {
 }
 
 impl Stage for Clean {
-    fn name(&self) -> &'static str {
-        "clean"
+    fn id(&self) -> StageId {
+        StageId::Clean
     }
 
     fn about(&self) -> &'static str {
@@ -36,8 +37,8 @@ impl Stage for Clean {
         1
     }
 
-    fn upstream(&self) -> &'static [&'static str] {
-        &["synth"]
+    fn upstream(&self) -> &'static [StageId] {
+        &[StageId::Synth]
     }
 
     fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
@@ -47,7 +48,7 @@ impl Stage for Clean {
             "Control source",
         )?;
         Ok(vec![Unit {
-            id: UnitId::whole(self.name()),
+            id: UnitId::whole(self.id()),
             inputs,
             params: params(ctx.settings).into(),
         }])
@@ -55,7 +56,7 @@ impl Stage for Clean {
 
     fn run(&self, ctx: &Context, _unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
         let s = ctx.settings;
-        let dir = ctx.stage_dir("clean");
+        let dir = ctx.stage_dir(StageId::Clean);
         if dir.exists() {
             std::fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         }

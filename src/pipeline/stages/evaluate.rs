@@ -2,6 +2,7 @@
 //! the optimiser never saw (`evaluate.repeats` trials each), with trajectories, histograms and
 //! scores, for the figures and statistics.
 
+use super::StageId;
 use crate::atomic::write_json;
 use crate::config::MethodName;
 use crate::data::Trial;
@@ -31,8 +32,8 @@ pub fn pooled_seed(base: u64, method: MethodName, run: u64, repeat: u64, j: u64)
 }
 
 impl Stage for Evaluate {
-    fn name(&self) -> &'static str {
-        "evaluate"
+    fn id(&self) -> StageId {
+        StageId::Evaluate
     }
 
     fn about(&self) -> &'static str {
@@ -43,8 +44,8 @@ impl Stage for Evaluate {
         1
     }
 
-    fn upstream(&self) -> &'static [&'static str] {
-        &["calibrate"]
+    fn upstream(&self) -> &'static [StageId] {
+        &[StageId::Calibrate]
     }
 
     fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {

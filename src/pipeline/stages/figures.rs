@@ -3,6 +3,7 @@
 //! trajectories (figure 2A), presence (2B), similarity scores (3), histograms (4), convergence
 //! and the CVT-MAP-Elites archive.
 
+use super::StageId;
 use crate::atomic::read_json;
 use crate::config::MethodName;
 use crate::error::{Error, Result};
@@ -81,8 +82,8 @@ fn mean_frequencies(
 }
 
 impl Stage for Figures {
-    fn name(&self) -> &'static str {
-        "figures"
+    fn id(&self) -> StageId {
+        StageId::Figures
     }
 
     fn about(&self) -> &'static str {
@@ -93,22 +94,22 @@ impl Stage for Figures {
         2
     }
 
-    fn upstream(&self) -> &'static [&'static str] {
-        &["clean", "metrics", "calibrate", "evaluate", "mixed", "stats"]
+    fn upstream(&self) -> &'static [StageId] {
+        &[StageId::Clean, StageId::Metrics, StageId::Calibrate, StageId::Evaluate, StageId::Mixed, StageId::Stats]
     }
 
     fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
         let c = &ctx.settings.calibrate;
         let mut inputs = evaluated_inputs(ctx);
         inputs.push(StatsArtefact::path(ctx));
-        inputs.push(ctx.stage_dir("metrics").join("histograms.json"));
+        inputs.push(ctx.stage_dir(StageId::Metrics).join("histograms.json"));
         inputs.extend(clean_trials(ctx, lock).into_iter().take(1));
         for &m in &c.methods {
             for seed in 0..c.runs {
                 inputs.push(run_dir(ctx, m, seed).join("history.parquet"));
                 inputs.push(eval_dir(ctx, m, seed).join("histograms.json"));
                 inputs.push(eval_dir(ctx, m, seed).join("trajectories.parquet"));
-                if m == MethodName::CvtMapElites {
+                if m == MethodName::CVT_MAP_ELITES {
                     inputs.push(run_dir(ctx, m, seed).join("archive.parquet"));
                 }
             }
@@ -120,7 +121,7 @@ impl Stage for Figures {
             }
         }
         Ok(vec![Unit {
-            id: UnitId::whole(self.name()),
+            id: UnitId::whole(self.id()),
             inputs,
             params: Params::new()
                 .with("figures", &ctx.settings.figures)
@@ -185,7 +186,7 @@ impl Stage for Figures {
 
         // Histograms of the Control and of every method's evaluated trials.
         let control_sets: Vec<HistogramSet> =
-            read_json(&ctx.stage_dir("metrics").join("histograms.json"))?;
+            read_json(&ctx.stage_dir(StageId::Metrics).join("histograms.json"))?;
         let mut method_sets: Vec<(MethodName, Vec<HistogramSet>)> = Vec::new();
         for &m in methods {
             let mut sets = Vec::new();
@@ -223,7 +224,7 @@ impl Stage for Figures {
         // 3. Scores with significance marks against the Control.
         let stats = StatsArtefact::read(&StatsArtefact::path(ctx))?;
         let control_scores: Vec<ControlScores> =
-            read_json(&ctx.stage_dir("metrics").join("scores.json"))?;
+            read_json(&ctx.stage_dir(StageId::Metrics).join("scores.json"))?;
         let evaluated = evaluated_runs(ctx)?;
         let keys = ScoreName::SHOWN;
         let mut score_cases = vec![figures::ScoreCase {
@@ -338,9 +339,9 @@ impl Stage for Figures {
         )?);
 
         // 6. The archive of the best CVT-MAP-Elites run.
-        if methods.contains(&MethodName::CvtMapElites) {
-            let run = best_run(ctx, MethodName::CvtMapElites)?;
-            let path = run_dir(ctx, MethodName::CvtMapElites, run).join("archive.parquet");
+        if methods.contains(&MethodName::CVT_MAP_ELITES) {
+            let run = best_run(ctx, MethodName::CVT_MAP_ELITES)?;
+            let path = run_dir(ctx, MethodName::CVT_MAP_ELITES, run).join("archive.parquet");
             let t = Table::read_parquet(&path)?;
             let cols = ScoreName::SHOWN
                 .iter()

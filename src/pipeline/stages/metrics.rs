@@ -1,6 +1,7 @@
 //! Stage `metrics`: the histograms of every cleaned Control trial (MODEL.md sections 2 and 3),
 //! the Control reference and each control trial's scores (section 4).
 
+use super::StageId;
 use crate::atomic::write_json;
 use crate::config::Settings;
 use crate::error::{Error, Result};
@@ -26,8 +27,8 @@ pub fn params(s: &Settings) -> Params {
 }
 
 impl Stage for Metrics {
-    fn name(&self) -> &'static str {
-        "metrics"
+    fn id(&self) -> StageId {
+        StageId::Metrics
     }
 
     fn about(&self) -> &'static str {
@@ -38,13 +39,13 @@ impl Stage for Metrics {
         1
     }
 
-    fn upstream(&self) -> &'static [&'static str] {
-        &["clean"]
+    fn upstream(&self) -> &'static [StageId] {
+        &[StageId::Clean]
     }
 
     fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
         Ok(vec![Unit {
-            id: UnitId::whole(self.name()),
+            id: UnitId::whole(self.id()),
             inputs: clean_trials(ctx, lock),
             params: params(ctx.settings).into(),
         }])
@@ -75,7 +76,7 @@ impl Stage for Metrics {
         let reference = Reference::from_sets(&training)?;
         let scores = metrics::score_controls(&training, s.leave_one_out)?;
         let names: Vec<String> = training.iter().map(|h| h.name.clone()).collect();
-        let dir = ctx.stage_dir("metrics");
+        let dir = ctx.stage_dir(StageId::Metrics);
         let artefact = ReferenceArtefact {
             reference,
             metrics: s.metrics.clone(),

@@ -15,6 +15,7 @@
 //! The figures stage draws the robots' tracks over the fish's from `groups.parquet`
 //! (`fig8_mixed_tracks`) and the report stage has a section with the tables.
 
+use super::StageId;
 use crate::atomic::write_json;
 use crate::config::MethodName;
 use crate::data::{clean, import, Trial};
@@ -90,8 +91,8 @@ fn groups_table(groups: &[MixedGroup]) -> Table {
 }
 
 impl Stage for Mixed {
-    fn name(&self) -> &'static str {
-        "mixed"
+    fn id(&self) -> StageId {
+        StageId::Mixed
     }
 
     fn about(&self) -> &'static str {
@@ -102,8 +103,8 @@ impl Stage for Mixed {
         1
     }
 
-    fn upstream(&self) -> &'static [&'static str] {
-        &["clean", "metrics", "calibrate", "evaluate"]
+    fn upstream(&self) -> &'static [StageId] {
+        &[StageId::Clean, StageId::Metrics, StageId::Calibrate, StageId::Evaluate]
     }
 
     fn enabled(&self, settings: &crate::config::Settings) -> bool {
@@ -136,7 +137,7 @@ impl Stage for Mixed {
                 .with("runs", &c.runs)
                 .with(METHOD_PARAM, &method)
                 .into();
-            units.push(Unit { id: UnitId::of_method(self.name(), method), inputs, params });
+            units.push(Unit { id: UnitId::of_method(self.id(), method), inputs, params });
         }
         Ok(units)
     }

@@ -1,6 +1,8 @@
 //! Stage `report`: `reports/report.md` and a self-contained `reports/report.html` with the
 //! protocol, a results table per method, the tests, the figures and the provenance.
 
+use super::StageId;
+use crate::calibrate::CvtMapElitesSettings;
 use crate::config::{MethodName, Settings};
 use crate::error::Result;
 use crate::metrics::ScoreName;
@@ -149,9 +151,11 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
             c.reevaluate.top as u64,
         ));
     }
-    if c.methods.contains(&MethodName::CvtMapElites) {
-        budgets.push(("CVT-MAP-Elites initial batch".into(), c.map_elites.initial_batch as u64));
-        budgets.push(("CVT cells".into(), c.centroids.cells as u64));
+    let cvt = MethodName::CVT_MAP_ELITES;
+    if let Some(s) = c.settings_as::<CvtMapElitesSettings>(cvt).filter(|_| c.methods.contains(&cvt))
+    {
+        budgets.push(("CVT-MAP-Elites initial batch".into(), s.map_elites.initial_batch as u64));
+        budgets.push(("CVT cells".into(), s.centroids.cells as u64));
     }
     let mut settings = vec![
         (
@@ -235,8 +239,8 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
 }
 
 impl Stage for Report {
-    fn name(&self) -> &'static str {
-        "report"
+    fn id(&self) -> StageId {
+        StageId::Report
     }
 
     fn about(&self) -> &'static str {
@@ -247,8 +251,8 @@ impl Stage for Report {
         1
     }
 
-    fn upstream(&self) -> &'static [&'static str] {
-        &["stats", "mixed", "figures"]
+    fn upstream(&self) -> &'static [StageId] {
+        &[StageId::Stats, StageId::Mixed, StageId::Figures]
     }
 
     fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
@@ -268,7 +272,7 @@ impl Stage for Report {
             );
         }
         Ok(vec![Unit {
-            id: UnitId::whole(self.name()),
+            id: UnitId::whole(self.id()),
             inputs,
             params: Params::new()
                 .with("report_title", &ctx.settings.report_title)

@@ -2,6 +2,7 @@
 //! best S of their runs, and between the Control and every method (and every pair of methods) on
 //! each score of the evaluated bests; medians and quartiles of every group.
 
+use super::StageId;
 use crate::atomic::{read_json, write_json};
 use crate::error::Result;
 use crate::metrics::ScoreName;
@@ -29,8 +30,8 @@ pub fn adjust(tests: &mut [TestRecord], correction: stats::Correction) {
 }
 
 impl Stage for Stats {
-    fn name(&self) -> &'static str {
-        "stats"
+    fn id(&self) -> StageId {
+        StageId::Stats
     }
 
     fn about(&self) -> &'static str {
@@ -41,13 +42,13 @@ impl Stage for Stats {
         2
     }
 
-    fn upstream(&self) -> &'static [&'static str] {
-        &["metrics", "calibrate", "evaluate"]
+    fn upstream(&self) -> &'static [StageId] {
+        &[StageId::Metrics, StageId::Calibrate, StageId::Evaluate]
     }
 
     fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
         Ok(vec![Unit {
-            id: UnitId::whole(self.name()),
+            id: UnitId::whole(self.id()),
             inputs: evaluated_inputs(ctx),
             params: Params::new()
                 .with("stats", &ctx.settings.stats)
@@ -93,7 +94,7 @@ impl Stage for Stats {
         }
 
         // Every score of the evaluated bests, with the Control first.
-        let control: Vec<ControlScores> = read_json(&ctx.stage_dir("metrics").join("scores.json"))?;
+        let control: Vec<ControlScores> = read_json(&ctx.stage_dir(StageId::Metrics).join("scores.json"))?;
         let evaluated = evaluated_runs(ctx)?;
         for key in ScoreName::S_FIRST {
             let mut groups = vec![(
@@ -175,7 +176,7 @@ impl Stage for Stats {
             });
         }
         adjust(&mut tests, s.stats.correction);
-        let dir = ctx.stage_dir("stats");
+        let dir = ctx.stage_dir(StageId::Stats);
         let artefact = StatsArtefact {
             tests,
             summaries,

@@ -2,6 +2,7 @@
 //! a tracker's raw format, so that the default pipeline goes through the clean stage like real
 //! data.
 
+use super::StageId;
 use crate::config::Settings;
 use crate::data::synth;
 use crate::error::{Error, Result};
@@ -18,8 +19,8 @@ pub fn trial_dir_name(index: usize) -> String {
 }
 
 impl Stage for Synth {
-    fn name(&self) -> &'static str {
-        "synth"
+    fn id(&self) -> StageId {
+        StageId::Synth
     }
 
     fn about(&self) -> &'static str {
@@ -30,7 +31,7 @@ impl Stage for Synth {
         1
     }
 
-    fn upstream(&self) -> &'static [&'static str] {
+    fn upstream(&self) -> &'static [StageId] {
         &[]
     }
 
@@ -40,7 +41,7 @@ impl Stage for Synth {
 
     fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
         Ok(vec![Unit {
-            id: UnitId::whole(self.name()),
+            id: UnitId::whole(self.id()),
             inputs: Vec::new(),
             params: Params::new()
                 .with("synth", &ctx.settings.synth)
