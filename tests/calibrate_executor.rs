@@ -40,7 +40,13 @@ impl Emitter for AnyEmitter {
         self.inner().ask(archive, rng)
     }
 
-    fn tell(&mut self, genomes: &[Vec<f64>], evaluations: &[Evaluation], first: u64, rng: &mut Rng) {
+    fn tell(
+        &mut self,
+        genomes: &[Vec<f64>],
+        evaluations: &[Evaluation],
+        first: u64,
+        rng: &mut Rng,
+    ) {
         self.inner().tell(genomes, evaluations, first, rng)
     }
 

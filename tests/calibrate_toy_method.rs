@@ -37,7 +37,8 @@ impl Emitter for OnePlusOne {
                 evaluation.objective >= p.evaluation.objective || p.evaluation.objective.is_nan()
             });
             if better && !evaluation.objective.is_nan() {
-                let (index, genome, evaluation) = (first + i as u64, genome.clone(), evaluation.clone());
+                let (index, genome, evaluation) =
+                    (first + i as u64, genome.clone(), evaluation.clone());
                 self.parent = Some(Member { index, genome, evaluation });
             }
         }
@@ -135,13 +136,7 @@ fn project(config: &str) -> (tempfile::TempDir, std::path::PathBuf) {
 }
 
 fn calibrate(settings: &Settings) -> pipeline::RunSummary {
-    let ctx = Context {
-        settings,
-        root: settings.root.clone(),
-        jobs: 2,
-        verbosity: Verbosity::Quiet,
-        stop_after_batches: None,
-    };
+    let ctx = Context::new(settings, 2, Verbosity::Quiet);
     let options = RunOptions { targets: vec!["calibrate".into()], ..Default::default() };
     pipeline::run(&ctx, &stages::all(), &options).unwrap()
 }
@@ -181,15 +176,9 @@ fn a_registered_method_runs_through_the_calibrate_stage_with_its_artefacts() {
 
     // Fresh on a second run; a change of its setting makes its runs stale, and only them.
     assert!(calibrate(&settings).ran.is_empty());
-    let changed = Settings::load(Some(&path), None, &["calibrate.one_plus_one.sigma=0.3".into()])
-        .unwrap();
-    let ctx = Context {
-        settings: &changed,
-        root: changed.root.clone(),
-        jobs: 1,
-        verbosity: Verbosity::Quiet,
-        stop_after_batches: None,
-    };
+    let changed =
+        Settings::load(Some(&path), None, &["calibrate.one_plus_one.sigma=0.3".into()]).unwrap();
+    let ctx = Context::new(&changed, 1, Verbosity::Quiet);
     let states = pipeline::status(&ctx, &stages::all()).unwrap();
     let ran_before = [StageId::Synth, StageId::Clean, StageId::Metrics, StageId::Calibrate];
     for (id, state) in states.into_iter().filter(|(id, _)| ran_before.contains(&id.stage)) {

@@ -63,4 +63,3 @@ pub use problem::{Bounds, Evaluation, FnProblem, Problem};
 pub use random_search::RandomSearch;
 pub use settings::{CalibrateSettings, CentroidSettings, ReevaluateSettings};
 pub use variation::{polynomial_bounded, sbx_bounded, Mutation};
-

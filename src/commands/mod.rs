@@ -49,12 +49,8 @@ impl Global {
 
     /// The context the stages receive.
     pub fn context<'a>(&self, settings: &'a Settings) -> Context<'a> {
-        Context {
-            settings,
-            root: settings.root.clone(),
-            jobs: self.jobs,
-            verbosity: self.verbosity,
-            stop_after_batches: self.stop_after_batches,
-        }
+        let mut ctx = Context::new(settings, self.jobs, self.verbosity);
+        ctx.stop_after_batches = self.stop_after_batches;
+        ctx
     }
 }

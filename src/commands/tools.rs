@@ -1,7 +1,6 @@
 //! The tool commands that work on files a user brings: `import`, `metrics TRIAL`, `score`,
 //! `simulate`, `compare`, `bench` and the batch `report --trials`.
 
-use crate::pipeline::StageId;
 use super::inputs::{read_trial, trial_name, ImportOptions, TrialInput};
 use super::{run_pipeline, Global};
 use crate::atomic::write_atomic_with;
@@ -10,6 +9,7 @@ use crate::data::{clean, Arena, Trial};
 use crate::error::{DataError, Error, Result};
 use crate::metrics::{self, ScoreName};
 use crate::pipeline::artefacts::ReferenceArtefact;
+use crate::pipeline::StageId;
 use crate::pipeline::{RunOptions, Verbosity};
 use crate::report;
 use crate::sim;

@@ -424,8 +424,8 @@ fn merge_without_profile(
 
 /// The raw configuration of a merged table, errors located by `locator`.
 fn deserialize_raw(table: &toml::Table, locator: &Locator) -> Result<RawConfig, ConfigError> {
-    let raw: RawConfig =
-        serde_path_to_error::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
+    let raw: RawConfig = serde_path_to_error::deserialize(toml::Value::Table(table.clone()))
+        .map_err(|e| {
             let key = e.path().to_string();
             let message = describe_serde_error(&e.inner().to_string());
             locator.error(if key == "." { "" } else { &key }, message)

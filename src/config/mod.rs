@@ -11,4 +11,6 @@ pub mod settings;
 pub use crate::calibrate::{CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings};
 pub use crate::stats::StatsSettings;
 pub use load::{DEFAULT_CONFIG, DEFAULT_PROFILE};
-pub use settings::{ControlSource, EvaluateSettings, FigureSettings, Holdout, Settings};
+pub use settings::{
+    ControlSource, EvaluateSettings, FigureSettings, Holdout, MixedSettings, Settings,
+};

@@ -19,7 +19,6 @@ use crate::error::ConfigError;
 use crate::metrics::{BinSpec, MetricsSettings};
 use crate::sim::{CheckedSim, Precision, SimSettings};
 use crate::stats::StatsSettings;
-use crate::validate::Validate;
 use crate::validate::{self, Checked, SettingsError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};

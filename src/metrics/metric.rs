@@ -34,7 +34,8 @@ impl Metric {
     pub const COUNT: usize = 6;
 
     /// Every metric, in the order of MODEL.md (and of every table and JSON object).
-    pub const ALL: [Metric; Metric::COUNT] = [Metric::D, Metric::L, Metric::P, Metric::E, Metric::A, Metric::W];
+    pub const ALL: [Metric; Metric::COUNT] =
+        [Metric::D, Metric::L, Metric::P, Metric::E, Metric::A, Metric::W];
 
     /// The four calibration features, whose similarities make up `S`.
     pub const FEATURES: [Metric; 4] = [Metric::D, Metric::L, Metric::P, Metric::E];

@@ -16,7 +16,6 @@
 //! Tables of scores (`scores.csv|parquet`) are written by [`scores_table`]; the raw files of a
 //! data source (Control or `mixed.trials`) are listed by [`source_inputs`].
 
-use crate::pipeline::StageId;
 use crate::atomic::read_json;
 use crate::config::MethodName;
 use crate::data::{Arena, Trial};
@@ -25,7 +24,7 @@ use crate::metrics::{Metric, MetricsSettings, PerMetric, Reference, ScoreName, S
 use crate::pipeline::lock::Lock;
 use crate::pipeline::stage::stage_outputs;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, RunKey};
+use crate::pipeline::{Project, RunKey, StageId};
 use crate::sim::mixed::{Comparison, MixedGroup};
 use crate::stats::{self, Summary};
 use serde::{Deserialize, Serialize};
@@ -38,7 +37,7 @@ use std::path::{Path, PathBuf};
 /// `attributes.json` beside it where there is one, or an error naming a source whose globs
 /// match nothing.
 pub fn source_inputs(
-    ctx: &Context,
+    ctx: &Project,
     sources: &[crate::config::ControlSource],
     what: &str,
 ) -> Result<Vec<PathBuf>> {
@@ -80,7 +79,7 @@ pub struct HeldOutArtefact {
 
 impl HeldOutArtefact {
     /// Path of the artefact under a project root.
-    pub fn path(ctx: &Context) -> PathBuf {
+    pub fn path(ctx: &Project) -> PathBuf {
         ctx.stage_dir(StageId::Metrics).join("heldout.json")
     }
 
@@ -110,7 +109,7 @@ pub struct ReferenceArtefact {
 
 impl ReferenceArtefact {
     /// Path of the artefact under a project root.
-    pub fn path(ctx: &Context) -> PathBuf {
+    pub fn path(ctx: &Project) -> PathBuf {
         ctx.stage_dir(StageId::Metrics).join("reference.json")
     }
 
@@ -135,7 +134,7 @@ pub fn scores_table(names: &[String], scores: &[Scores]) -> Table {
 }
 
 /// The cleaned Control trials listed by the lock, in name order.
-pub fn clean_trials(ctx: &Context, lock: &Lock) -> Vec<PathBuf> {
+pub fn clean_trials(ctx: &Project, lock: &Lock) -> Vec<PathBuf> {
     stage_outputs(ctx, lock, StageId::Clean)
         .into_iter()
         .filter(|p| p.extension().is_some_and(|e| e == "csv"))
@@ -143,8 +142,8 @@ pub fn clean_trials(ctx: &Context, lock: &Lock) -> Vec<PathBuf> {
 }
 
 /// Reads a cleaned trial (canonical CSV).
-pub fn read_clean_trial(ctx: &Context, path: &Path) -> Result<Trial> {
-    let mut trial = crate::data::canonical::read_csv(path, ctx.settings.fps, ctx.settings.arena)?;
+pub fn read_clean_trial(path: &Path, fps: f64, arena: Arena) -> Result<Trial> {
+    let mut trial = crate::data::canonical::read_csv(path, fps, arena)?;
     trial.name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
     Ok(trial)
 }
@@ -153,7 +152,7 @@ pub fn read_clean_trial(ctx: &Context, path: &Path) -> Result<Trial> {
 // Calibration runs.
 
 /// Folder of one run.
-pub fn run_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
+pub fn run_dir(ctx: &Project, method: MethodName, seed: u64) -> PathBuf {
     RunKey { method, seed }.dir(ctx, StageId::Calibrate)
 }
 
@@ -248,7 +247,7 @@ pub fn read_best(path: &Path) -> Result<BestGenome> {
 // Evaluated runs.
 
 /// Folder of the evaluation of one run.
-pub fn eval_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
+pub fn eval_dir(ctx: &Project, method: MethodName, seed: u64) -> PathBuf {
     RunKey { method, seed }.dir(ctx, StageId::Evaluate)
 }
 
@@ -304,7 +303,7 @@ impl EvaluatedRun {
 // Mixed groups.
 
 /// `derived/mixed/<method>`.
-pub fn mixed_dir(ctx: &Context, method: MethodName) -> PathBuf {
+pub fn mixed_dir(ctx: &Project, method: MethodName) -> PathBuf {
     ctx.stage_dir(StageId::Mixed).join(method.as_str())
 }
 
@@ -362,7 +361,7 @@ pub struct MixedArtefact {
 
 impl MixedArtefact {
     /// Path of the artefact of `method`.
-    pub fn path(ctx: &Context, method: MethodName) -> PathBuf {
+    pub fn path(ctx: &Project, method: MethodName) -> PathBuf {
         mixed_dir(ctx, method).join("comparison.json")
     }
 
@@ -467,11 +466,10 @@ pub fn read_group(
 
 /// What the statistics read: the control scores, and every run's best genome and evaluated
 /// scores.
-pub fn evaluated_inputs(ctx: &Context) -> Vec<PathBuf> {
-    let c = &ctx.settings.calibrate;
+pub fn evaluated_inputs(ctx: &Project, methods: &[MethodName], runs: u64) -> Vec<PathBuf> {
     let mut inputs = vec![ctx.stage_dir(StageId::Metrics).join("scores.json")];
-    for &m in &c.methods {
-        for seed in 0..c.runs {
+    for &m in methods {
+        for seed in 0..runs {
             inputs.push(run_dir(ctx, m, seed).join("best.json"));
             inputs.push(eval_dir(ctx, m, seed).join("scores.json"));
         }
@@ -597,7 +595,7 @@ pub struct StatsArtefact {
 
 impl StatsArtefact {
     /// Path under the project.
-    pub fn path(ctx: &Context) -> PathBuf {
+    pub fn path(ctx: &Project) -> PathBuf {
         ctx.stage_dir(StageId::Stats).join("stats.json")
     }
 
@@ -615,12 +613,15 @@ impl StatsArtefact {
 }
 
 /// The evaluated runs of every method, in configuration order.
-pub fn evaluated_runs(ctx: &Context) -> Result<Vec<(MethodName, Vec<EvaluatedRun>)>> {
-    let c = &ctx.settings.calibrate;
-    c.methods
+pub fn evaluated_runs(
+    ctx: &Project,
+    methods: &[MethodName],
+    runs: u64,
+) -> Result<Vec<(MethodName, Vec<EvaluatedRun>)>> {
+    methods
         .iter()
         .map(|&m| {
-            let runs = (0..c.runs)
+            let runs = (0..runs)
                 .map(|seed| EvaluatedRun::read(&eval_dir(ctx, m, seed).join("scores.json")))
                 .collect::<Result<Vec<_>>>()?;
             Ok((m, runs))

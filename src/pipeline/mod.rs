@@ -14,7 +14,7 @@ pub mod table;
 pub mod unit_id;
 
 pub use stage::{
-    run, status, Context, Params, RunKey, RunOptions, RunSummary, Stage, StageId, Unit,
-    UnitFilter, UnitState, Verbosity,
+    run, status, Context, Params, Project, RunKey, RunOptions, RunSummary, Stage, StageDef,
+    StageId, Unit, UnitFilter, UnitState, Verbosity,
 };
 pub use unit_id::UnitId;

@@ -8,8 +8,8 @@
 //! and every output still has the recorded hash.
 
 use super::lease;
-pub use super::stages::StageId;
 use super::lock::{hash_file, relative, FileHash, Lock, UnitRecord};
+pub use super::stages::StageId;
 use super::UnitId;
 use crate::config::Settings;
 use crate::error::{Error, Result};
@@ -28,11 +28,10 @@ pub enum Verbosity {
     Verbose,
 }
 
-/// What every stage receives.
-#[derive(Clone)]
-pub struct Context<'a> {
-    /// The validated settings.
-    pub settings: &'a Settings,
+/// What a stage's run sees besides its inputs: where the project is and how to run, no
+/// setting (those come as the stage's [`StageDef::Inputs`]).
+#[derive(Debug, Clone)]
+pub struct Project {
     /// Project root (the configuration's directory); `derived/`, `reports/` and `raw/` are in it.
     pub root: PathBuf,
     /// Worker threads for parallel work.
@@ -44,7 +43,7 @@ pub struct Context<'a> {
     pub stop_after_batches: Option<u64>,
 }
 
-impl Context<'_> {
+impl Project {
     /// `root/derived`.
     pub fn derived(&self) -> PathBuf {
         self.root.join("derived")
@@ -68,6 +67,40 @@ impl Context<'_> {
     /// Whether progress bars and per-unit lines should be shown.
     pub fn shows_progress(&self) -> bool {
         self.verbosity >= Verbosity::Normal
+    }
+}
+
+/// What the runner and the stages' plans receive: the settings and the [`Project`] (whose
+/// fields and methods it derefs to).
+#[derive(Clone)]
+pub struct Context<'a> {
+    /// The validated settings.
+    pub settings: &'a Settings,
+    /// The project.
+    pub project: Project,
+}
+
+impl<'a> Context<'a> {
+    /// The context of `settings`' project (its root), with `jobs` threads, `verbosity` and no
+    /// stop.
+    pub fn new(settings: &'a Settings, jobs: usize, verbosity: Verbosity) -> Context<'a> {
+        let project =
+            Project { root: settings.root.clone(), jobs, verbosity, stop_after_batches: None };
+        Context { settings, project }
+    }
+}
+
+impl std::ops::Deref for Context<'_> {
+    type Target = Project;
+
+    fn deref(&self) -> &Project {
+        &self.project
+    }
+}
+
+impl std::ops::DerefMut for Context<'_> {
+    fn deref_mut(&mut self) -> &mut Project {
+        &mut self.project
     }
 }
 
@@ -102,10 +135,18 @@ impl Params {
     pub fn with_run(self, run: RunKey) -> Params {
         self.with(RUN_PARAM, &run)
     }
+
+    /// The fields of `inputs` (a struct), serialised, each a parameter.
+    pub fn of(inputs: &impl serde::Serialize) -> Params {
+        match serde_json::to_value(inputs) {
+            Ok(serde_json::Value::Object(fields)) => Params(fields.into_iter().collect()),
+            _ => Params::new().with("inputs", inputs),
+        }
+    }
 }
 
 /// The name of a unit's [`RunKey`] among its parameters.
-const RUN_PARAM: &str = "run";
+pub const RUN_PARAM: &str = "run";
 
 /// Which run of which method a unit is (a calibrate or evaluate unit), kept in its parameters
 /// so that a new run or method makes only its own units stale.
@@ -124,7 +165,7 @@ impl RunKey {
     }
 
     /// This run's folder under `stage`'s: `derived/<stage>/<method>/run-<seed>`.
-    pub fn dir(self, ctx: &Context, stage: StageId) -> PathBuf {
+    pub fn dir(self, ctx: &Project, stage: StageId) -> PathBuf {
         ctx.stage_dir(stage).join(self.method.as_str()).join(format!("run-{}", self.seed))
     }
 
@@ -176,8 +217,87 @@ pub trait Stage: Sync {
     }
 }
 
+/// A stage as written: what one unit reads of the settings is a value of its own type
+/// ([`StageDef::Inputs`]) that is both the unit's parameters (its fingerprint) and all of the
+/// settings its run receives, so that a run cannot read a setting its fingerprint leaves out.
+/// Every `StageDef` is a [`Stage`].
+pub trait StageDef: Sync {
+    /// What one unit reads of the settings. Serialised, each field is a parameter of the unit
+    /// (`shoal status` names a changed one by its key); a field that cannot change an output
+    /// (how often a checkpoint is written, the profile's name) is `#[serde(skip)]`, in sight.
+    type Inputs<'s>: serde::Serialize;
+    /// Which stage.
+    fn id(&self) -> StageId;
+    /// One line for `shoal status` and `--help`.
+    fn about(&self) -> &'static str;
+    /// Version of the stage's algorithm; bump it when outputs would change.
+    fn version(&self) -> u32;
+    /// Stages whose outputs this one reads.
+    fn upstream(&self) -> &'static [StageId];
+    /// Whether the stage applies to this configuration at all.
+    fn enabled(&self, _settings: &Settings) -> bool {
+        true
+    }
+    /// The units of work, each with the files it reads, given the lock (which records upstream
+    /// outputs). Which units there are and which files they read follow the settings; the
+    /// fingerprint holds both (the ids and the files' paths and hashes).
+    fn units(&self, ctx: &Context, lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>>;
+    /// What unit `id` reads of `settings`.
+    fn inputs<'s>(&self, settings: &'s Settings, id: &UnitId) -> Result<Self::Inputs<'s>>;
+    /// Runs one unit with its inputs (no other setting) and returns the files it wrote.
+    fn run(
+        &self,
+        project: &Project,
+        inputs: &Self::Inputs<'_>,
+        unit: &Unit,
+        lock: &Lock,
+    ) -> Result<Vec<PathBuf>>;
+}
+
+impl<T: StageDef> Stage for T {
+    fn id(&self) -> StageId {
+        StageDef::id(self)
+    }
+
+    fn about(&self) -> &'static str {
+        StageDef::about(self)
+    }
+
+    fn version(&self) -> u32 {
+        StageDef::version(self)
+    }
+
+    fn upstream(&self) -> &'static [StageId] {
+        StageDef::upstream(self)
+    }
+
+    fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
+        self.units(ctx, lock)?
+            .into_iter()
+            .map(|(id, inputs)| {
+                let params = Params::of(&self.inputs(ctx.settings, &id)?).into();
+                Ok(Unit { id, inputs, params })
+            })
+            .collect()
+    }
+
+    fn run(&self, ctx: &Context, unit: &Unit, lock: &Lock) -> Result<Vec<PathBuf>> {
+        let inputs = self.inputs(ctx.settings, &unit.id)?;
+        StageDef::run(self, &ctx.project, &inputs, unit, lock)
+    }
+
+    fn enabled(&self, settings: &Settings) -> bool {
+        StageDef::enabled(self, settings)
+    }
+}
+
+/// The run of a unit of a stage of runs (calibrate, evaluate), or an error naming the unit.
+pub fn run_of(id: &UnitId) -> Result<RunKey> {
+    id.run_key().ok_or_else(|| Error::Other(format!("{id}: a unit without its run")))
+}
+
 /// The outputs that the lock records for every unit of `stage`, sorted.
-pub fn stage_outputs(ctx: &Context, lock: &Lock, stage: StageId) -> Vec<PathBuf> {
+pub fn stage_outputs(ctx: &Project, lock: &Lock, stage: StageId) -> Vec<PathBuf> {
     let mut out: Vec<PathBuf> = lock
         .units
         .values()
@@ -504,15 +624,13 @@ pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result
         }
         if options.dry_run && stage.upstream().iter().any(|u| pending.contains(u)) {
             let waits = names(stage.upstream().iter().filter(|u| pending.contains(u)));
-            summary.would_run.push((
-                UnitId::whole(stage.id()),
-                vec![format!("upstream {waits} will re-run")],
-            ));
+            summary
+                .would_run
+                .push((UnitId::whole(stage.id()), vec![format!("upstream {waits} will re-run")]));
             pending.insert(stage.id());
             continue;
         }
-        let filter =
-            options.unit_filter.as_ref().filter(|_| targets.contains(&stage.id()));
+        let filter = options.unit_filter.as_ref().filter(|_| targets.contains(&stage.id()));
         let is_forced = forced.contains(&stage.id());
         let mut todo = Vec::new();
         for unit in stage.plan(ctx, &lock)? {
@@ -737,7 +855,7 @@ fn run_one(
 
 /// Removes the temporaries that killed runs left in `derived/` and `reports/` (folders shoal
 /// owns, so the names of older versions go too), saying so.
-fn sweep_project_temporaries(ctx: &Context) {
+fn sweep_project_temporaries(ctx: &Project) {
     for dir in [ctx.derived(), ctx.root.join("reports")] {
         for path in crate::atomic::sweep_stale_temporaries(&dir, true, true) {
             if ctx.verbosity >= Verbosity::Normal {
@@ -748,7 +866,7 @@ fn sweep_project_temporaries(ctx: &Context) {
 }
 
 /// Makes `path` relative to the root for display.
-pub fn display_path(ctx: &Context, path: &Path) -> String {
+pub fn display_path(ctx: &Project, path: &Path) -> String {
     relative(&ctx.root, path)
 }
 

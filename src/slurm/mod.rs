@@ -14,11 +14,11 @@
 
 pub mod script;
 
-use crate::pipeline::StageId;
 use crate::commands::Global;
 use crate::error::{Error, Result};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::stage::unit_states;
+use crate::pipeline::StageId;
 use crate::pipeline::{stages, UnitState};
 use script::{Kind, ScriptInputs, Task};
 use serde::{Deserialize, Serialize};

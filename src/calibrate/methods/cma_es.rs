@@ -78,6 +78,6 @@ impl Method for CmaEsMethod {
     fn run(&self, settings: &MethodSettings, job: Job<'_>) -> crate::Result<RunResult> {
         let s: &CmaEsMethodSettings = settings.expect(self.name())?;
         let dimension = job.problem.dimension();
-        job.run("cma_es", || CmaEs::new(s.cma_es.clone(), dimension).map(Box::new), || Ok(None))
+        job.run("cma_es", || CmaEs::new(s.cma_es.clone(), dimension), || Ok(None))
     }
 }

@@ -267,7 +267,10 @@ impl<'de, E: Deserialize<'de>> Deserialize<'de> for Tagged<E> {
             fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
                 f.write_str("an emitter under its tag")
             }
-            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<Self::Value, A::Error> {
                 let Some((tag, emitter)) = map.next_entry::<String, E>()? else {
                     return Err(serde::de::Error::invalid_length(0, &self));
                 };
@@ -469,7 +472,9 @@ mod tests {
         assert_eq!(names, ["cvt-map-elites", "cma-es", "nsga3", "random"]);
         assert!(MethodName::CVT_MAP_ELITES < MethodName::RANDOM);
         let e = serde_json::from_str::<MethodName>("\"cmaes\"").unwrap_err();
-        assert!(e.to_string().starts_with("unknown variant `cmaes`, expected one of `cvt-map-elites`"));
+        assert!(e
+            .to_string()
+            .starts_with("unknown variant `cmaes`, expected one of `cvt-map-elites`"));
     }
 
     #[test]

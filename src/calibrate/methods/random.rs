@@ -18,7 +18,11 @@ impl Method for RandomMethod {
         "random"
     }
 
-    fn check(&self, _: Option<&toml::Value>, _: &RunShape<'_>) -> Result<MethodSettings, SettingsError> {
+    fn check(
+        &self,
+        _: Option<&toml::Value>,
+        _: &RunShape<'_>,
+    ) -> Result<MethodSettings, SettingsError> {
         Ok(MethodSettings::new(NoSettings {}))
     }
 

@@ -53,7 +53,10 @@ impl<'a> RunSettings<'a> {
 }
 
 /// The settings of `method`, which must have been registered before the settings were loaded.
-fn method_settings(c: &CalibrateSettings, method: MethodName) -> Result<&calibrate::MethodSettings> {
+fn method_settings(
+    c: &CalibrateSettings,
+    method: MethodName,
+) -> Result<&calibrate::MethodSettings> {
     c.settings_of(method).ok_or_else(|| {
         Error::Usage(format!(
             "method `{method}` was registered after the configuration was loaded; register it \

@@ -4,27 +4,33 @@
 
 use super::StageId;
 use crate::atomic::{write_atomic_with, write_json};
+use crate::config::ControlSource;
 use crate::config::Settings;
+use crate::data::clean::CleanSettings;
+use crate::data::Arena;
 use crate::data::{clean, import};
 use crate::error::{Error, Result};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::trial_table;
-use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
+use crate::pipeline::{Context, Project, StageDef, Unit, UnitId};
+use serde::Serialize;
 use std::path::PathBuf;
 
 /// The clean stage.
 pub struct Clean;
 
 /// The settings the clean stage reads.
-pub fn params(s: &Settings) -> Params {
-    Params::new()
-        .with("arena", &s.arena)
-        .with("fps", &s.fps)
-        .with("control_sources", &s.control)
-        .with("clean", &s.clean)
+#[derive(Serialize)]
+pub struct CleanInputs<'s> {
+    arena: &'s Arena,
+    fps: &'s f64,
+    control_sources: &'s [ControlSource],
+    clean: &'s CleanSettings,
 }
 
-impl Stage for Clean {
+impl StageDef for Clean {
+    type Inputs<'s> = CleanInputs<'s>;
+
     fn id(&self) -> StageId {
         StageId::Clean
     }
@@ -41,21 +47,32 @@ impl Stage for Clean {
         &[StageId::Synth]
     }
 
-    fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
+    fn units(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>> {
         let inputs = crate::pipeline::artefacts::source_inputs(
             ctx,
             &ctx.settings.control,
             "Control source",
         )?;
-        Ok(vec![Unit {
-            id: UnitId::whole(self.id()),
-            inputs,
-            params: params(ctx.settings).into(),
-        }])
+        Ok(vec![(UnitId::whole(StageId::Clean), inputs)])
     }
 
-    fn run(&self, ctx: &Context, _unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
-        let s = ctx.settings;
+    fn inputs<'s>(&self, s: &'s Settings, _id: &UnitId) -> Result<CleanInputs<'s>> {
+        Ok(CleanInputs {
+            arena: &s.arena,
+            fps: &s.fps,
+            control_sources: &s.control,
+            clean: &s.clean,
+        })
+    }
+
+    fn run(
+        &self,
+        ctx: &Project,
+        s: &CleanInputs<'_>,
+        _unit: &Unit,
+        _lock: &Lock,
+    ) -> Result<Vec<PathBuf>> {
+        let (arena, fps) = (*s.arena, *s.fps);
         let dir = ctx.stage_dir(StageId::Clean);
         if dir.exists() {
             std::fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
@@ -63,10 +80,10 @@ impl Stage for Clean {
         let mut outputs = Vec::new();
         let mut report = clean::CleanReport::default();
         let mut kept = 0usize;
-        for source in &s.control {
+        for source in s.control_sources {
             let spec = source.resolve(&ctx.root)?;
-            for (raw, source_fps) in import::load_source(&spec, s.arena, s.fps)? {
-                let outcome = clean::clean_trial(&raw, source_fps, s.fps, &s.clean)?;
+            for (raw, source_fps) in import::load_source(&spec, arena, fps)? {
+                let outcome = clean::clean_trial(&raw, source_fps, fps, s.clean)?;
                 for trial in &outcome.trials {
                     let csv = dir.join(format!("{}.csv", trial.name));
                     write_atomic_with(&csv, |w| crate::data::canonical::write_csv(trial, w))?;
@@ -98,7 +115,11 @@ impl Stage for Clean {
         if ctx.shows_progress() {
             // The summary of what cleaning changed is the stage's result: stdout.
             println!("{}", report.summary());
-            let synthetic = if s.control_is_synthetic() { " (SYNTHETIC Control)" } else { "" };
+            let synthetic = if s.control_sources.iter().any(|c| c.spec.synthetic) {
+                " (SYNTHETIC Control)"
+            } else {
+                ""
+            };
             eprintln!("clean: {kept} trials{synthetic} written to {}", dir.display());
         }
         Ok(outputs)

@@ -5,6 +5,8 @@
 use super::StageId;
 use crate::atomic::write_json;
 use crate::config::MethodName;
+use crate::config::{EvaluateSettings, Settings};
+use crate::data::Arena;
 use crate::data::Trial;
 use crate::error::{Error, Result};
 use crate::metrics::{self, HistogramSet, Scores};
@@ -13,9 +15,12 @@ use crate::pipeline::artefacts::{
     ReferenceArtefact,
 };
 use crate::pipeline::lock::Lock;
+use crate::pipeline::stage::run_of;
 use crate::pipeline::table::ColumnData;
-use crate::pipeline::{Context, Params, RunKey, Stage, Unit};
+use crate::pipeline::{Context, Project, RunKey, StageDef, Unit, UnitId};
+use crate::sim::CheckedSim;
 use crate::sim::{self, InitialState};
+use serde::Serialize;
 use std::path::PathBuf;
 
 /// The evaluate stage.
@@ -31,7 +36,20 @@ pub fn pooled_seed(base: u64, method: MethodName, run: u64, repeat: u64, j: u64)
     crate::seed::fresh_trial_seed(base, method.as_str(), run, repeat, j)
 }
 
-impl Stage for Evaluate {
+/// The settings one evaluate unit reads.
+#[derive(Serialize)]
+pub struct EvaluateInputs<'s> {
+    evaluate: &'s EvaluateSettings,
+    sim: &'s CheckedSim,
+    arena: &'s Arena,
+    fps: &'s f64,
+    simulations_per_eval: &'s usize,
+    run: RunKey,
+}
+
+impl StageDef for Evaluate {
+    type Inputs<'s> = EvaluateInputs<'s>;
+
     fn id(&self) -> StageId {
         StageId::Evaluate
     }
@@ -48,20 +66,11 @@ impl Stage for Evaluate {
         &[StageId::Calibrate]
     }
 
-    fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
+    fn units(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>> {
         let c = &ctx.settings.calibrate;
         let mut units = Vec::new();
         for &method in &c.methods {
             for seed in 0..c.runs {
-                let s = ctx.settings;
-                let params = Params::new()
-                    .with("evaluate", &s.evaluate)
-                    .with("sim", &s.sim)
-                    .with("arena", &s.arena)
-                    .with("fps", &s.fps)
-                    .with("simulations_per_eval", &c.simulations_per_eval)
-                    .with_run(RunKey { method, seed })
-                    .into();
                 let mut inputs = vec![
                     run_dir(ctx, method, seed).join("best.json"),
                     ReferenceArtefact::path(ctx),
@@ -69,15 +78,30 @@ impl Stage for Evaluate {
                 if ctx.settings.holdout.enabled() {
                     inputs.push(HeldOutArtefact::path(ctx));
                 }
-                let id = RunKey { method, seed }.unit_id(self.name());
-                units.push(Unit { id, inputs, params });
+                units.push((RunKey { method, seed }.unit_id(StageId::Evaluate), inputs));
             }
         }
         Ok(units)
     }
 
-    fn run(&self, ctx: &Context, unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
-        let s = ctx.settings;
+    fn inputs<'s>(&self, s: &'s Settings, id: &UnitId) -> Result<EvaluateInputs<'s>> {
+        Ok(EvaluateInputs {
+            evaluate: &s.evaluate,
+            sim: &s.sim,
+            arena: &s.arena,
+            fps: &s.fps,
+            simulations_per_eval: &s.calibrate.simulations_per_eval,
+            run: run_of(id)?,
+        })
+    }
+
+    fn run(
+        &self,
+        ctx: &Project,
+        s: &EvaluateInputs<'_>,
+        unit: &Unit,
+        _lock: &Lock,
+    ) -> Result<Vec<PathBuf>> {
         let best: BestGenome = read_best(&unit.inputs[0])?;
         let reference = ReferenceArtefact::read(&unit.inputs[1])?;
         let repeats = s.evaluate.repeats as u64;
@@ -91,8 +115,8 @@ impl Stage for Evaluate {
                 .map(|(r, &seed)| {
                     // The reference was made in the configuration's arena and frame rate (both
                     // are in this unit's fingerprint), those `s.sim` was checked against.
-                    let init = InitialState::random(&s.sim, s.sim.arena(), seed);
-                    let mut trial = sim::simulate(&best.genome, &init, &s.sim)?;
+                    let init = InitialState::random(s.sim, s.sim.arena(), seed);
+                    let mut trial = sim::simulate(&best.genome, &init, s.sim)?;
                     trial.name = format!("{}-run-{}-trial-{r}", best.method, best.run);
                     let set = metrics::histograms(&trial, &reference.metrics)?
                         .with_name(trial.name.clone());
@@ -110,7 +134,7 @@ impl Stage for Evaluate {
             .as_ref()
             .map(|h| trials.iter().map(|(_, set)| metrics::score(set, &h.reference)).collect());
         // Scored as in calibration: k simulations pooled, the first being the fresh trial.
-        let k = s.calibrate.simulations_per_eval;
+        let k = *s.simulations_per_eval;
         let (pooled_s, heldout_pooled_s) = if k > 1 {
             let evaluator = sim::Evaluator::new(
                 s.sim.clone(),

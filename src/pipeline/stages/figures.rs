@@ -6,8 +6,11 @@
 use super::StageId;
 use crate::atomic::read_json;
 use crate::config::MethodName;
+use crate::config::{FigureSettings, Settings};
+use crate::data::Arena;
 use crate::error::{Error, Result};
 use crate::figures::{self, FigureFiles};
+use crate::metrics::MetricsSettings;
 use crate::metrics::{HistogramSet, Metric, ScoreName};
 use crate::pipeline::artefacts::{
     clean_trials, eval_dir, evaluated_inputs, evaluated_runs, mixed_dir, read_best,
@@ -16,7 +19,8 @@ use crate::pipeline::artefacts::{
 };
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
+use crate::pipeline::{Context, Project, StageDef, Unit, UnitId};
+use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// The figures stage.
@@ -32,9 +36,9 @@ pub const GAP_STAGES: [(SummaryKind, &str); 4] = [
 
 /// The run of `method` whose best reached the highest S, re-evaluated where it was
 /// (`calibrate.reevaluate`), else in calibration (the lowest seed on ties).
-pub fn best_run(ctx: &Context, method: MethodName) -> Result<u64> {
+pub fn best_run(ctx: &Project, runs: u64, method: MethodName) -> Result<u64> {
     let mut best = (0, f64::NEG_INFINITY);
-    for seed in 0..ctx.settings.calibrate.runs {
+    for seed in 0..runs {
         let s = read_best(&run_dir(ctx, method, seed).join("best.json"))?.selection_score();
         if s > best.1 {
             best = (seed, s);
@@ -58,8 +62,8 @@ fn column_u64<'a>(table: &'a Table, name: &str, file: &Path) -> Result<&'a [u64]
 }
 
 /// Case labels: the Control says whether it is synthetic.
-fn control_label(ctx: &Context) -> String {
-    if ctx.settings.control_is_synthetic() {
+fn control_label(synthetic: bool) -> String {
+    if synthetic {
         format!("{CONTROL} (synthetic)")
     } else {
         CONTROL.to_string()
@@ -81,7 +85,25 @@ fn mean_frequencies(
     mean
 }
 
-impl Stage for Figures {
+/// The settings the figures stage reads.
+#[derive(Serialize)]
+pub struct FiguresInputs<'s> {
+    figures: &'s FigureSettings,
+    metrics: &'s MetricsSettings,
+    arena: &'s Arena,
+    fps: &'s f64,
+    methods: &'s [MethodName],
+    runs: &'s u64,
+    mixed_robots: &'s usize,
+    /// The agents of a simulated trial (figure 1 picks one agent of the trajectories).
+    sim_agents: &'s usize,
+    /// Whether the Control is the synthetic one (the figures say so).
+    synthetic_control: bool,
+}
+
+impl StageDef for Figures {
+    type Inputs<'s> = FiguresInputs<'s>;
+
     fn id(&self) -> StageId {
         StageId::Figures
     }
@@ -95,12 +117,19 @@ impl Stage for Figures {
     }
 
     fn upstream(&self) -> &'static [StageId] {
-        &[StageId::Clean, StageId::Metrics, StageId::Calibrate, StageId::Evaluate, StageId::Mixed, StageId::Stats]
+        &[
+            StageId::Clean,
+            StageId::Metrics,
+            StageId::Calibrate,
+            StageId::Evaluate,
+            StageId::Mixed,
+            StageId::Stats,
+        ]
     }
 
-    fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
+    fn units(&self, ctx: &Context, lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>> {
         let c = &ctx.settings.calibrate;
-        let mut inputs = evaluated_inputs(ctx);
+        let mut inputs = evaluated_inputs(ctx, &c.methods, c.runs);
         inputs.push(StatsArtefact::path(ctx));
         inputs.push(ctx.stage_dir(StageId::Metrics).join("histograms.json"));
         inputs.extend(clean_trials(ctx, lock).into_iter().take(1));
@@ -120,36 +149,44 @@ impl Stage for Figures {
                 inputs.push(mixed_dir(ctx, m).join(format!("{}.parquet", GROUPS)));
             }
         }
-        Ok(vec![Unit {
-            id: UnitId::whole(self.id()),
-            inputs,
-            params: Params::new()
-                .with("figures", &ctx.settings.figures)
-                .with("metrics", &ctx.settings.metrics)
-                .with("arena", &ctx.settings.arena)
-                .with("fps", &ctx.settings.fps)
-                .with("methods", &ctx.settings.calibrate.methods)
-                .with("runs", &ctx.settings.calibrate.runs)
-                .with("mixed_robots", &ctx.settings.mixed.robots)
-                .into(),
-        }])
+        Ok(vec![(UnitId::whole(StageId::Figures), inputs)])
     }
 
-    fn run(&self, ctx: &Context, _unit: &Unit, lock: &Lock) -> Result<Vec<PathBuf>> {
-        let s = ctx.settings;
+    fn inputs<'s>(&self, s: &'s Settings, _id: &UnitId) -> Result<FiguresInputs<'s>> {
+        Ok(FiguresInputs {
+            figures: &s.figures,
+            metrics: &s.metrics,
+            arena: &s.arena,
+            fps: &s.fps,
+            methods: &s.calibrate.methods,
+            runs: &s.calibrate.runs,
+            mixed_robots: &s.mixed.robots,
+            sim_agents: &s.sim.agents,
+            synthetic_control: s.control_is_synthetic(),
+        })
+    }
+
+    fn run(
+        &self,
+        ctx: &Project,
+        s: &FiguresInputs<'_>,
+        _unit: &Unit,
+        lock: &Lock,
+    ) -> Result<Vec<PathBuf>> {
+        let (arena, fps, runs) = (*s.arena, *s.fps, *s.runs);
         let dir = ctx.reports().join("figures");
-        let control = control_label(ctx);
-        let methods = &s.calibrate.methods;
+        let control = control_label(s.synthetic_control);
+        let methods = s.methods;
         let mut files: Vec<FigureFiles> = Vec::new();
 
         // 1. Trajectories.
-        let frames = (s.figures.trajectory_seconds * s.fps).round().max(2.0) as usize;
+        let frames = (s.figures.trajectory_seconds * fps).round().max(2.0) as usize;
         let agent = s.figures.trajectory_agent;
         let first_clean = clean_trials(ctx, lock)
             .into_iter()
             .next()
             .ok_or_else(|| Error::Other("figures: no cleaned Control trial".into()))?;
-        let trial = read_clean_trial(ctx, &first_clean)?;
+        let trial = read_clean_trial(&first_clean, fps, arena)?;
         let agent_path = |xs: &[f64], ys: &[f64], n: usize, t_max: usize| -> (Vec<f64>, Vec<f64>) {
             let t_max = t_max.min(xs.len() / n);
             (
@@ -161,11 +198,11 @@ impl Stage for Figures {
         let mut cases =
             vec![figures::TrajectoryCase { label: format!("{control}: {}", trial.name), xs, ys }];
         for &m in methods {
-            let run = best_run(ctx, m)?;
+            let run = best_run(ctx, runs, m)?;
             let path = eval_dir(ctx, m, run).join("trajectories.parquet");
             let table = Table::read_parquet(&path)?;
             let trial_col = column_u64(&table, "trial", &path)?;
-            let n = s.sim.agents;
+            let n = *s.sim_agents;
             let rows = trial_col.iter().take_while(|&&t| t == 0).count();
             let (x, y) = (column_f64(&table, "x", &path)?, column_f64(&table, "y", &path)?);
             let (xs, ys) = agent_path(&x[..rows], &y[..rows], n, frames);
@@ -179,7 +216,7 @@ impl Stage for Figures {
                     "Trajectories: {:.0} s of agent {agent}",
                     s.figures.trajectory_seconds
                 ),
-                arena: s.arena,
+                arena,
                 cases,
             },
         )?);
@@ -190,7 +227,7 @@ impl Stage for Figures {
         let mut method_sets: Vec<(MethodName, Vec<HistogramSet>)> = Vec::new();
         for &m in methods {
             let mut sets = Vec::new();
-            for seed in 0..s.calibrate.runs {
+            for seed in 0..runs {
                 let v: Vec<HistogramSet> =
                     read_json(&eval_dir(ctx, m, seed).join("histograms.json"))?;
                 sets.extend(v);
@@ -208,7 +245,7 @@ impl Stage for Figures {
             FIGURES[1].0,
             &figures::PresenceInput {
                 title: "Presence density".into(),
-                arena: s.arena,
+                arena,
                 cells_x: s.metrics.presence_x,
                 cells_y: s.metrics.presence_y,
                 cases: all_cases
@@ -225,7 +262,7 @@ impl Stage for Figures {
         let stats = StatsArtefact::read(&StatsArtefact::path(ctx))?;
         let control_scores: Vec<ControlScores> =
             read_json(&ctx.stage_dir(StageId::Metrics).join("scores.json"))?;
-        let evaluated = evaluated_runs(ctx)?;
+        let evaluated = evaluated_runs(ctx, methods, runs)?;
         let keys = ScoreName::SHOWN;
         let mut score_cases = vec![figures::ScoreCase {
             label: control.clone(),
@@ -316,7 +353,7 @@ impl Stage for Figures {
         let mut conv = Vec::new();
         for &method in methods {
             let mut runs = Vec::new();
-            for seed in 0..s.calibrate.runs {
+            for seed in 0..*s.runs {
                 let path = run_dir(ctx, method, seed).join("history.parquet");
                 let t = Table::read_parquet(&path)?;
                 let evals = column_u64(&t, "evaluations", &path)?;
@@ -340,7 +377,7 @@ impl Stage for Figures {
 
         // 6. The archive of the best CVT-MAP-Elites run.
         if methods.contains(&MethodName::CVT_MAP_ELITES) {
-            let run = best_run(ctx, MethodName::CVT_MAP_ELITES)?;
+            let run = best_run(ctx, runs, MethodName::CVT_MAP_ELITES)?;
             let path = run_dir(ctx, MethodName::CVT_MAP_ELITES, run).join("archive.parquet");
             let t = Table::read_parquet(&path)?;
             let cols = ScoreName::SHOWN
@@ -399,8 +436,8 @@ impl Stage for Figures {
             },
         )?);
         // 8. Robots among recorded fish: the first minute of each method's first mixed group.
-        if s.mixed.enabled() {
-            let frames = (crate::report::mixed::TRACK_SECONDS * s.fps).round().max(2.0) as usize;
+        if *s.mixed_robots > 0 {
+            let frames = (crate::report::mixed::TRACK_SECONDS * fps).round().max(2.0) as usize;
             let mut groups = Vec::new();
             let mut labels = Vec::new();
             for &m in methods {
@@ -409,7 +446,7 @@ impl Stage for Figures {
                     Error::Other(format!("figures: the mixed stage of {m} has no recording"))
                 })?;
                 let path = mixed_dir(ctx, m).join(format!("{}.parquet", GROUPS));
-                groups.push(read_group(&path, 0, frames, &first.trial, s.arena, s.fps)?);
+                groups.push(read_group(&path, 0, frames, &first.trial, arena, fps)?);
                 labels.push(format!("{m} (run {}): {}", artefact.run, first.trial));
             }
             files.push(crate::report::mixed::tracks_figure(&dir, MIXED_TRACKS, &groups, |k| {

@@ -3,30 +3,38 @@
 
 use super::StageId;
 use crate::atomic::write_json;
+use crate::config::Holdout;
 use crate::config::Settings;
+use crate::data::Arena;
 use crate::error::{Error, Result};
+use crate::metrics::MetricsSettings;
 use crate::metrics::{self, HistogramSet, Reference};
 use crate::pipeline::artefacts::{
     clean_trials, read_clean_trial, scores_table, ControlScores, HeldOutArtefact, ReferenceArtefact,
 };
 use crate::pipeline::lock::Lock;
-use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
+use crate::pipeline::{Context, Project, StageDef, Unit, UnitId};
+use serde::Serialize;
 use std::path::PathBuf;
 
 /// The metrics stage.
 pub struct Metrics;
 
 /// The settings the metrics stage reads.
-pub fn params(s: &Settings) -> Params {
-    Params::new()
-        .with("metrics", &s.metrics)
-        .with("leave_one_out", &s.leave_one_out)
-        .with("holdout", &s.holdout)
-        .with("arena", &s.arena)
-        .with("fps", &s.fps)
+#[derive(Serialize)]
+pub struct MetricsInputs<'s> {
+    metrics: &'s MetricsSettings,
+    leave_one_out: &'s bool,
+    holdout: &'s Holdout,
+    arena: &'s Arena,
+    fps: &'s f64,
+    /// Written into the reference (and shown by the report).
+    synthetic_control: bool,
 }
 
-impl Stage for Metrics {
+impl StageDef for Metrics {
+    type Inputs<'s> = MetricsInputs<'s>;
+
     fn id(&self) -> StageId {
         StageId::Metrics
     }
@@ -43,16 +51,29 @@ impl Stage for Metrics {
         &[StageId::Clean]
     }
 
-    fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
-        Ok(vec![Unit {
-            id: UnitId::whole(self.id()),
-            inputs: clean_trials(ctx, lock),
-            params: params(ctx.settings).into(),
-        }])
+    fn units(&self, ctx: &Context, lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>> {
+        Ok(vec![(UnitId::whole(StageId::Metrics), clean_trials(ctx, lock))])
     }
 
-    fn run(&self, ctx: &Context, unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
-        let s = ctx.settings;
+    fn inputs<'s>(&self, s: &'s Settings, _id: &UnitId) -> Result<MetricsInputs<'s>> {
+        Ok(MetricsInputs {
+            metrics: &s.metrics,
+            leave_one_out: &s.leave_one_out,
+            holdout: &s.holdout,
+            arena: &s.arena,
+            fps: &s.fps,
+            synthetic_control: s.control_is_synthetic(),
+        })
+    }
+
+    fn run(
+        &self,
+        ctx: &Project,
+        s: &MetricsInputs<'_>,
+        unit: &Unit,
+        _lock: &Lock,
+    ) -> Result<Vec<PathBuf>> {
+        let (arena, fps, leave_one_out) = (*s.arena, *s.fps, *s.leave_one_out);
         if unit.inputs.is_empty() {
             return Err(Error::Other(
                 "metrics: no cleaned Control trial; run `shoal clean`".into(),
@@ -63,8 +84,8 @@ impl Stage for Metrics {
             unit.inputs
                 .par_iter()
                 .map(|p| {
-                    let trial = read_clean_trial(ctx, p)?;
-                    Ok(metrics::histograms(&trial, &s.metrics)?.with_name(trial.name.clone()))
+                    let trial = read_clean_trial(p, fps, arena)?;
+                    Ok(metrics::histograms(&trial, s.metrics)?.with_name(trial.name.clone()))
                 })
                 .collect::<Result<Vec<_>>>()
         })?;
@@ -74,16 +95,16 @@ impl Stage for Metrics {
         let (train, held) = s.holdout.split(&all_names)?;
         let training: Vec<HistogramSet> = train.iter().map(|&i| sets[i].clone()).collect();
         let reference = Reference::from_sets(&training)?;
-        let scores = metrics::score_controls(&training, s.leave_one_out)?;
+        let scores = metrics::score_controls(&training, leave_one_out)?;
         let names: Vec<String> = training.iter().map(|h| h.name.clone()).collect();
         let dir = ctx.stage_dir(StageId::Metrics);
         let artefact = ReferenceArtefact {
             reference,
             metrics: s.metrics.clone(),
-            arena: s.arena,
-            fps: s.fps,
+            arena,
+            fps,
             trials: names.clone(),
-            synthetic: s.control_is_synthetic(),
+            synthetic: s.synthetic_control,
         };
         let reference_path = dir.join("reference.json");
         write_json(&reference_path, &artefact)?;
@@ -127,7 +148,7 @@ impl Stage for Metrics {
         write_json(&json, &rows)?;
         if ctx.shows_progress() {
             let mean_s = scores.iter().map(|x| x.s).sum::<f64>() / scores.len() as f64;
-            let how = if s.leave_one_out { "leave-one-out" } else { "including itself" };
+            let how = if leave_one_out { "leave-one-out" } else { "including itself" };
             eprintln!(
                 "metrics: {} Control trials, mean S of a control trial against the reference \
                  ({how}) {mean_s:.3}; written to {}",

@@ -18,6 +18,9 @@
 use super::StageId;
 use crate::atomic::write_json;
 use crate::config::MethodName;
+use crate::config::{MixedSettings, Settings};
+use crate::data::clean::CleanSettings;
+use crate::data::Arena;
 use crate::data::{clean, import, Trial};
 use crate::error::{DataError, Error, Result};
 use crate::pipeline::artefacts::{
@@ -26,21 +29,22 @@ use crate::pipeline::artefacts::{
 };
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{trials_table, ColumnData, Table};
-use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
+use crate::pipeline::{Context, Project, StageDef, Unit, UnitId};
 use crate::sim::mixed::{self, MixedGroup};
+use crate::sim::CheckedSim;
+use serde::Serialize;
 use std::path::PathBuf;
 
 /// The mixed stage.
 pub struct Mixed;
 
 /// The parameter that says which method a unit is.
-const METHOD_PARAM: &str = "method";
 
 /// The run of `method` whose best genome has the highest median S over the evaluate stage's
 /// fresh seeds (the lowest run on ties), with that median.
-pub fn best_fresh_run(ctx: &Context, method: MethodName) -> Result<(u64, f64)> {
+pub fn best_fresh_run(ctx: &Project, runs: u64, method: MethodName) -> Result<(u64, f64)> {
     let mut best = (0, f64::NEG_INFINITY);
-    for run in 0..ctx.settings.calibrate.runs {
+    for run in 0..runs {
         let evaluated = EvaluatedRun::read(&eval_dir(ctx, method, run).join("scores.json"))?;
         let median = crate::stats::median(&evaluated.fresh_s());
         if median > best.1 {
@@ -52,16 +56,16 @@ pub fn best_fresh_run(ctx: &Context, method: MethodName) -> Result<(u64, f64)> {
 
 /// The recordings the robots join: the cleaned Control trials, or the `mixed.trials` sources
 /// read and cleaned as the Control is, in order.
-fn recordings(ctx: &Context, lock: &Lock) -> Result<Vec<Trial>> {
-    let s = ctx.settings;
+fn recordings(ctx: &Project, s: &MixedInputs<'_>, lock: &Lock) -> Result<Vec<Trial>> {
+    let (arena, fps) = (*s.arena, *s.fps);
     if s.mixed.trials.is_empty() {
-        return clean_trials(ctx, lock).iter().map(|p| read_clean_trial(ctx, p)).collect();
+        return clean_trials(ctx, lock).iter().map(|p| read_clean_trial(p, fps, arena)).collect();
     }
     let mut trials = Vec::new();
     for source in &s.mixed.trials {
         let spec = source.resolve(&ctx.root)?;
-        for (raw, source_fps) in import::load_source(&spec, s.arena, s.fps)? {
-            let outcome = clean::clean_trial(&raw, source_fps, s.fps, &s.clean)?;
+        for (raw, source_fps) in import::load_source(&spec, arena, fps)? {
+            let outcome = clean::clean_trial(&raw, source_fps, fps, s.clean)?;
             if outcome.trials.is_empty() {
                 return Err(Error::Data(DataError::file(
                     &raw.name,
@@ -90,7 +94,22 @@ fn groups_table(groups: &[MixedGroup]) -> Table {
     trials_table(groups.iter().map(|g| &g.trial)).with("robot", ColumnData::U64(robot))
 }
 
-impl Stage for Mixed {
+/// The settings one mixed unit (a method's) reads.
+#[derive(Serialize)]
+pub struct MixedInputs<'s> {
+    mixed: &'s MixedSettings,
+    sim: &'s CheckedSim,
+    arena: &'s Arena,
+    fps: &'s f64,
+    clean: &'s CleanSettings,
+    s_min: &'s f64,
+    runs: &'s u64,
+    method: MethodName,
+}
+
+impl StageDef for Mixed {
+    type Inputs<'s> = MixedInputs<'s>;
+
     fn id(&self) -> StageId {
         StageId::Mixed
     }
@@ -107,11 +126,11 @@ impl Stage for Mixed {
         &[StageId::Clean, StageId::Metrics, StageId::Calibrate, StageId::Evaluate]
     }
 
-    fn enabled(&self, settings: &crate::config::Settings) -> bool {
+    fn enabled(&self, settings: &Settings) -> bool {
         settings.mixed.enabled()
     }
 
-    fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
+    fn units(&self, ctx: &Context, lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>> {
         let c = &ctx.settings.calibrate;
         let mut shared = vec![ReferenceArtefact::path(ctx)];
         if ctx.settings.mixed.trials.is_empty() {
@@ -126,32 +145,38 @@ impl Stage for Mixed {
                 inputs.push(eval_dir(ctx, method, run).join("scores.json"));
                 inputs.push(run_dir(ctx, method, run).join("best.json"));
             }
-            let s = ctx.settings;
-            let params = Params::new()
-                .with("mixed", &s.mixed)
-                .with("sim", &s.sim)
-                .with("arena", &s.arena)
-                .with("fps", &s.fps)
-                .with("clean", &s.clean)
-                .with("s_min", &s.metrics.s_min)
-                .with("runs", &c.runs)
-                .with(METHOD_PARAM, &method)
-                .into();
-            units.push(Unit { id: UnitId::of_method(self.id(), method), inputs, params });
+            units.push((UnitId::of_method(StageId::Mixed, method), inputs));
         }
         Ok(units)
     }
 
-    fn run(&self, ctx: &Context, unit: &Unit, lock: &Lock) -> Result<Vec<PathBuf>> {
-        let s = ctx.settings;
-        let method = unit
-            .id
-            .method
-            .ok_or_else(|| Error::Other(format!("{}: no method in the unit", unit.id)))?;
+    fn inputs<'s>(&self, s: &'s Settings, id: &UnitId) -> Result<MixedInputs<'s>> {
+        let method =
+            id.method.ok_or_else(|| Error::Other(format!("{id}: no method in the unit")))?;
+        Ok(MixedInputs {
+            mixed: &s.mixed,
+            sim: &s.sim,
+            arena: &s.arena,
+            fps: &s.fps,
+            clean: &s.clean,
+            s_min: &s.metrics.s_min,
+            runs: &s.calibrate.runs,
+            method,
+        })
+    }
+
+    fn run(
+        &self,
+        ctx: &Project,
+        s: &MixedInputs<'_>,
+        unit: &Unit,
+        lock: &Lock,
+    ) -> Result<Vec<PathBuf>> {
+        let method = s.method;
         let reference = ReferenceArtefact::read(&ReferenceArtefact::path(ctx))?;
-        let (run, fresh_median_s) = best_fresh_run(ctx, method)?;
+        let (run, fresh_median_s) = best_fresh_run(ctx, *s.runs, method)?;
         let best = read_best(&run_dir(ctx, method, run).join("best.json"))?;
-        let recordings = recordings(ctx, lock)?;
+        let recordings = recordings(ctx, s, lock)?;
         if recordings.is_empty() {
             return Err(Error::Other(format!("{}: no recording to mix robots into", unit.id)));
         }
@@ -175,7 +200,7 @@ impl Stage for Mixed {
                         &best.genome,
                         recording,
                         robots,
-                        &s.sim,
+                        s.sim,
                         reference.metrics.s_min,
                     )
                 })

@@ -4,6 +4,7 @@
 
 use super::StageId;
 use crate::atomic::{read_json, write_json};
+use crate::config::{MethodName, Settings, StatsSettings};
 use crate::error::Result;
 use crate::metrics::ScoreName;
 use crate::pipeline::artefacts::{
@@ -12,8 +13,9 @@ use crate::pipeline::artefacts::{
 };
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
+use crate::pipeline::{Context, Project, StageDef, Unit, UnitId};
 use crate::stats::{self, Summary};
+use serde::Serialize;
 use std::path::PathBuf;
 
 /// The stats stage.
@@ -29,7 +31,17 @@ pub fn adjust(tests: &mut [TestRecord], correction: stats::Correction) {
     }
 }
 
-impl Stage for Stats {
+/// The settings the stats stage reads.
+#[derive(Serialize)]
+pub struct StatsInputs<'s> {
+    stats: &'s StatsSettings,
+    methods: &'s [MethodName],
+    runs: &'s u64,
+}
+
+impl StageDef for Stats {
+    type Inputs<'s> = StatsInputs<'s>;
+
     fn id(&self) -> StageId {
         StageId::Stats
     }
@@ -46,29 +58,31 @@ impl Stage for Stats {
         &[StageId::Metrics, StageId::Calibrate, StageId::Evaluate]
     }
 
-    fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
-        Ok(vec![Unit {
-            id: UnitId::whole(self.id()),
-            inputs: evaluated_inputs(ctx),
-            params: Params::new()
-                .with("stats", &ctx.settings.stats)
-                .with("methods", &ctx.settings.calibrate.methods)
-                .with("runs", &ctx.settings.calibrate.runs)
-                .into(),
-        }])
+    fn units(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>> {
+        let c = &ctx.settings.calibrate;
+        Ok(vec![(UnitId::whole(StageId::Stats), evaluated_inputs(ctx, &c.methods, c.runs))])
     }
 
-    fn run(&self, ctx: &Context, _unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
-        let s = ctx.settings;
+    fn inputs<'s>(&self, s: &'s Settings, _id: &UnitId) -> Result<StatsInputs<'s>> {
+        Ok(StatsInputs { stats: &s.stats, methods: &s.calibrate.methods, runs: &s.calibrate.runs })
+    }
+
+    fn run(
+        &self,
+        ctx: &Project,
+        s: &StatsInputs<'_>,
+        _unit: &Unit,
+        _lock: &Lock,
+    ) -> Result<Vec<PathBuf>> {
         let (alternative, method) = (s.stats.alternative, s.stats.method);
-        let c = &s.calibrate;
+        let (methods, runs) = (s.methods, *s.runs);
         let mut tests = Vec::new();
         let mut summaries = Vec::new();
 
         // Best S of the runs, per method.
         let mut best_groups = Vec::new();
-        for &m in &c.methods {
-            let values = (0..c.runs)
+        for &m in methods {
+            let values = (0..runs)
                 .map(|seed| Ok(read_best(&run_dir(ctx, m, seed).join("best.json"))?.s))
                 .collect::<Result<Vec<f64>>>()?;
             best_groups.push((m.to_string(), values));
@@ -94,8 +108,9 @@ impl Stage for Stats {
         }
 
         // Every score of the evaluated bests, with the Control first.
-        let control: Vec<ControlScores> = read_json(&ctx.stage_dir(StageId::Metrics).join("scores.json"))?;
-        let evaluated = evaluated_runs(ctx)?;
+        let control: Vec<ControlScores> =
+            read_json(&ctx.stage_dir(StageId::Metrics).join("scores.json"))?;
+        let evaluated = evaluated_runs(ctx, methods, runs)?;
         for key in ScoreName::S_FIRST {
             let mut groups = vec![(
                 CONTROL.to_string(),

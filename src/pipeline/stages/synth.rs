@@ -5,9 +5,12 @@
 use super::StageId;
 use crate::config::Settings;
 use crate::data::synth;
+use crate::data::synth::SynthSettings;
+use crate::data::Arena;
 use crate::error::{Error, Result};
 use crate::pipeline::lock::Lock;
-use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
+use crate::pipeline::{Context, Project, StageDef, Unit, UnitId};
+use serde::Serialize;
 use std::path::PathBuf;
 
 /// The synth stage.
@@ -18,7 +21,18 @@ pub fn trial_dir_name(index: usize) -> String {
     format!("trial-{index:02}")
 }
 
-impl Stage for Synth {
+/// What the synth stage reads.
+#[derive(Serialize)]
+pub struct SynthInputs<'s> {
+    synth: &'s SynthSettings,
+    synth_out_dir: &'s PathBuf,
+    arena: &'s Arena,
+    fps: &'s f64,
+}
+
+impl StageDef for Synth {
+    type Inputs<'s> = SynthInputs<'s>;
+
     fn id(&self) -> StageId {
         StageId::Synth
     }
@@ -39,22 +53,28 @@ impl Stage for Synth {
         settings.control_is_synthetic()
     }
 
-    fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
-        Ok(vec![Unit {
-            id: UnitId::whole(self.id()),
-            inputs: Vec::new(),
-            params: Params::new()
-                .with("synth", &ctx.settings.synth)
-                .with("synth_out_dir", &ctx.settings.synth_out_dir)
-                .with("arena", &ctx.settings.arena)
-                .with("fps", &ctx.settings.fps)
-                .into(),
-        }])
+    fn units(&self, _ctx: &Context, _lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>> {
+        Ok(vec![(UnitId::whole(StageId::Synth), Vec::new())])
     }
 
-    fn run(&self, ctx: &Context, _unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
-        let s = ctx.settings;
-        let out_dir = ctx.root.join(&s.synth_out_dir);
+    fn inputs<'s>(&self, s: &'s Settings, _id: &UnitId) -> Result<SynthInputs<'s>> {
+        Ok(SynthInputs {
+            synth: &s.synth,
+            synth_out_dir: &s.synth_out_dir,
+            arena: &s.arena,
+            fps: &s.fps,
+        })
+    }
+
+    fn run(
+        &self,
+        ctx: &Project,
+        s: &SynthInputs<'_>,
+        _unit: &Unit,
+        _lock: &Lock,
+    ) -> Result<Vec<PathBuf>> {
+        let (arena, fps) = (*s.arena, *s.fps);
+        let out_dir = ctx.root.join(s.synth_out_dir);
         std::fs::create_dir_all(&out_dir).map_err(|e| Error::io(&out_dir, e))?;
         // Trials of an earlier, larger configuration would otherwise be picked up by the globs.
         let keep: Vec<String> = (0..s.synth.trials).map(trial_dir_name).collect();
@@ -69,9 +89,9 @@ impl Stage for Synth {
             (0..s.synth.trials)
                 .into_par_iter()
                 .map(|i| {
-                    let trial = synth::simulate_fish(&s.synth, s.arena, s.fps, i);
+                    let trial = synth::simulate_fish(s.synth, arena, fps, i);
                     let dir = out_dir.join(trial_dir_name(i));
-                    synth::write_raw(&trial, &dir, &s.synth, i)?;
+                    synth::write_raw(&trial, &dir, s.synth, i)?;
                     Ok(vec![dir.join("trajectories.csv"), dir.join("attributes.json")])
                 })
                 .collect::<Result<Vec<_>>>()
