@@ -838,7 +838,7 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
     }
     let tests = report::batch::tests(&control, &rows, &settings.stats)?;
     let out_dir = out.map(Path::to_path_buf).unwrap_or_else(|| ctx.reports().join("batch"));
-    let (described, _) = report::describe_control(&settings);
+    let (described, _) = report::describe_control(&settings.control, &settings.synth);
     let mut data = report::BatchReportData {
         title: format!("Batch report: {}", dir.display()),
         reference: format!("{} control trial(s): {described}", reference.trials.len()),

@@ -41,9 +41,11 @@ pub fn utc_date(unix: u64) -> String {
 }
 
 /// A description of the Control for the protocol.
-pub fn describe_control(settings: &crate::config::Settings) -> (String, Vec<String>) {
-    let sources = settings
-        .control
+pub fn describe_control(
+    control: &[crate::config::ControlSource],
+    synth: &crate::data::synth::SynthSettings,
+) -> (String, Vec<String>) {
+    let sources = control
         .iter()
         .map(|c| {
             format!(
@@ -55,11 +57,11 @@ pub fn describe_control(settings: &crate::config::Settings) -> (String, Vec<Stri
             )
         })
         .collect();
-    let text = if settings.control_is_synthetic() {
+    let text = if control.iter().any(|c| c.spec.synthetic) {
         format!(
             "SYNTHETIC: {} trials of {} agents x {} frames from the reference fish model of \
              MODEL.md section 9 (no public recording of 10 groups of 5 zebrafish in a 1 m tank exists)",
-            settings.synth.trials, settings.synth.agents, settings.synth.frames
+            synth.trials, synth.agents, synth.frames
         )
     } else {
         "tracking data (see the data sources)".to_string()

@@ -10,13 +10,16 @@ use crate::calibrate::{
 use crate::config::{
     CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings, Settings,
 };
+use crate::data::Arena;
 use crate::error::{Error, Result};
 use crate::metrics::{Metric, PerMetric, Scores};
 use crate::pipeline::artefacts::{read_best, run_dir, BestGenome, Reevaluated, ReferenceArtefact};
 use crate::pipeline::lock::{hash_file, Lock};
+use crate::pipeline::stage::run_of;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Params, RunKey, Stage, Unit};
+use crate::pipeline::{Context, Project, RunKey, StageDef, Unit, UnitId};
 use crate::seed::{reevaluation_seed, simulation_seed};
+use crate::sim::CheckedSim;
 use crate::sim::Evaluator;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -36,7 +39,7 @@ struct RunSettings<'a> {
     simulations_per_eval: usize,
     reevaluate: &'a ReevaluateSettings,
     #[serde(flatten)]
-    method: &'a serde_json::Map<String, serde_json::Value>,
+    method: &'a calibrate::MethodSettings,
 }
 
 impl<'a> RunSettings<'a> {
@@ -47,9 +50,26 @@ impl<'a> RunSettings<'a> {
             domain: c.domain,
             simulations_per_eval: c.simulations_per_eval,
             reevaluate: &c.reevaluate,
-            method: method.fingerprint(),
+            method,
         }
     }
+}
+
+/// The settings one calibration run reads.
+#[derive(Serialize)]
+pub struct CalibrateInputs<'s> {
+    sim: &'s CheckedSim,
+    arena: &'s Arena,
+    fps: &'s f64,
+    calibrate: RunSettings<'s>,
+    run: RunKey,
+    /// How often a running calibration checkpoints: it cannot change an output.
+    #[serde(skip)]
+    checkpoint_every_s: f64,
+    /// The profile's name, written into best.json and the provenance; a profile of the same
+    /// values is the same calibration.
+    #[serde(skip)]
+    profile: &'s str,
 }
 
 /// The settings of `method`, which must have been registered before the settings were loaded.
@@ -148,16 +168,18 @@ pub struct SimProblem {
 }
 
 impl SimProblem {
-    /// The problem of run `run_seed` against `reference`, with the simulator of `settings`.
-    pub fn new(settings: &Settings, reference: &ReferenceArtefact, run_seed: u64) -> Result<Self> {
-        // The reference was made in the arena and frame rate `settings.sim` was checked against
-        // (both are in the calibration's fingerprint).
-        let evaluator = Evaluator::new(
-            settings.sim.clone(),
-            reference.metrics.clone(),
-            reference.reference.clone(),
-        )?;
-        let simulations = settings.calibrate.simulations_per_eval;
+    /// The problem of run `run_seed` against `reference`, with the simulator `sim`, each
+    /// evaluation pooling `simulations` simulations (`calibrate.simulations_per_eval`).
+    pub fn new(
+        sim: &CheckedSim,
+        simulations: usize,
+        reference: &ReferenceArtefact,
+        run_seed: u64,
+    ) -> Result<Self> {
+        // The reference was made in the arena and frame rate `sim` was checked against (both
+        // are in the calibration's fingerprint).
+        let evaluator =
+            Evaluator::new(sim.clone(), reference.metrics.clone(), reference.reference.clone())?;
         Ok(SimProblem { evaluator, run_seed, simulations })
     }
 
@@ -208,7 +230,7 @@ impl Problem for SimProblem {
 
 /// The centroids of the CVT, computed once per (cells, samples, seed) and kept as an artefact
 /// under `derived/calibrate/centroids/`.
-pub fn centroids(ctx: &Context, c: &CentroidSettings) -> Result<Centroids> {
+pub fn centroids(ctx: &Project, c: &CentroidSettings) -> Result<Centroids> {
     // Concurrent runs of one process compute them once.
     static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _once = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -252,7 +274,7 @@ fn score_columns(table: Table, evaluations: &[&calibrate::Evaluation]) -> Table 
 /// Writes the outputs of a finished run; returns their paths. With `candidates` (the
 /// re-evaluated genomes), the best by re-evaluated score (the earliest on ties) is the run's best.
 fn write_outputs(
-    ctx: &Context,
+    inputs: &CalibrateInputs<'_>,
     dir: &Path,
     method: MethodName,
     seed: u64,
@@ -285,9 +307,9 @@ fn write_outputs(
         s: evaluation.objective,
         scores,
         evaluation_index: index,
-        profile: ctx.settings.profile.clone(),
+        profile: inputs.profile.to_string(),
         synthetic_control: synthetic,
-        simulations_per_eval: ctx.settings.calibrate.simulations_per_eval,
+        simulations_per_eval: inputs.calibrate.simulations_per_eval,
         reevaluated,
     };
     let mut outputs = Vec::new();
@@ -352,7 +374,7 @@ fn write_outputs(
     let provenance = serde_json::json!({
         "method": method,
         "run": seed,
-        "profile": ctx.settings.profile,
+        "profile": inputs.profile,
         "shoal_version": env!("CARGO_PKG_VERSION"),
         "evaluations": result.evaluations,
         "batches": result.batches,
@@ -376,7 +398,9 @@ fn checkpoint_key(unit: &Unit, reference_path: &Path) -> Result<String> {
     Ok(h.finalize().to_hex().to_string())
 }
 
-impl Stage for Calibrate {
+impl StageDef for Calibrate {
+    type Inputs<'s> = CalibrateInputs<'s>;
+
     fn id(&self) -> StageId {
         StageId::Calibrate
     }
@@ -393,34 +417,41 @@ impl Stage for Calibrate {
         &[StageId::Metrics]
     }
 
-    fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
+    fn units(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>> {
         let c = &ctx.settings.calibrate;
         let reference = ReferenceArtefact::path(ctx);
         let mut units = Vec::new();
         for &method in &c.methods {
             for seed in 0..c.runs {
-                let s = ctx.settings;
-                let params = Params::new()
-                    .with("sim", &s.sim)
-                    .with("arena", &s.arena)
-                    .with("fps", &s.fps)
-                    .with("calibrate", &RunSettings::of(c, method_settings(c, method)?))
-                    .with_run(RunKey { method, seed })
-                    .into();
-                units.push(Unit {
-                    id: unit_id(method, seed),
-                    inputs: vec![reference.clone()],
-                    params,
-                });
+                units.push((unit_id(method, seed), vec![reference.clone()]));
             }
         }
         Ok(units)
     }
 
-    fn run(&self, ctx: &Context, unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
-        let RunKey { method, seed } = RunKey::of(unit)
-            .ok_or_else(|| Error::Other(format!("{}: a unit without its run", unit.id)))?;
-        let settings = ctx.settings;
+    fn inputs<'s>(&self, s: &'s Settings, id: &UnitId) -> Result<CalibrateInputs<'s>> {
+        let run = run_of(id)?;
+        let c = &s.calibrate;
+        Ok(CalibrateInputs {
+            sim: &s.sim,
+            arena: &s.arena,
+            fps: &s.fps,
+            calibrate: RunSettings::of(c, method_settings(c, run.method)?),
+            run,
+            checkpoint_every_s: c.checkpoint_every_s,
+            profile: &s.profile,
+        })
+    }
+
+    fn run(
+        &self,
+        ctx: &Project,
+        inputs: &CalibrateInputs<'_>,
+        unit: &Unit,
+        _lock: &Lock,
+    ) -> Result<Vec<PathBuf>> {
+        let RunKey { method, seed } = inputs.run;
+        let c = &inputs.calibrate;
         let reference_path = ReferenceArtefact::path(ctx);
         let reference = ReferenceArtefact::read(&reference_path)?;
         let dir = run_dir(ctx, method, seed);
@@ -428,22 +459,21 @@ impl Stage for Calibrate {
         // Each method's run `seed` draws its own streams (initial genomes, mutations and the
         // simulator's initial states), so that runs of different methods are independent samples.
         let stream = crate::seed::calibration_stream(method.as_str(), seed);
-        let problem = SimProblem::new(settings, &reference, stream)?;
+        let problem = SimProblem::new(inputs.sim, c.simulations_per_eval, &reference, stream)?;
         let checkpoint = dir.join("checkpoint.json");
         let key_path = dir.join("checkpoint.key");
         let key = checkpoint_key(unit, &reference_path)?;
-        let mut exec_settings = ExecutorSettings::new(settings.calibrate.budget as u64, stream);
+        let mut exec_settings = ExecutorSettings::new(c.budget as u64, stream);
         exec_settings.checkpoint = Some(CheckpointSettings {
             path: checkpoint.clone(),
             every_batches: None,
-            every_seconds: Some(settings.calibrate.checkpoint_every_s),
+            every_seconds: Some(inputs.checkpoint_every_s),
         });
         exec_settings.stop_after_batches = ctx.stop_after_batches;
         let resumable = checkpoint.is_file()
             && std::fs::read_to_string(&key_path).map(|k| k.trim() == key).unwrap_or(false);
-        let bar = progress_bar(ctx, &unit.id.to_string(), settings.calibrate.budget as u64);
+        let bar = progress_bar(ctx, &unit.id.to_string(), c.budget as u64);
         let started = std::time::Instant::now();
-        let method_settings = method_settings(&settings.calibrate, method)?;
         let result = crate::parallel::install(ctx.jobs, || {
             if resumable {
                 if ctx.shows_progress() {
@@ -466,14 +496,14 @@ impl Stage for Calibrate {
             let centroids = |c: &CentroidSettings| centroids(ctx, c);
             let job = calibrate::Job {
                 problem: &problem,
-                domain: settings.calibrate.domain,
-                batch: settings.calibrate.batch,
+                domain: c.domain,
+                batch: c.batch,
                 executor: exec_settings.clone(),
                 resume: resumable.then_some(checkpoint.as_path()),
                 observer: Some(observer),
                 centroids: &centroids,
             };
-            method.method().run(method_settings, job)
+            method.method().run(c.method, job)
         })
         .map_err(|e| match e {
             Error::Interrupted { signal, what } => {
@@ -492,7 +522,7 @@ impl Stage for Calibrate {
                 checkpoint.display()
             )));
         }
-        let r = settings.calibrate.reevaluate;
+        let r = *c.reevaluate;
         let candidates = if r.enabled() {
             crate::parallel::install(ctx.jobs, || {
                 Ok(reevaluate(&problem, &result, stream, r.top, r.repeats))
@@ -502,7 +532,7 @@ impl Stage for Calibrate {
         };
         let seconds = started.elapsed().as_secs_f64();
         let outputs =
-            write_outputs(ctx, &dir, method, seed, &result, &candidates, reference.synthetic)?;
+            write_outputs(inputs, &dir, method, seed, &result, &candidates, reference.synthetic)?;
         let _ = std::fs::remove_file(&checkpoint);
         let _ = std::fs::remove_file(&key_path);
         if ctx.shows_progress() {
@@ -528,7 +558,7 @@ impl Stage for Calibrate {
 }
 
 /// A progress bar of `len` evaluations, when progress is shown.
-pub fn progress_bar(ctx: &Context, label: &str, len: u64) -> Option<indicatif::ProgressBar> {
+pub fn progress_bar(ctx: &Project, label: &str, len: u64) -> Option<indicatif::ProgressBar> {
     if !ctx.shows_progress() {
         return None;
     }

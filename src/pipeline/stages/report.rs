@@ -3,18 +3,23 @@
 
 use super::StageId;
 use crate::calibrate::CvtMapElitesSettings;
+use crate::config::{CalibrateSettings, ControlSource, EvaluateSettings, Holdout, StatsSettings};
 use crate::config::{MethodName, Settings};
+use crate::data::synth::SynthSettings;
+use crate::data::Arena;
 use crate::error::Result;
 use crate::metrics::ScoreName;
 use crate::pipeline::artefacts::{
     HeldOutArtefact, MixedArtefact, StatsArtefact, SummaryKind, TestKind, FIGURES, MIXED_TRACKS,
 };
 use crate::pipeline::lock::Lock;
-use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
+use crate::pipeline::{Context, Project, StageDef, Unit, UnitId};
 use crate::report::{
     self, MethodRow, MixedRow, MixedSection, Protocol, Provenance, ReportData, ReportFigure,
     TestRow,
 };
+use crate::sim::CheckedSim;
+use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -29,8 +34,7 @@ pub fn config_hash(settings: &Settings) -> String {
 
 /// The mixed stage's section: per method, medians over the recordings and the robots'
 /// similarities.
-fn mixed_section(ctx: &Context) -> Result<MixedSection> {
-    let s = ctx.settings;
+fn mixed_section(ctx: &Project, s: &ReportInputs<'_>) -> Result<MixedSection> {
     let median = |values: Vec<f64>| crate::stats::median(&values);
     let mut rows = Vec::new();
     let mut quantities = Vec::new();
@@ -49,11 +53,10 @@ fn mixed_section(ctx: &Context) -> Result<MixedSection> {
             similarities: a.distributions.iter().map(|d| d.similarity).collect(),
         });
     }
-    Ok(MixedSection { robots: s.mixed.robots, recordings, quantities, rows })
+    Ok(MixedSection { robots: *s.mixed_robots, recordings, quantities, rows })
 }
 
-fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
-    let s = ctx.settings;
+fn report_data(ctx: &Project, s: &ReportInputs<'_>, lock: &Lock) -> Result<ReportData> {
     let stats = StatsArtefact::read(&StatsArtefact::path(ctx))?;
     let summary = |kind: SummaryKind, score: ScoreName, group: &str| {
         stats
@@ -122,15 +125,15 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         .collect();
     let figures = FIGURES
         .iter()
-        .filter(|(stem, _)| *stem != MIXED_TRACKS || s.mixed.enabled())
+        .filter(|(stem, _)| *stem != MIXED_TRACKS || *s.mixed_robots > 0)
         .filter(|(stem, _)| ctx.reports().join("figures").join(format!("{stem}.png")).is_file())
         .map(|(stem, caption)| ReportFigure {
             caption: caption.to_string(),
             path: PathBuf::from("figures").join(format!("{stem}.png")),
         })
         .collect();
-    let mixed = if s.mixed.enabled() { Some(mixed_section(ctx)?) } else { None };
-    let (control, data_sources) = report::describe_control(s);
+    let mixed = if *s.mixed_robots > 0 { Some(mixed_section(ctx, s)?) } else { None };
+    let (control, data_sources) = report::describe_control(s.control_sources, s.synth);
     let c = &s.calibrate;
     let mut budgets = vec![
         ("evaluations per run".to_string(), c.budget as u64),
@@ -188,7 +191,7 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         ),
         (
             "Control scored".into(),
-            if s.leave_one_out {
+            if *s.leave_one_out {
                 "leave-one-out".into()
             } else {
                 "against a reference including itself (optimistic)".into()
@@ -212,9 +215,9 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
     stage_times.sort_by_key(|(name, _)| order.iter().position(|o| o == name).unwrap_or(usize::MAX));
     Ok(ReportData {
         title: s.report_title.clone(),
-        synthetic_control: s.control_is_synthetic(),
+        synthetic_control: s.control_sources.iter().any(|c| c.spec.synthetic),
         protocol: Protocol {
-            profile: s.profile.clone(),
+            profile: s.profile.to_string(),
             control,
             data_sources,
             methods: c.methods.iter().map(|m| m.to_string()).collect(),
@@ -230,7 +233,7 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
         correction: stats.correction.describe().to_string(),
         figures,
         provenance: Provenance {
-            config_hash: config_hash(s),
+            config_hash: s.config_hash.clone(),
             shoal_version: env!("CARGO_PKG_VERSION").to_string(),
             date: report::utc_date(latest),
             stage_times,
@@ -238,7 +241,33 @@ fn report_data(ctx: &Context, lock: &Lock) -> Result<ReportData> {
     })
 }
 
-impl Stage for Report {
+/// The settings the report stage reads.
+#[derive(Serialize)]
+pub struct ReportInputs<'s> {
+    report_title: &'s String,
+    control_sources: &'s [ControlSource],
+    leave_one_out: &'s bool,
+    holdout: &'s Holdout,
+    synth: &'s SynthSettings,
+    sim: &'s CheckedSim,
+    calibrate: &'s CalibrateSettings,
+    evaluate: &'s EvaluateSettings,
+    stats: &'s StatsSettings,
+    arena: &'s Arena,
+    fps: &'s f64,
+    mixed_robots: &'s usize,
+    /// The profile's name, in the protocol (a profile of the same values is the same report).
+    #[serde(skip)]
+    profile: &'s str,
+    /// The hash of the whole effective configuration, in the provenance: what the report was
+    /// made with, not what it reads (a key no stage reads leaves it fresh).
+    #[serde(skip)]
+    config_hash: String,
+}
+
+impl StageDef for Report {
+    type Inputs<'s> = ReportInputs<'s>;
+
     fn id(&self) -> StageId {
         StageId::Report
     }
@@ -255,7 +284,7 @@ impl Stage for Report {
         &[StageId::Stats, StageId::Mixed, StageId::Figures]
     }
 
-    fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
+    fn units(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>> {
         let mut inputs = vec![StatsArtefact::path(ctx)];
         inputs.extend(
             FIGURES
@@ -271,28 +300,36 @@ impl Stage for Report {
                 ctx.settings.calibrate.methods.iter().map(|&m| MixedArtefact::path(ctx, m)),
             );
         }
-        Ok(vec![Unit {
-            id: UnitId::whole(self.id()),
-            inputs,
-            params: Params::new()
-                .with("report_title", &ctx.settings.report_title)
-                .with("control_sources", &ctx.settings.control)
-                .with("leave_one_out", &ctx.settings.leave_one_out)
-                .with("holdout", &ctx.settings.holdout)
-                .with("synth", &ctx.settings.synth)
-                .with("sim", &ctx.settings.sim)
-                .with("calibrate", &ctx.settings.calibrate)
-                .with("evaluate", &ctx.settings.evaluate)
-                .with("stats", &ctx.settings.stats)
-                .with("arena", &ctx.settings.arena)
-                .with("fps", &ctx.settings.fps)
-                .with("mixed_robots", &ctx.settings.mixed.robots)
-                .into(),
-        }])
+        Ok(vec![(UnitId::whole(StageId::Report), inputs)])
     }
 
-    fn run(&self, ctx: &Context, _unit: &Unit, lock: &Lock) -> Result<Vec<PathBuf>> {
-        let data = report_data(ctx, lock)?;
+    fn inputs<'s>(&self, s: &'s Settings, _id: &UnitId) -> Result<ReportInputs<'s>> {
+        Ok(ReportInputs {
+            report_title: &s.report_title,
+            control_sources: &s.control,
+            leave_one_out: &s.leave_one_out,
+            holdout: &s.holdout,
+            synth: &s.synth,
+            sim: &s.sim,
+            calibrate: &s.calibrate,
+            evaluate: &s.evaluate,
+            stats: &s.stats,
+            arena: &s.arena,
+            fps: &s.fps,
+            mixed_robots: &s.mixed.robots,
+            profile: &s.profile,
+            config_hash: config_hash(s),
+        })
+    }
+
+    fn run(
+        &self,
+        ctx: &Project,
+        s: &ReportInputs<'_>,
+        _unit: &Unit,
+        lock: &Lock,
+    ) -> Result<Vec<PathBuf>> {
+        let data = report_data(ctx, s, lock)?;
         let dir = ctx.reports();
         let md = dir.join("report.md");
         crate::atomic::write_atomic(&md, report::render_markdown(&data).as_bytes())?;
