@@ -175,8 +175,8 @@ mod tests {
             ),
             (|c| c.centroids.samples = c.centroids.cells - 1, "map_elites.kmeans_samples"),
         ];
-        let budget = good.budget;
-        assert_spoils_name_their_keys(cvt, |c| c.validate(budget), &cases);
+        assert_eq!(good.budget, 60_000);
+        assert_spoils_name_their_keys(cvt, |c| c.validate(60_000), &cases);
     }
 
     #[test]

@@ -38,8 +38,6 @@ use std::path::PathBuf;
 /// The mixed stage.
 pub struct Mixed;
 
-/// The parameter that says which method a unit is.
-
 /// The run of `method` whose best genome has the highest median S over the evaluate stage's
 /// fresh seeds (the lowest run on ties), with that median.
 pub fn best_fresh_run(ctx: &Project, runs: u64, method: MethodName) -> Result<(u64, f64)> {
