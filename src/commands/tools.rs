@@ -9,6 +9,7 @@ use crate::data::{clean, Arena, Trial};
 use crate::error::{DataError, Error, Result};
 use crate::metrics::{self, ScoreName};
 use crate::pipeline::artefacts::ReferenceArtefact;
+use crate::pipeline::StageId;
 use crate::pipeline::{RunOptions, Verbosity};
 use crate::report;
 use crate::sim;
@@ -745,7 +746,7 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
     }
     // The Control trials that built the reference, each scored against the others.
     let all_sets: Vec<metrics::HistogramSet> =
-        crate::atomic::read_json(&ctx.stage_dir("metrics").join("histograms.json"))?;
+        crate::atomic::read_json(&ctx.stage_dir(StageId::Metrics).join("histograms.json"))?;
     let control_sets: Vec<metrics::HistogramSet> =
         all_sets.into_iter().filter(|h| reference.trials.contains(&h.name)).collect();
     let control_agents = control_sets.first().map(|h| h.agents);
@@ -837,7 +838,7 @@ pub fn batch_report(global: &Global, dir: &Path, options: &BatchOptions) -> Resu
     }
     let tests = report::batch::tests(&control, &rows, &settings.stats)?;
     let out_dir = out.map(Path::to_path_buf).unwrap_or_else(|| ctx.reports().join("batch"));
-    let (described, _) = report::describe_control(&settings);
+    let (described, _) = report::describe_control(&settings.control, &settings.synth);
     let mut data = report::BatchReportData {
         title: format!("Batch report: {}", dir.display()),
         reference: format!("{} control trial(s): {described}", reference.trials.len()),

@@ -20,11 +20,11 @@ use crate::atomic::read_json;
 use crate::config::MethodName;
 use crate::data::{Arena, Trial};
 use crate::error::{DataError, Error, Result};
-use crate::metrics::{MetricsSettings, PerMetric, Reference, ScoreName, Scores};
+use crate::metrics::{Metric, MetricsSettings, PerMetric, Reference, ScoreName, Scores};
 use crate::pipeline::lock::Lock;
 use crate::pipeline::stage::stage_outputs;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, RunKey};
+use crate::pipeline::{Project, RunKey, StageId};
 use crate::sim::mixed::{Comparison, MixedGroup};
 use crate::stats::{self, Summary};
 use serde::{Deserialize, Serialize};
@@ -37,7 +37,7 @@ use std::path::{Path, PathBuf};
 /// `attributes.json` beside it where there is one, or an error naming a source whose globs
 /// match nothing.
 pub fn source_inputs(
-    ctx: &Context,
+    ctx: &Project,
     sources: &[crate::config::ControlSource],
     what: &str,
 ) -> Result<Vec<PathBuf>> {
@@ -79,8 +79,8 @@ pub struct HeldOutArtefact {
 
 impl HeldOutArtefact {
     /// Path of the artefact under a project root.
-    pub fn path(ctx: &Context) -> PathBuf {
-        ctx.stage_dir("metrics").join("heldout.json")
+    pub fn path(ctx: &Project) -> PathBuf {
+        ctx.stage_dir(StageId::Metrics).join("heldout.json")
     }
 
     /// Reads the artefact.
@@ -109,8 +109,8 @@ pub struct ReferenceArtefact {
 
 impl ReferenceArtefact {
     /// Path of the artefact under a project root.
-    pub fn path(ctx: &Context) -> PathBuf {
-        ctx.stage_dir("metrics").join("reference.json")
+    pub fn path(ctx: &Project) -> PathBuf {
+        ctx.stage_dir(StageId::Metrics).join("reference.json")
     }
 
     /// Reads the artefact.
@@ -131,16 +131,16 @@ pub struct ControlScores {
 pub use crate::table::scores_table;
 
 /// The cleaned Control trials listed by the lock, in name order.
-pub fn clean_trials(ctx: &Context, lock: &Lock) -> Vec<PathBuf> {
-    stage_outputs(ctx, lock, "clean")
+pub fn clean_trials(ctx: &Project, lock: &Lock) -> Vec<PathBuf> {
+    stage_outputs(ctx, lock, StageId::Clean)
         .into_iter()
         .filter(|p| p.extension().is_some_and(|e| e == "csv"))
         .collect()
 }
 
 /// Reads a cleaned trial (canonical CSV).
-pub fn read_clean_trial(ctx: &Context, path: &Path) -> Result<Trial> {
-    let mut trial = crate::data::canonical::read_csv(path, ctx.settings.fps, ctx.settings.arena)?;
+pub fn read_clean_trial(path: &Path, fps: f64, arena: Arena) -> Result<Trial> {
+    let mut trial = crate::data::canonical::read_csv(path, fps, arena)?;
     trial.name = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
     Ok(trial)
 }
@@ -149,8 +149,8 @@ pub fn read_clean_trial(ctx: &Context, path: &Path) -> Result<Trial> {
 // Calibration runs.
 
 /// Folder of one run.
-pub fn run_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
-    RunKey { method, seed }.dir(ctx, "calibrate")
+pub fn run_dir(ctx: &Project, method: MethodName, seed: u64) -> PathBuf {
+    RunKey { method, seed }.dir(ctx, StageId::Calibrate)
 }
 
 /// `best.json`: the best genome of a run, usable by `shoal simulate --genome`.
@@ -193,7 +193,7 @@ fn similarities_of_any_version<'de, D: serde::Deserializer<'de>>(
     #[serde(untagged)]
     enum Stored {
         Labelled(PerMetric<f64>),
-        Unlabelled([f64; 6]),
+        Unlabelled([f64; Metric::COUNT]),
     }
     match Stored::deserialize(d).map_err(|_| {
         serde::de::Error::custom(
@@ -244,8 +244,8 @@ pub fn read_best(path: &Path) -> Result<BestGenome> {
 // Evaluated runs.
 
 /// Folder of the evaluation of one run.
-pub fn eval_dir(ctx: &Context, method: MethodName, seed: u64) -> PathBuf {
-    RunKey { method, seed }.dir(ctx, "evaluate")
+pub fn eval_dir(ctx: &Project, method: MethodName, seed: u64) -> PathBuf {
+    RunKey { method, seed }.dir(ctx, StageId::Evaluate)
 }
 
 /// `scores.json` of an evaluated run: one entry per fresh trial.
@@ -300,8 +300,8 @@ impl EvaluatedRun {
 // Mixed groups.
 
 /// `derived/mixed/<method>`.
-pub fn mixed_dir(ctx: &Context, method: MethodName) -> PathBuf {
-    ctx.stage_dir("mixed").join(method.as_str())
+pub fn mixed_dir(ctx: &Project, method: MethodName) -> PathBuf {
+    ctx.stage_dir(StageId::Mixed).join(method.as_str())
 }
 
 /// Stem of the trajectories of every mixed group of a method.
@@ -358,7 +358,7 @@ pub struct MixedArtefact {
 
 impl MixedArtefact {
     /// Path of the artefact of `method`.
-    pub fn path(ctx: &Context, method: MethodName) -> PathBuf {
+    pub fn path(ctx: &Project, method: MethodName) -> PathBuf {
         mixed_dir(ctx, method).join("comparison.json")
     }
 
@@ -463,11 +463,10 @@ pub fn read_group(
 
 /// What the statistics read: the control scores, and every run's best genome and evaluated
 /// scores.
-pub fn evaluated_inputs(ctx: &Context) -> Vec<PathBuf> {
-    let c = &ctx.settings.calibrate;
-    let mut inputs = vec![ctx.stage_dir("metrics").join("scores.json")];
-    for &m in &c.methods {
-        for seed in 0..c.runs {
+pub fn evaluated_inputs(ctx: &Project, methods: &[MethodName], runs: u64) -> Vec<PathBuf> {
+    let mut inputs = vec![ctx.stage_dir(StageId::Metrics).join("scores.json")];
+    for &m in methods {
+        for seed in 0..runs {
             inputs.push(run_dir(ctx, m, seed).join("best.json"));
             inputs.push(eval_dir(ctx, m, seed).join("scores.json"));
         }
@@ -593,8 +592,8 @@ pub struct StatsArtefact {
 
 impl StatsArtefact {
     /// Path under the project.
-    pub fn path(ctx: &Context) -> PathBuf {
-        ctx.stage_dir("stats").join("stats.json")
+    pub fn path(ctx: &Project) -> PathBuf {
+        ctx.stage_dir(StageId::Stats).join("stats.json")
     }
 
     /// Reads the artefact.
@@ -611,12 +610,15 @@ impl StatsArtefact {
 }
 
 /// The evaluated runs of every method, in configuration order.
-pub fn evaluated_runs(ctx: &Context) -> Result<Vec<(MethodName, Vec<EvaluatedRun>)>> {
-    let c = &ctx.settings.calibrate;
-    c.methods
+pub fn evaluated_runs(
+    ctx: &Project,
+    methods: &[MethodName],
+    runs: u64,
+) -> Result<Vec<(MethodName, Vec<EvaluatedRun>)>> {
+    methods
         .iter()
         .map(|&m| {
-            let runs = (0..c.runs)
+            let runs = (0..runs)
                 .map(|seed| EvaluatedRun::read(&eval_dir(ctx, m, seed).join("scores.json")))
                 .collect::<Result<Vec<_>>>()?;
             Ok((m, runs))

@@ -15,8 +15,8 @@ pub mod unit_id;
 
 pub use global::Global;
 pub use stage::{
-    run, status, Context, Params, RunKey, RunOptions, RunSummary, Stage, Unit, UnitFilter,
-    UnitState, Verbosity,
+    run, status, Context, Params, Project, RunKey, RunOptions, RunSummary, Stage, StageDef,
+    StageId, Unit, UnitFilter, UnitState, Verbosity,
 };
 pub use unit_id::UnitId;
 

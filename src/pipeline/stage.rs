@@ -9,6 +9,7 @@
 
 use super::lease;
 use super::lock::{hash_file, relative, FileHash, Lock, UnitRecord};
+pub use super::stages::StageId;
 use super::UnitId;
 use crate::config::Settings;
 use crate::error::{Error, Result};
@@ -27,11 +28,10 @@ pub enum Verbosity {
     Verbose,
 }
 
-/// What every stage receives.
-#[derive(Clone)]
-pub struct Context<'a> {
-    /// The validated settings.
-    pub settings: &'a Settings,
+/// What a stage's run sees besides its inputs: where the project is and how to run, no
+/// setting (those come as the stage's [`StageDef::Inputs`]).
+#[derive(Debug, Clone)]
+pub struct Project {
     /// Project root (the configuration's directory); `derived/`, `reports/` and `raw/` are in it.
     pub root: PathBuf,
     /// Worker threads for parallel work.
@@ -43,15 +43,15 @@ pub struct Context<'a> {
     pub stop_after_batches: Option<u64>,
 }
 
-impl Context<'_> {
+impl Project {
     /// `root/derived`.
     pub fn derived(&self) -> PathBuf {
         self.root.join("derived")
     }
 
     /// `root/derived/<stage>`.
-    pub fn stage_dir(&self, stage: &str) -> PathBuf {
-        self.derived().join(stage)
+    pub fn stage_dir(&self, stage: StageId) -> PathBuf {
+        self.derived().join(stage.as_str())
     }
 
     /// `root/reports`.
@@ -67,6 +67,40 @@ impl Context<'_> {
     /// Whether progress bars and per-unit lines should be shown.
     pub fn shows_progress(&self) -> bool {
         self.verbosity >= Verbosity::Normal
+    }
+}
+
+/// What the runner and the stages' plans receive: the settings and the [`Project`] (whose
+/// fields and methods it derefs to).
+#[derive(Clone)]
+pub struct Context<'a> {
+    /// The validated settings.
+    pub settings: &'a Settings,
+    /// The project.
+    pub project: Project,
+}
+
+impl<'a> Context<'a> {
+    /// The context of `settings`' project (its root), with `jobs` threads, `verbosity` and no
+    /// stop.
+    pub fn new(settings: &'a Settings, jobs: usize, verbosity: Verbosity) -> Context<'a> {
+        let project =
+            Project { root: settings.root.clone(), jobs, verbosity, stop_after_batches: None };
+        Context { settings, project }
+    }
+}
+
+impl std::ops::Deref for Context<'_> {
+    type Target = Project;
+
+    fn deref(&self) -> &Project {
+        &self.project
+    }
+}
+
+impl std::ops::DerefMut for Context<'_> {
+    fn deref_mut(&mut self) -> &mut Project {
+        &mut self.project
     }
 }
 
@@ -101,10 +135,18 @@ impl Params {
     pub fn with_run(self, run: RunKey) -> Params {
         self.with(RUN_PARAM, &run)
     }
+
+    /// The fields of `inputs` (a struct), serialised, each a parameter.
+    pub fn of(inputs: &impl serde::Serialize) -> Params {
+        match serde_json::to_value(inputs) {
+            Ok(serde_json::Value::Object(fields)) => Params(fields.into_iter().collect()),
+            _ => Params::new().with("inputs", inputs),
+        }
+    }
 }
 
 /// The name of a unit's [`RunKey`] among its parameters.
-const RUN_PARAM: &str = "run";
+pub const RUN_PARAM: &str = "run";
 
 /// Which run of which method a unit is (a calibrate or evaluate unit), kept in its parameters
 /// so that a new run or method makes only its own units stale.
@@ -118,12 +160,12 @@ pub struct RunKey {
 
 impl RunKey {
     /// The id of this run's unit in `stage`: `<stage>/<method>/run-<seed>`.
-    pub fn unit_id(self, stage: &'static str) -> UnitId {
+    pub fn unit_id(self, stage: StageId) -> UnitId {
         UnitId::of_run(stage, self)
     }
 
     /// This run's folder under `stage`'s: `derived/<stage>/<method>/run-<seed>`.
-    pub fn dir(self, ctx: &Context, stage: &str) -> PathBuf {
+    pub fn dir(self, ctx: &Project, stage: StageId) -> PathBuf {
         ctx.stage_dir(stage).join(self.method.as_str()).join(format!("run-{}", self.seed))
     }
 
@@ -152,14 +194,18 @@ pub struct Unit {
 
 /// A stage of the pipeline.
 pub trait Stage: Sync {
+    /// Which stage.
+    fn id(&self) -> StageId;
     /// Name (also the subcommand and the folder under `derived/`).
-    fn name(&self) -> &'static str;
+    fn name(&self) -> &'static str {
+        self.id().as_str()
+    }
     /// One line for `shoal status` and `--help`.
     fn about(&self) -> &'static str;
     /// Version of the stage's algorithm; bump it when outputs would change.
     fn version(&self) -> u32;
     /// Stages whose outputs this one reads.
-    fn upstream(&self) -> &'static [&'static str];
+    fn upstream(&self) -> &'static [StageId];
     /// The units of work, given the lock (which records upstream outputs).
     fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>>;
     /// Runs one unit and returns the files it wrote.
@@ -171,12 +217,91 @@ pub trait Stage: Sync {
     }
 }
 
+/// A stage as written: what one unit reads of the settings is a value of its own type
+/// ([`StageDef::Inputs`]) that is both the unit's parameters (its fingerprint) and all of the
+/// settings its run receives, so that a run cannot read a setting its fingerprint leaves out.
+/// Every `StageDef` is a [`Stage`].
+pub trait StageDef: Sync {
+    /// What one unit reads of the settings. Serialised, each field is a parameter of the unit
+    /// (`shoal status` names a changed one by its key); a field that cannot change an output
+    /// (how often a checkpoint is written, the profile's name) is `#[serde(skip)]`, in sight.
+    type Inputs<'s>: serde::Serialize;
+    /// Which stage.
+    fn id(&self) -> StageId;
+    /// One line for `shoal status` and `--help`.
+    fn about(&self) -> &'static str;
+    /// Version of the stage's algorithm; bump it when outputs would change.
+    fn version(&self) -> u32;
+    /// Stages whose outputs this one reads.
+    fn upstream(&self) -> &'static [StageId];
+    /// Whether the stage applies to this configuration at all.
+    fn enabled(&self, _settings: &Settings) -> bool {
+        true
+    }
+    /// The units of work, each with the files it reads, given the lock (which records upstream
+    /// outputs). Which units there are and which files they read follow the settings; the
+    /// fingerprint holds both (the ids and the files' paths and hashes).
+    fn units(&self, ctx: &Context, lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>>;
+    /// What unit `id` reads of `settings`.
+    fn inputs<'s>(&self, settings: &'s Settings, id: &UnitId) -> Result<Self::Inputs<'s>>;
+    /// Runs one unit with its inputs (no other setting) and returns the files it wrote.
+    fn run(
+        &self,
+        project: &Project,
+        inputs: &Self::Inputs<'_>,
+        unit: &Unit,
+        lock: &Lock,
+    ) -> Result<Vec<PathBuf>>;
+}
+
+impl<T: StageDef> Stage for T {
+    fn id(&self) -> StageId {
+        StageDef::id(self)
+    }
+
+    fn about(&self) -> &'static str {
+        StageDef::about(self)
+    }
+
+    fn version(&self) -> u32 {
+        StageDef::version(self)
+    }
+
+    fn upstream(&self) -> &'static [StageId] {
+        StageDef::upstream(self)
+    }
+
+    fn plan(&self, ctx: &Context, lock: &Lock) -> Result<Vec<Unit>> {
+        self.units(ctx, lock)?
+            .into_iter()
+            .map(|(id, inputs)| {
+                let params = Params::of(&self.inputs(ctx.settings, &id)?).into();
+                Ok(Unit { id, inputs, params })
+            })
+            .collect()
+    }
+
+    fn run(&self, ctx: &Context, unit: &Unit, lock: &Lock) -> Result<Vec<PathBuf>> {
+        let inputs = self.inputs(ctx.settings, &unit.id)?;
+        StageDef::run(self, &ctx.project, &inputs, unit, lock)
+    }
+
+    fn enabled(&self, settings: &Settings) -> bool {
+        StageDef::enabled(self, settings)
+    }
+}
+
+/// The run of a unit of a stage of runs (calibrate, evaluate), or an error naming the unit.
+pub fn run_of(id: &UnitId) -> Result<RunKey> {
+    id.run_key().ok_or_else(|| Error::Other(format!("{id}: a unit without its run")))
+}
+
 /// The outputs that the lock records for every unit of `stage`, sorted.
-pub fn stage_outputs(ctx: &Context, lock: &Lock, stage: &str) -> Vec<PathBuf> {
+pub fn stage_outputs(ctx: &Project, lock: &Lock, stage: StageId) -> Vec<PathBuf> {
     let mut out: Vec<PathBuf> = lock
         .units
         .values()
-        .filter(|r| r.stage == stage)
+        .filter(|r| r.stage == stage.as_str())
         .flat_map(|r| r.outputs.keys().map(|k| ctx.root.join(k)))
         .collect();
     out.sort();
@@ -309,29 +434,28 @@ fn assess(ctx: &Context, stage: &dyn Stage, unit: &Unit, lock: &Lock) -> Result<
 pub fn status(ctx: &Context, stages: &[&dyn Stage]) -> Result<Vec<(UnitId, UnitState)>> {
     let lock = Lock::read(&ctx.lock_path())?;
     let mut out = Vec::new();
-    let mut not_fresh: BTreeSet<&str> = BTreeSet::new();
+    let mut not_fresh: BTreeSet<StageId> = BTreeSet::new();
     for stage in stages {
         if !stage.enabled(ctx.settings) {
             continue;
         }
-        let waits: Vec<&str> =
-            stage.upstream().iter().copied().filter(|u| not_fresh.contains(u)).collect();
+        let waits = names(stage.upstream().iter().filter(|u| not_fresh.contains(u)));
         if !waits.is_empty() {
-            let reason = format!("upstream {} will re-run", waits.join(", "));
+            let reason = format!("upstream {waits} will re-run");
             let state = if lock.units.values().any(|r| r.stage == stage.name()) {
                 UnitState::Stale(vec![reason])
             } else {
                 UnitState::NeverRun
             };
-            out.push((UnitId::whole(stage.name()), state));
-            not_fresh.insert(stage.name());
+            out.push((UnitId::whole(stage.id()), state));
+            not_fresh.insert(stage.id());
             continue;
         }
         let units = stage.plan(ctx, &lock)?;
         for unit in &units {
             let a = assess(ctx, *stage, unit, &lock)?;
             if a.state != UnitState::Fresh {
-                not_fresh.insert(stage.name());
+                not_fresh.insert(stage.id());
             }
             out.push((unit.id, a.state));
         }
@@ -415,21 +539,26 @@ impl UnitFilter {
     }
 }
 
-fn downstream_closure(stages: &[&dyn Stage], roots: &[String]) -> BTreeSet<String> {
-    let mut set: BTreeSet<String> = roots.iter().cloned().collect();
+/// The names of `ids`, joined with commas (for messages).
+fn names<'s>(ids: impl Iterator<Item = &'s StageId>) -> String {
+    ids.map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+}
+
+fn downstream_closure(stages: &[&dyn Stage], roots: &[StageId]) -> BTreeSet<StageId> {
+    let mut set: BTreeSet<StageId> = roots.iter().copied().collect();
     for stage in stages {
-        if stage.upstream().iter().any(|u| set.contains(*u)) {
-            set.insert(stage.name().to_string());
+        if stage.upstream().iter().any(|u| set.contains(u)) {
+            set.insert(stage.id());
         }
     }
     set
 }
 
-fn upstream_closure(stages: &[&dyn Stage], targets: &[String]) -> BTreeSet<String> {
-    let mut set: BTreeSet<String> = targets.iter().cloned().collect();
+fn upstream_closure(stages: &[&dyn Stage], targets: &[StageId]) -> BTreeSet<StageId> {
+    let mut set: BTreeSet<StageId> = targets.iter().copied().collect();
     for stage in stages.iter().rev() {
-        if set.contains(stage.name()) {
-            set.extend(stage.upstream().iter().map(|s| s.to_string()));
+        if set.contains(&stage.id()) {
+            set.extend(stage.upstream().iter().copied());
         }
     }
     set
@@ -466,46 +595,43 @@ pub fn unit_states(
 /// A unit that another process holds (its lease) is skipped, with a message, and waited for at
 /// the end of the stage; if that process did not complete it, this one runs it.
 pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result<RunSummary> {
-    for name in options.targets.iter().chain(&options.force) {
-        if !stages.iter().any(|s| s.name() == name) {
-            let names: Vec<&str> = stages.iter().map(|s| s.name()).collect();
-            return Err(Error::Usage(format!("unknown stage `{name}`; stages: {names:?}")));
-        }
-    }
-    let wanted = if options.targets.is_empty() {
-        None
-    } else {
-        Some(upstream_closure(stages, &options.targets))
+    let ids = |names: &[String]| -> Result<Vec<StageId>> {
+        names
+            .iter()
+            .map(|name| {
+                stages.iter().find(|s| s.name() == name).map(|s| s.id()).ok_or_else(|| {
+                    let names: Vec<&str> = stages.iter().map(|s| s.name()).collect();
+                    Error::Usage(format!("unknown stage `{name}`; stages: {names:?}"))
+                })
+            })
+            .collect()
     };
-    let forced = downstream_closure(stages, &options.force);
+    let targets = ids(&options.targets)?;
+    let force = ids(&options.force)?;
+    let wanted = if targets.is_empty() { None } else { Some(upstream_closure(stages, &targets)) };
+    let forced = downstream_closure(stages, &force);
     if !options.dry_run {
         sweep_project_temporaries(ctx);
     }
     let lock_path = ctx.lock_path();
     let mut lock = Lock::read(&lock_path)?;
     let mut summary = RunSummary::default();
-    let mut pending: BTreeSet<&str> = BTreeSet::new();
+    let mut pending: BTreeSet<StageId> = BTreeSet::new();
     for stage in stages {
-        if !stage.enabled(ctx.settings)
-            || wanted.as_ref().is_some_and(|w| !w.contains(stage.name()))
+        if !stage.enabled(ctx.settings) || wanted.as_ref().is_some_and(|w| !w.contains(&stage.id()))
         {
             continue;
         }
         if options.dry_run && stage.upstream().iter().any(|u| pending.contains(u)) {
-            let waits: Vec<&str> =
-                stage.upstream().iter().copied().filter(|u| pending.contains(u)).collect();
-            summary.would_run.push((
-                UnitId::whole(stage.name()),
-                vec![format!("upstream {} will re-run", waits.join(", "))],
-            ));
-            pending.insert(stage.name());
+            let waits = names(stage.upstream().iter().filter(|u| pending.contains(u)));
+            summary
+                .would_run
+                .push((UnitId::whole(stage.id()), vec![format!("upstream {waits} will re-run")]));
+            pending.insert(stage.id());
             continue;
         }
-        let filter = options
-            .unit_filter
-            .as_ref()
-            .filter(|_| options.targets.iter().any(|t| t == stage.name()));
-        let is_forced = forced.contains(stage.name());
+        let filter = options.unit_filter.as_ref().filter(|_| targets.contains(&stage.id()));
+        let is_forced = forced.contains(&stage.id());
         let mut todo = Vec::new();
         for unit in stage.plan(ctx, &lock)? {
             if filter.is_some_and(|f| !f.matches(&unit)) {
@@ -515,7 +641,7 @@ pub fn run(ctx: &Context, stages: &[&dyn Stage], options: &RunOptions) -> Result
                 None => summary.fresh.push(unit.id),
                 Some(reasons) if options.dry_run => {
                     summary.would_run.push((unit.id, reasons));
-                    pending.insert(stage.name());
+                    pending.insert(stage.id());
                 }
                 Some(reasons) => todo.push((unit, reasons)),
             }
@@ -729,7 +855,7 @@ fn run_one(
 
 /// Removes the temporaries that killed runs left in `derived/` and `reports/` (folders shoal
 /// owns, so the names of older versions go too), saying so.
-fn sweep_project_temporaries(ctx: &Context) {
+fn sweep_project_temporaries(ctx: &Project) {
     for dir in [ctx.derived(), ctx.root.join("reports")] {
         for path in crate::atomic::sweep_stale_temporaries(&dir, true, true) {
             if ctx.verbosity >= Verbosity::Normal {
@@ -740,7 +866,7 @@ fn sweep_project_temporaries(ctx: &Context) {
 }
 
 /// Makes `path` relative to the root for display.
-pub fn display_path(ctx: &Context, path: &Path) -> String {
+pub fn display_path(ctx: &Project, path: &Path) -> String {
     relative(&ctx.root, path)
 }
 
@@ -765,10 +891,10 @@ mod tests {
 
     #[test]
     fn a_unit_of_one_run_carries_its_run_key() {
-        let run = RunKey { method: MethodName::CmaEs, seed: 3 };
+        let run = RunKey { method: MethodName::CMA_ES, seed: 3 };
         let unit = |id: UnitId| Unit { id, inputs: Vec::new(), params: BTreeMap::new() };
-        assert_eq!(RunKey::of(&unit(run.unit_id("evaluate"))), Some(run));
-        assert_eq!(RunKey::of(&unit(UnitId::whole("clean"))), None);
-        assert_eq!(run.unit_id("evaluate").to_string(), "evaluate/cma-es/run-3");
+        assert_eq!(RunKey::of(&unit(run.unit_id(StageId::Evaluate))), Some(run));
+        assert_eq!(RunKey::of(&unit(UnitId::whole(StageId::Clean))), None);
+        assert_eq!(run.unit_id(StageId::Evaluate).to_string(), "evaluate/cma-es/run-3");
     }
 }

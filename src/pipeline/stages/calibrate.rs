@@ -2,21 +2,24 @@
 //! MLP's weights against the Control reference, each its own cached unit under
 //! `derived/calibrate/<method>/run-<seed>/`, checkpointed and resumable.
 
+use super::StageId;
 use crate::atomic::write_json;
 use crate::calibrate::{
-    self, Bounds, Centroids, CheckpointSettings, CvtArchive, Executor, ExecutorSettings, Member,
-    Problem, RunResult,
+    self, Bounds, Centroids, CheckpointSettings, ExecutorSettings, Member, Problem, RunResult,
 };
 use crate::config::{
     CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings, Settings,
 };
+use crate::data::Arena;
 use crate::error::{Error, Result};
-use crate::metrics::{PerMetric, Scores};
+use crate::metrics::{Metric, PerMetric, Scores};
 use crate::pipeline::artefacts::{read_best, run_dir, BestGenome, Reevaluated, ReferenceArtefact};
 use crate::pipeline::lock::{hash_file, Lock};
+use crate::pipeline::stage::run_of;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Params, RunKey, Stage, Unit};
+use crate::pipeline::{Context, Project, RunKey, StageDef, Unit, UnitId};
 use crate::seed::{reevaluation_seed, simulation_seed};
+use crate::sim::CheckedSim;
 use crate::sim::Evaluator;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -26,6 +29,8 @@ pub struct Calibrate;
 
 /// The calibration settings one run of `method` reads. `runs` and `methods` are not among
 /// them: adding a seed or a method runs only the new units; nor are other methods' settings.
+/// The method's own are its [`calibrate::MethodSettings::fingerprint`] (`map_elites` and
+/// `centroids`, `cma_es`, `nsga3`, or none), beside the run's.
 #[derive(Debug, Serialize)]
 struct RunSettings<'a> {
     budget: usize,
@@ -33,36 +38,56 @@ struct RunSettings<'a> {
     domain: (f64, f64),
     simulations_per_eval: usize,
     reevaluate: &'a ReevaluateSettings,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    map_elites: Option<&'a calibrate::MapElitesSettings>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    centroids: Option<&'a CentroidSettings>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    cma_es: Option<&'a calibrate::CmaEsSettings>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    nsga3: Option<&'a calibrate::Nsga3Settings>,
+    #[serde(flatten)]
+    method: &'a calibrate::MethodSettings,
 }
 
 impl<'a> RunSettings<'a> {
-    fn of(c: &'a CalibrateSettings, method: MethodName) -> RunSettings<'a> {
-        let elites = method == MethodName::CvtMapElites;
+    fn of(c: &'a CalibrateSettings, method: &'a calibrate::MethodSettings) -> RunSettings<'a> {
         RunSettings {
             budget: c.budget,
             batch: c.batch,
             domain: c.domain,
             simulations_per_eval: c.simulations_per_eval,
             reevaluate: &c.reevaluate,
-            map_elites: elites.then_some(&*c.map_elites),
-            centroids: elites.then_some(&c.centroids),
-            cma_es: (method == MethodName::CmaEs).then_some(&c.cma_es),
-            nsga3: (method == MethodName::Nsga3).then_some(&*c.nsga3),
+            method,
         }
     }
 }
 
+/// The settings one calibration run reads.
+#[derive(Serialize)]
+pub struct CalibrateInputs<'s> {
+    sim: &'s CheckedSim,
+    arena: &'s Arena,
+    fps: &'s f64,
+    calibrate: RunSettings<'s>,
+    run: RunKey,
+    /// How often a running calibration checkpoints: it cannot change an output.
+    #[serde(skip)]
+    checkpoint_every_s: f64,
+    /// The profile's name, written into best.json and the provenance; a profile of the same
+    /// values is the same calibration.
+    #[serde(skip)]
+    profile: &'s str,
+}
+
+/// The settings of `method`, which must have been registered before the settings were loaded.
+fn method_settings(
+    c: &CalibrateSettings,
+    method: MethodName,
+) -> Result<&calibrate::MethodSettings> {
+    c.settings_of(method).ok_or_else(|| {
+        Error::Usage(format!(
+            "method `{method}` was registered after the configuration was loaded; register it \
+             first"
+        ))
+    })
+}
+
 /// The unit id of one run.
 pub fn unit_id(method: MethodName, seed: u64) -> crate::pipeline::UnitId {
-    RunKey { method, seed }.unit_id("calibrate")
+    RunKey { method, seed }.unit_id(StageId::Calibrate)
 }
 
 /// A genome re-evaluated at the end of a run, with its calibration evaluation.
@@ -143,16 +168,18 @@ pub struct SimProblem {
 }
 
 impl SimProblem {
-    /// The problem of run `run_seed` against `reference`, with the simulator of `settings`.
-    pub fn new(settings: &Settings, reference: &ReferenceArtefact, run_seed: u64) -> Result<Self> {
-        // The reference was made in the arena and frame rate `settings.sim` was checked against
-        // (both are in the calibration's fingerprint).
-        let evaluator = Evaluator::new(
-            settings.sim.clone(),
-            reference.metrics.clone(),
-            reference.reference.clone(),
-        )?;
-        let simulations = settings.calibrate.simulations_per_eval;
+    /// The problem of run `run_seed` against `reference`, with the simulator `sim`, each
+    /// evaluation pooling `simulations` simulations (`calibrate.simulations_per_eval`).
+    pub fn new(
+        sim: &CheckedSim,
+        simulations: usize,
+        reference: &ReferenceArtefact,
+        run_seed: u64,
+    ) -> Result<Self> {
+        // The reference was made in the arena and frame rate `sim` was checked against (both
+        // are in the calibration's fingerprint).
+        let evaluator =
+            Evaluator::new(sim.clone(), reference.metrics.clone(), reference.reference.clone())?;
         Ok(SimProblem { evaluator, run_seed, simulations })
     }
 
@@ -187,7 +214,7 @@ impl Problem for SimProblem {
     }
 
     fn n_features(&self) -> usize {
-        4
+        Metric::FEATURES.len()
     }
 
     fn evaluate(&self, genome: &[f64], index: u64) -> calibrate::Evaluation {
@@ -203,45 +230,23 @@ impl Problem for SimProblem {
 
 /// The centroids of the CVT, computed once per (cells, samples, seed) and kept as an artefact
 /// under `derived/calibrate/centroids/`.
-pub fn centroids(ctx: &Context) -> Result<Centroids> {
+pub fn centroids(ctx: &Project, c: &CentroidSettings) -> Result<Centroids> {
     // Concurrent runs of one process compute them once.
     static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _once = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let c = &ctx.settings.calibrate.centroids;
     let path = ctx
-        .stage_dir("calibrate")
+        .stage_dir(StageId::Calibrate)
         .join("centroids")
         .join(format!("cvt-{}-{}-{}.json", c.cells, c.samples, c.seed));
     if let Ok(saved) = Centroids::load(&path) {
-        if saved.len() == c.cells && saved.n_features() == 4 {
+        if saved.len() == c.cells && saved.n_features() == Metric::FEATURES.len() {
             return Ok(saved);
         }
     }
-    let domain = Bounds::uniform(4, 0.0, 1.0)?;
+    let domain = Bounds::uniform(Metric::FEATURES.len(), 0.0, 1.0)?;
     let centroids = Centroids::kmeans(&domain, c.cells, c.samples, c.seed)?;
     centroids.save(&path)?;
     Ok(centroids)
-}
-
-fn emitter(settings: &Settings, method: MethodName) -> Result<calibrate::AnyEmitter> {
-    let c = &settings.calibrate;
-    let domain = Bounds::uniform(settings.sim.genome_len(), c.domain.0, c.domain.1)?;
-    Ok(match method {
-        MethodName::CvtMapElites => calibrate::AnyEmitter::MapElites(calibrate::MapElites::new(
-            c.map_elites.clone(),
-            domain,
-        )),
-        MethodName::CmaEs => calibrate::AnyEmitter::CmaEs(Box::new(calibrate::CmaEs::new(
-            c.cma_es.clone(),
-            settings.sim.genome_len(),
-        )?)),
-        MethodName::Nsga3 => {
-            calibrate::AnyEmitter::Nsga3(calibrate::Nsga3::new(c.nsga3.clone(), domain, 4)?)
-        }
-        MethodName::Random => {
-            calibrate::AnyEmitter::RandomSearch(calibrate::RandomSearch::new(domain, c.batch)?)
-        }
-    })
 }
 
 fn genome_columns(mut table: Table, members: &[(u64, &[f64])]) -> Table {
@@ -259,7 +264,7 @@ fn score_columns(table: Table, evaluations: &[&calibrate::Evaluation]) -> Table 
     let scores: Vec<Scores> = evaluations
         .iter()
         .map(|e| Scores {
-            similarity: e.scores.map_or(PerMetric::new([f64::NAN; 6]), |s| s.similarity),
+            similarity: e.scores.map_or(PerMetric::splat(f64::NAN), |s| s.similarity),
             s: e.objective,
         })
         .collect();
@@ -269,7 +274,7 @@ fn score_columns(table: Table, evaluations: &[&calibrate::Evaluation]) -> Table 
 /// Writes the outputs of a finished run; returns their paths. With `candidates` (the
 /// re-evaluated genomes), the best by re-evaluated score (the earliest on ties) is the run's best.
 fn write_outputs(
-    ctx: &Context,
+    inputs: &CalibrateInputs<'_>,
     dir: &Path,
     method: MethodName,
     seed: u64,
@@ -294,7 +299,7 @@ fn write_outputs(
         Some(c) => (c.index, c.genome, c.evaluation, Some(c.reevaluated)),
         None => (best.index, best.genome.as_slice(), &best.evaluation, None),
     };
-    let scores = evaluation.scores.map_or(PerMetric::new([0.0; 6]), |s| s.similarity);
+    let scores = evaluation.scores.map_or(PerMetric::splat(0.0), |s| s.similarity);
     let best_genome = BestGenome {
         method,
         run: seed,
@@ -302,9 +307,9 @@ fn write_outputs(
         s: evaluation.objective,
         scores,
         evaluation_index: index,
-        profile: ctx.settings.profile.clone(),
+        profile: inputs.profile.to_string(),
         synthetic_control: synthetic,
-        simulations_per_eval: ctx.settings.calibrate.simulations_per_eval,
+        simulations_per_eval: inputs.calibrate.simulations_per_eval,
         reevaluated,
     };
     let mut outputs = Vec::new();
@@ -325,7 +330,8 @@ fn write_outputs(
     let opt = |f: fn(&calibrate::HistoryRow) -> Option<f64>| {
         ColumnData::F64(h.iter().map(|r| f(r).unwrap_or(f64::NAN)).collect())
     };
-    let cells = ctx.settings.calibrate.centroids.cells as f64;
+    // The archive's cells (a run without an archive has no QD score to normalise).
+    let cells = result.archive_stats.as_ref().map_or(f64::NAN, |a| a.cells as f64);
     let history = Table::new()
         .with("batch", ColumnData::U64(h.iter().map(|r| r.batch).collect()))
         .with("evaluations", ColumnData::U64(h.iter().map(|r| r.evaluations).collect()))
@@ -368,7 +374,7 @@ fn write_outputs(
     let provenance = serde_json::json!({
         "method": method,
         "run": seed,
-        "profile": ctx.settings.profile,
+        "profile": inputs.profile,
         "shoal_version": env!("CARGO_PKG_VERSION"),
         "evaluations": result.evaluations,
         "batches": result.batches,
@@ -392,9 +398,11 @@ fn checkpoint_key(unit: &Unit, reference_path: &Path) -> Result<String> {
     Ok(h.finalize().to_hex().to_string())
 }
 
-impl Stage for Calibrate {
-    fn name(&self) -> &'static str {
-        "calibrate"
+impl StageDef for Calibrate {
+    type Inputs<'s> = CalibrateInputs<'s>;
+
+    fn id(&self) -> StageId {
+        StageId::Calibrate
     }
 
     fn about(&self) -> &'static str {
@@ -405,38 +413,45 @@ impl Stage for Calibrate {
         1
     }
 
-    fn upstream(&self) -> &'static [&'static str] {
-        &["metrics"]
+    fn upstream(&self) -> &'static [StageId] {
+        &[StageId::Metrics]
     }
 
-    fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
+    fn units(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>> {
         let c = &ctx.settings.calibrate;
         let reference = ReferenceArtefact::path(ctx);
         let mut units = Vec::new();
         for &method in &c.methods {
             for seed in 0..c.runs {
-                let s = ctx.settings;
-                let params = Params::new()
-                    .with("sim", &s.sim)
-                    .with("arena", &s.arena)
-                    .with("fps", &s.fps)
-                    .with("calibrate", &RunSettings::of(c, method))
-                    .with_run(RunKey { method, seed })
-                    .into();
-                units.push(Unit {
-                    id: unit_id(method, seed),
-                    inputs: vec![reference.clone()],
-                    params,
-                });
+                units.push((unit_id(method, seed), vec![reference.clone()]));
             }
         }
         Ok(units)
     }
 
-    fn run(&self, ctx: &Context, unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
-        let RunKey { method, seed } = RunKey::of(unit)
-            .ok_or_else(|| Error::Other(format!("{}: a unit without its run", unit.id)))?;
-        let settings = ctx.settings;
+    fn inputs<'s>(&self, s: &'s Settings, id: &UnitId) -> Result<CalibrateInputs<'s>> {
+        let run = run_of(id)?;
+        let c = &s.calibrate;
+        Ok(CalibrateInputs {
+            sim: &s.sim,
+            arena: &s.arena,
+            fps: &s.fps,
+            calibrate: RunSettings::of(c, method_settings(c, run.method)?),
+            run,
+            checkpoint_every_s: c.checkpoint_every_s,
+            profile: &s.profile,
+        })
+    }
+
+    fn run(
+        &self,
+        ctx: &Project,
+        inputs: &CalibrateInputs<'_>,
+        unit: &Unit,
+        _lock: &Lock,
+    ) -> Result<Vec<PathBuf>> {
+        let RunKey { method, seed } = inputs.run;
+        let c = &inputs.calibrate;
         let reference_path = ReferenceArtefact::path(ctx);
         let reference = ReferenceArtefact::read(&reference_path)?;
         let dir = run_dir(ctx, method, seed);
@@ -444,39 +459,31 @@ impl Stage for Calibrate {
         // Each method's run `seed` draws its own streams (initial genomes, mutations and the
         // simulator's initial states), so that runs of different methods are independent samples.
         let stream = crate::seed::calibration_stream(method.as_str(), seed);
-        let problem = SimProblem::new(settings, &reference, stream)?;
+        let problem = SimProblem::new(inputs.sim, c.simulations_per_eval, &reference, stream)?;
         let checkpoint = dir.join("checkpoint.json");
         let key_path = dir.join("checkpoint.key");
         let key = checkpoint_key(unit, &reference_path)?;
-        let mut exec_settings = ExecutorSettings::new(settings.calibrate.budget as u64, stream);
+        let mut exec_settings = ExecutorSettings::new(c.budget as u64, stream);
         exec_settings.checkpoint = Some(CheckpointSettings {
             path: checkpoint.clone(),
             every_batches: None,
-            every_seconds: Some(settings.calibrate.checkpoint_every_s),
+            every_seconds: Some(inputs.checkpoint_every_s),
         });
         exec_settings.stop_after_batches = ctx.stop_after_batches;
         let resumable = checkpoint.is_file()
             && std::fs::read_to_string(&key_path).map(|k| k.trim() == key).unwrap_or(false);
-        let bar = progress_bar(ctx, &unit.id.to_string(), settings.calibrate.budget as u64);
+        let bar = progress_bar(ctx, &unit.id.to_string(), c.budget as u64);
         let started = std::time::Instant::now();
         let result = crate::parallel::install(ctx.jobs, || {
-            let executor = if resumable {
+            if resumable {
                 if ctx.shows_progress() {
                     eprintln!("{}: resuming from {}", unit.id, checkpoint.display());
                 }
-                Executor::resume(&problem, &checkpoint, exec_settings.clone())?
             } else {
                 crate::atomic::write_atomic(&key_path, key.as_bytes())?;
-                let e = Executor::new(&problem, emitter(settings, method)?, exec_settings.clone());
-                if method == MethodName::CvtMapElites {
-                    let archive = CvtArchive::new(centroids(ctx)?, problem.dimension(), 0.0);
-                    e.with_archive(archive)?
-                } else {
-                    e
-                }
-            };
+            }
             let bar = bar.clone();
-            let mut executor = executor.on_progress(move |p| {
+            let observer: calibrate::Observer = Box::new(move |p: &calibrate::Progress| {
                 if let Some(bar) = &bar {
                     bar.set_position(p.evaluations);
                     bar.set_message(format!(
@@ -486,7 +493,17 @@ impl Stage for Calibrate {
                     ));
                 }
             });
-            executor.run()
+            let centroids = |c: &CentroidSettings| centroids(ctx, c);
+            let job = calibrate::Job {
+                problem: &problem,
+                domain: c.domain,
+                batch: c.batch,
+                executor: exec_settings.clone(),
+                resume: resumable.then_some(checkpoint.as_path()),
+                observer: Some(observer),
+                centroids: &centroids,
+            };
+            method.method().run(c.method, job)
         })
         .map_err(|e| match e {
             Error::Interrupted { signal, what } => {
@@ -505,7 +522,7 @@ impl Stage for Calibrate {
                 checkpoint.display()
             )));
         }
-        let r = settings.calibrate.reevaluate;
+        let r = *c.reevaluate;
         let candidates = if r.enabled() {
             crate::parallel::install(ctx.jobs, || {
                 Ok(reevaluate(&problem, &result, stream, r.top, r.repeats))
@@ -515,7 +532,7 @@ impl Stage for Calibrate {
         };
         let seconds = started.elapsed().as_secs_f64();
         let outputs =
-            write_outputs(ctx, &dir, method, seed, &result, &candidates, reference.synthetic)?;
+            write_outputs(inputs, &dir, method, seed, &result, &candidates, reference.synthetic)?;
         let _ = std::fs::remove_file(&checkpoint);
         let _ = std::fs::remove_file(&key_path);
         if ctx.shows_progress() {
@@ -541,7 +558,7 @@ impl Stage for Calibrate {
 }
 
 /// A progress bar of `len` evaluations, when progress is shown.
-pub fn progress_bar(ctx: &Context, label: &str, len: u64) -> Option<indicatif::ProgressBar> {
+pub fn progress_bar(ctx: &Project, label: &str, len: u64) -> Option<indicatif::ProgressBar> {
     if !ctx.shows_progress() {
         return None;
     }
@@ -561,7 +578,6 @@ pub fn progress_bar(ctx: &Context, label: &str, len: u64) -> Option<indicatif::P
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::metrics::Metric;
 
     /// A best.json as `shoal` writes it, with `scores` replaced by `scores`.
     fn best_json(scores: &str) -> String {

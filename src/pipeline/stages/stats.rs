@@ -2,7 +2,9 @@
 //! best S of their runs, and between the Control and every method (and every pair of methods) on
 //! each score of the evaluated bests; medians and quartiles of every group.
 
+use super::StageId;
 use crate::atomic::{read_json, write_json};
+use crate::config::{MethodName, Settings, StatsSettings};
 use crate::error::Result;
 use crate::metrics::ScoreName;
 use crate::pipeline::artefacts::{
@@ -11,8 +13,9 @@ use crate::pipeline::artefacts::{
 };
 use crate::pipeline::lock::Lock;
 use crate::pipeline::table::{ColumnData, Table};
-use crate::pipeline::{Context, Params, Stage, Unit, UnitId};
+use crate::pipeline::{Context, Project, StageDef, Unit, UnitId};
 use crate::stats::{self, Summary};
+use serde::Serialize;
 use std::path::PathBuf;
 
 /// The stats stage.
@@ -28,9 +31,19 @@ pub fn adjust(tests: &mut [TestRecord], correction: stats::Correction) {
     }
 }
 
-impl Stage for Stats {
-    fn name(&self) -> &'static str {
-        "stats"
+/// The settings the stats stage reads.
+#[derive(Serialize)]
+pub struct StatsInputs<'s> {
+    stats: &'s StatsSettings,
+    methods: &'s [MethodName],
+    runs: &'s u64,
+}
+
+impl StageDef for Stats {
+    type Inputs<'s> = StatsInputs<'s>;
+
+    fn id(&self) -> StageId {
+        StageId::Stats
     }
 
     fn about(&self) -> &'static str {
@@ -41,33 +54,35 @@ impl Stage for Stats {
         2
     }
 
-    fn upstream(&self) -> &'static [&'static str] {
-        &["metrics", "calibrate", "evaluate"]
+    fn upstream(&self) -> &'static [StageId] {
+        &[StageId::Metrics, StageId::Calibrate, StageId::Evaluate]
     }
 
-    fn plan(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<Unit>> {
-        Ok(vec![Unit {
-            id: UnitId::whole(self.name()),
-            inputs: evaluated_inputs(ctx),
-            params: Params::new()
-                .with("stats", &ctx.settings.stats)
-                .with("methods", &ctx.settings.calibrate.methods)
-                .with("runs", &ctx.settings.calibrate.runs)
-                .into(),
-        }])
+    fn units(&self, ctx: &Context, _lock: &Lock) -> Result<Vec<(UnitId, Vec<PathBuf>)>> {
+        let c = &ctx.settings.calibrate;
+        Ok(vec![(UnitId::whole(StageId::Stats), evaluated_inputs(ctx, &c.methods, c.runs))])
     }
 
-    fn run(&self, ctx: &Context, _unit: &Unit, _lock: &Lock) -> Result<Vec<PathBuf>> {
-        let s = ctx.settings;
+    fn inputs<'s>(&self, s: &'s Settings, _id: &UnitId) -> Result<StatsInputs<'s>> {
+        Ok(StatsInputs { stats: &s.stats, methods: &s.calibrate.methods, runs: &s.calibrate.runs })
+    }
+
+    fn run(
+        &self,
+        ctx: &Project,
+        s: &StatsInputs<'_>,
+        _unit: &Unit,
+        _lock: &Lock,
+    ) -> Result<Vec<PathBuf>> {
         let (alternative, method) = (s.stats.alternative, s.stats.method);
-        let c = &s.calibrate;
+        let (methods, runs) = (s.methods, *s.runs);
         let mut tests = Vec::new();
         let mut summaries = Vec::new();
 
         // Best S of the runs, per method.
         let mut best_groups = Vec::new();
-        for &m in &c.methods {
-            let values = (0..c.runs)
+        for &m in methods {
+            let values = (0..runs)
                 .map(|seed| Ok(read_best(&run_dir(ctx, m, seed).join("best.json"))?.s))
                 .collect::<Result<Vec<f64>>>()?;
             best_groups.push((m.to_string(), values));
@@ -93,8 +108,9 @@ impl Stage for Stats {
         }
 
         // Every score of the evaluated bests, with the Control first.
-        let control: Vec<ControlScores> = read_json(&ctx.stage_dir("metrics").join("scores.json"))?;
-        let evaluated = evaluated_runs(ctx)?;
+        let control: Vec<ControlScores> =
+            read_json(&ctx.stage_dir(StageId::Metrics).join("scores.json"))?;
+        let evaluated = evaluated_runs(ctx, methods, runs)?;
         for key in ScoreName::S_FIRST {
             let mut groups = vec![(
                 CONTROL.to_string(),
@@ -175,7 +191,7 @@ impl Stage for Stats {
             });
         }
         adjust(&mut tests, s.stats.correction);
-        let dir = ctx.stage_dir("stats");
+        let dir = ctx.stage_dir(StageId::Stats);
         let artefact = StatsArtefact {
             tests,
             summaries,
