@@ -11,7 +11,7 @@ Two uses:
 
   python3 benches/numpy_engine.py trajectory GENOME.json INIT.json FRAMES
       Prints the f64 trajectory from a given initial state as canonical CSV (frame,agent,x,y), an
-      implementation independent of shoal's, that tests/sim_reference.rs compares with
+      implementation independent of shoal's, that tests/integration/sim_reference.rs compares with
       `shoal simulate --init` (f64 engine).
 
 Only numpy. The inputs, their order (neighbours by increasing distance, ties by index), the

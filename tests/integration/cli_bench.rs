@@ -1,7 +1,7 @@
 //! `shoal bench`: one `key=value` line per component, the scaling table, usage errors. (The
 //! figures themselves are measured, never asserted: these runs are tiny.)
 
-mod common;
+use crate::common;
 use common::Project;
 
 /// The value of `key` in a `key=value ...` line.

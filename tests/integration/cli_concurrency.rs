@@ -3,7 +3,7 @@
 //! unit once; units are selected by (method, run), never by substring; Ctrl-C checkpoints;
 //! `shoal status` names the process running a unit.
 
-mod common;
+use crate::common;
 use common::Project;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;

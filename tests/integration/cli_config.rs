@@ -1,7 +1,7 @@
 //! The configuration: unknown keys, wrong types, out-of-range values and overrides each give
 //! exit code 2 and one message naming the file, the key and the line.
 
-mod common;
+use crate::common;
 use common::Project;
 
 #[test]

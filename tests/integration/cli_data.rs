@@ -1,7 +1,7 @@
 //! `shoal import`, `shoal metrics` and `shoal report --trials` through the binary, on the real
 //! tracking files of `../shared/data` and on broken input.
 
-mod common;
+use crate::common;
 use common::{shared_data, Project, TINY_CONFIG, ZEF_READ_FLAGS};
 
 /// Frames and agents of a canonical trial CSV, and the range of its coordinates.

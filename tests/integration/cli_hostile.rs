@@ -2,7 +2,7 @@
 //! temporaries, file permissions, configuration values that a profile hides, names that would
 //! write outside the project, resource bombs, and what failures say.
 
-mod common;
+use crate::common;
 use common::{Project, TINY_CONFIG};
 use std::os::unix::fs::PermissionsExt;
 use std::os::unix::process::CommandExt;

@@ -1,7 +1,7 @@
 //! The pipeline end to end through the binary, on a tiny configuration: caching, staleness
 //! reasons, thread-count independence, interrupted calibrations that resume exactly.
 
-mod common;
+use crate::common;
 use common::{Project, TINY_CONFIG};
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -1,7 +1,7 @@
 //! `shoal export --format c`: the generated C99 pair compiles warning-free with the system's C
 //! compiler and reproduces the Rust engine (inputs, outputs, next state) on 1 000 random states.
 
-mod common;
+use crate::common;
 use common::{Lcg, Project};
 
 use shoal::data::Arena;

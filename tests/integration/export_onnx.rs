@@ -5,7 +5,7 @@
 //! The runtime comes from PyPI (`python3 -m pip install onnxruntime onnx`, as .ci/run does).
 //! Without it the test skips with a message, except under `CI=true`, where it fails.
 
-mod common;
+use crate::common;
 use common::{Lcg, Project};
 
 use shoal::sim::single::single_step;

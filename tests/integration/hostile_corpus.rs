@@ -4,7 +4,7 @@
 //! identical to that of the unmodified file; none panics, none leaves a partial output or a
 //! temporary file, and no import peaks above 200 MB of resident memory.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 
@@ -43,13 +43,45 @@ struct Case {
     expect: Expect,
 }
 
-/// Peak resident memory of the largest child process waited for so far (bytes).
-fn children_peak_rss() -> u64 {
-    // SAFETY: getrusage only writes the struct it is given.
+/// Runs `shoal ARGS` in the project folder as [`common::Project::shoal`] does, and returns its
+/// exit code, both streams and its peak resident memory (bytes). The peak is this child's own,
+/// from its `wait4`: the process's `RUSAGE_CHILDREN` would also hold the children of the tests
+/// that run beside this one in the same test binary.
+fn shoal_with_peak_rss(project: &common::Project, args: &[&str]) -> (i32, String, u64) {
+    use std::io::Read;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(args)
+        .current_dir(project.dir.path())
+        .env_remove("RUST_LOG")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run shoal");
+    let mut stdout_pipe = child.stdout.take().expect("stdout");
+    let stdout = std::thread::spawn(move || {
+        let mut bytes = Vec::new();
+        stdout_pipe.read_to_end(&mut bytes).map(|_| bytes)
+    });
+    let mut stderr = Vec::new();
+    child.stderr.take().expect("stderr").read_to_end(&mut stderr).expect("read stderr");
+    let stdout = stdout.join().expect("stdout reader").expect("read stdout");
+    let pid = child.id() as libc::pid_t;
+    let mut status = 0;
+    // SAFETY: rusage is plain integers, for which all zeros is a value.
     let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    let r = unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut usage) };
-    assert_eq!(r, 0, "getrusage");
-    usage.ru_maxrss as u64 * 1024 // kilobytes on Linux
+    let reaped = loop {
+        // SAFETY: wait4 only writes the status and the struct it is given; it reaps our own
+        // child, which `child` then never waits for (dropping a `Child` does not wait).
+        let r = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+        if r != -1 || std::io::Error::last_os_error().kind() != std::io::ErrorKind::Interrupted {
+            break r;
+        }
+    };
+    assert_eq!(reaped, pid, "wait4: {}", std::io::Error::last_os_error());
+    let code = if libc::WIFEXITED(status) { libc::WEXITSTATUS(status) } else { -1 };
+    let said =
+        format!("{}\n{}", String::from_utf8_lossy(&stdout), String::from_utf8_lossy(&stderr));
+    (code, said, usage.ru_maxrss as u64 * 1024) // kilobytes on Linux
 }
 
 fn lines_of(text: &str) -> Vec<&str> {
@@ -552,15 +584,20 @@ fn materialise(base: &Base, case: &Case, dir: &Path) -> Vec<PathBuf> {
     }
 }
 
-/// Runs `shoal import` on `files`, returning the exit code, both streams and the output.
-fn import(project: &common::Project, base: &Base, files: &[PathBuf], out: &Path) -> (i32, String) {
+/// Runs `shoal import` on `files`, returning the exit code, both streams, the output and the
+/// import's peak resident memory (bytes).
+fn import(
+    project: &common::Project,
+    base: &Base,
+    files: &[PathBuf],
+    out: &Path,
+) -> (i32, String, u64) {
     let mut args: Vec<String> = vec!["import".into()];
     args.extend(files.iter().map(|f| f.to_string_lossy().into_owned()));
     args.extend(base.flags.iter().map(|s| s.to_string()));
     args.extend(["--out".into(), out.to_string_lossy().into_owned()]);
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-    let o = project.shoal(&refs);
-    (o.code, format!("{}\n{}", o.stdout, o.stderr))
+    shoal_with_peak_rss(project, &refs)
 }
 
 #[test]
@@ -571,27 +608,22 @@ fn every_broken_or_unusual_tracker_file_is_refused_by_name_or_read_as_the_origin
     let mut baselines = Vec::new();
     for (k, base) in bases.iter().enumerate() {
         let out = project.path(&format!("baseline-{k}.csv"));
-        let (code, said) = import(&project, base, &base.files, &out);
+        let (code, said, _) = import(&project, base, &base.files, &out);
         assert_eq!(code, 0, "{}: the unmodified files import\n{said}", base.key);
         baselines.push(std::fs::read(&out).unwrap());
     }
     let cases = corpus(&bases);
     assert!(cases.len() >= 60, "{} cases", cases.len());
     let mut failures = Vec::new();
-    let mut peak_before = children_peak_rss();
     for case in &cases {
         let base = &bases[case.base];
         let dir = project.path(&format!("cases/{}/{}", base.key, case.name));
         let files = materialise(base, case, &dir);
         let out = dir.join("out.csv");
-        let (code, said) = import(&project, base, &files, &out);
+        let (code, said, peak) = import(&project, base, &files, &out);
         let label = format!("{}/{}", base.key, case.name);
-        let peak = children_peak_rss();
-        if peak > peak_before {
-            if peak > 200 << 20 {
-                failures.push(format!("{label}: peak RSS {} MB", peak >> 20));
-            }
-            peak_before = peak;
+        if peak > 200 << 20 {
+            failures.push(format!("{label}: peak RSS {} MB", peak >> 20));
         }
         if said.contains("panicked") || code == 101 || code < 0 {
             failures.push(format!("{label}: crashed (exit {code})\n{said}"));

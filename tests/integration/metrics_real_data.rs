@@ -2,7 +2,7 @@
 //! zebrafish, 60 fps, cm) and the teelab 5-fish clip (25 fps, cm, one file per fish). The files
 //! are parsed minimally here; the project's readers live in `data::readers`.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -1,7 +1,7 @@
 //! `shoal mixed`: robots driven by a controller among replayed recorded fish, on the 3D-ZeF
 //! 5-fish recording and on the synthetic Control, and its clear errors on bad input.
 
-mod common;
+use crate::common;
 use common::{shared_data, Project, TINY_CONFIG, ZEF_READ_FLAGS};
 
 /// A genome of `len` weights in [-1, 1].

@@ -2,7 +2,7 @@
 //! robots among the Control's recorded fish or other recordings, with a report section and a
 //! figure; off with `mixed.robots = 0`; bad values refused by key.
 
-mod common;
+use crate::common;
 use common::{Project, TINY_CONFIG};
 use shoal::pipeline::table::{ColumnData, Table};
 

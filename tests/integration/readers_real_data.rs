@@ -2,7 +2,7 @@
 //! frame and agent counts, fps from metadata, and positions converted to metres in a plausible
 //! range. Readers of the same recording in different formats must agree.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

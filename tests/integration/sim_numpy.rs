@@ -4,7 +4,7 @@
 //! 30 steps. numpy comes with the ONNX test's packages (`python3 -m pip install onnxruntime
 //! onnx`, as .ci/run does); without it the test skips with a message, except under `CI=true`.
 
-mod common;
+use crate::common;
 use common::{Lcg, Project, TINY_CONFIG};
 
 /// `(frame, agent) -> (x, y)` rows of a canonical CSV text.

@@ -3,7 +3,7 @@
 //! checkpoints, requeues itself and ends as an uninterrupted run. Without Slurm these tests skip
 //! with the reason; under `CI=true` they fail when the cluster cannot be started.
 
-mod common;
+use crate::common;
 use common::Project;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
