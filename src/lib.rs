@@ -2,7 +2,7 @@
 //!
 //! Calibrates agent-based models of fish collectives against tracking data, after Cazenille,
 //! Bredeche & Halloy (2019). The modules form layers (`ARCHITECTURE.md`, checked by
-//! `tests/architecture.rs`): each uses only its own layer and those below, without cycles.
+//! `tests/integration/architecture.rs`): each uses only its own layer and those below, without cycles.
 //!
 //! | layer | modules |
 //! |---|---|
