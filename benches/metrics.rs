@@ -1,4 +1,4 @@
-//! Benchmark of the histogram accumulator, the simulator's per-frame hot path (MODEL.md
+//! Benchmark of the histogram accumulator, the simulator's per-frame hot path (docs/model.md
 //! sections 2 and 3): all six histograms of 27 000-frame, 5-agent trials with the default bins,
 //! 16 trials side by side as the evaluation feeds them, and one stored trial at a time. Prints
 //! the medians over repeats, in ms per trial and ns per agent-frame, of the wall-clock time and,

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The simulated agents of MODEL.md section 5 in batched numpy: the yardstick of shoal's engine.
+"""The simulated agents of docs/model.md section 5 in batched numpy: the yardstick of shoal's engine.
 
 Two uses:
 
@@ -15,7 +15,7 @@ Two uses:
       `shoal simulate --init` (f64 engine).
 
 Only numpy. The inputs, their order (neighbours by increasing distance, ties by index), the
-controller and the motion rule follow MODEL.md section 5 literally, without shoal's shortcuts.
+controller and the motion rule follow docs/model.md section 5 literally, without shoal's shortcuts.
 """
 import json
 import statistics

@@ -1,4 +1,4 @@
-//! Throughput of the evaluation path (MODEL.md sections 5 and 7): the paper evaluation (5
+//! Throughput of the evaluation path (docs/model.md sections 5 and 7): the paper evaluation (5
 //! agents, scored) with 1 and 2 threads. A plain timing loop, no harness:
 //!
 //! `cargo bench --bench sim -- [evals] [frames] [f32|f64|both] [jobs]` (defaults: 64 evaluations

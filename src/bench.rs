@@ -1,4 +1,4 @@
-//! Throughput of the evaluation path (the objective of MODEL.md section 7) and of its parts:
+//! Throughput of the evaluation path (the objective of docs/model.md section 7) and of its parts:
 //! what `shoal bench` and the `cargo bench` targets report.
 //!
 //! - [`EvaluationBench`]: simulate-and-score evaluations per second of a batch of random genomes,

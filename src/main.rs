@@ -56,10 +56,10 @@ enum Command {
     /// Show each stage as fresh, stale (with the reason) or never run.
     #[command(after_help = "Example:\n  shoal status")]
     Status,
-    /// Stage: generate the synthetic Control into raw/synthetic (MODEL.md section 9).
+    /// Stage: generate the synthetic Control into raw/synthetic (docs/model.md section 9).
     #[command(after_help = "Example:\n  shoal synth --force")]
     Synth(StageArgs),
-    /// Stage: clean the Control trials into derived/clean (MODEL.md section 6).
+    /// Stage: clean the Control trials into derived/clean (docs/model.md section 6).
     #[command(after_help = "Example:\n  shoal clean")]
     Clean(StageArgs),
     /// Stage: histograms and scores of the Control; or, given trials, print their histograms.
@@ -93,7 +93,7 @@ shoal import trajectories.h5 --format auto --units px --scale 2000 --out trial.c
     /// Stage: re-simulate the best genome of every run on fresh seeds.
     #[command(after_help = "Example:\n  shoal evaluate")]
     Evaluate(StageArgs),
-    /// Stage: Mann-Whitney tests between methods and the Control (MODEL.md section 8).
+    /// Stage: Mann-Whitney tests between methods and the Control (docs/model.md section 8).
     #[command(after_help = "Example:\n  shoal stats")]
     Stats(StageArgs),
     /// Stage: draw the paper's figures into reports/figures.

@@ -1,4 +1,4 @@
-//! The one place where seeds are derived (MODEL.md section 7: "each evaluation draws its initial
+//! The one place where seeds are derived (docs/model.md section 7: "each evaluation draws its initial
 //! state from a seed derived from the run's seed and the evaluation's index").
 //!
 //! A seed is `blake3(domain || parts as little-endian u64)` truncated to 64 bits, so streams for

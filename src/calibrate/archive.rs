@@ -1,4 +1,4 @@
-//! The CVT archive of CVT-MAP-Elites (MODEL.md section 7; Vassiliades et al. 2018): the feature
+//! The CVT archive of CVT-MAP-Elites (docs/model.md section 7; Vassiliades et al. 2018): the feature
 //! domain is cut into the Voronoi cells of centroids from seeded k-means, each cell keeps its best
 //! genome (its elite). Storage is struct-of-arrays, as in pyribs.
 

@@ -1,4 +1,4 @@
-//! CMA-ES (MODEL.md section 7; Hansen's tutorial 2016, `cmaes.m` and `purecma`), with IPOP restarts
+//! CMA-ES (docs/model.md section 7; Hansen's tutorial 2016, `cmaes.m` and `purecma`), with IPOP restarts
 //! (Auger & Hansen 2005): a (mu/mu_w, lambda) evolution strategy with cumulative step-size
 //! adaptation, rank-one and rank-mu covariance updates and a lazy eigendecomposition; on any
 //! termination criterion the search restarts with a population multiplied by
@@ -28,7 +28,7 @@ use serde::{Deserialize, Serialize};
 pub enum Start {
     /// Always this point.
     Point(#[serde(with = "exact::floats")] Vec<f64>),
-    /// A new uniform point of the domain at every (re)start (MODEL.md: x0 uniform in the domain).
+    /// A new uniform point of the domain at every (re)start (docs/model.md: x0 uniform in the domain).
     Uniform,
 }
 
@@ -107,7 +107,7 @@ impl crate::validate::Validate for CmaEsSettings {
 }
 
 impl CmaEsSettings {
-    /// MODEL.md section 7's CMA-ES: population 120, sigma0 0.5, x0 uniform in `domain` at every
+    /// docs/model.md section 7's CMA-ES: population 120, sigma0 0.5, x0 uniform in `domain` at every
     /// (re)start, IPOP restarts; the search itself is unbounded (the domain only places x0).
     pub fn paper(domain: Bounds) -> Self {
         let mut settings = CmaEsSettings::new(Start::Uniform, 0.5);

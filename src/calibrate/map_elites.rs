@@ -1,4 +1,4 @@
-//! CVT-MAP-Elites (MODEL.md section 7; Vassiliades et al. 2018, as QDpy runs it): an initial batch
+//! CVT-MAP-Elites (docs/model.md section 7; Vassiliades et al. 2018, as QDpy runs it): an initial batch
 //! of uniform genomes, then batches of offspring, each a uniformly chosen elite of the archive
 //! mutated by the chosen operator. The archive itself belongs to the executor.
 

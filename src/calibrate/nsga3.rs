@@ -1,4 +1,4 @@
-//! NSGA-III (MODEL.md section 7; Deb & Jain 2014): reference-point based many-objective selection.
+//! NSGA-III (docs/model.md section 7; Deb & Jain 2014): reference-point based many-objective selection.
 //! The objective vector is an evaluation's features (for shoal the four similarities
 //! `I_D, I_L, I_P, I_E`), all maximised. Parents are paired at random; children come from SBX
 //! crossover (DEAP's bounded SBX) and bounded polynomial mutation, as in Deb & Jain's experiments

@@ -1,5 +1,5 @@
 //! What an optimiser works on: a [`Problem`] (a genome in, an [`Evaluation`] out) and the box
-//! [`Bounds`] of the genome domain (MODEL.md section 7: *default* `[-1, 1]` for every weight).
+//! [`Bounds`] of the genome domain (docs/model.md section 7: *default* `[-1, 1]` for every weight).
 
 use super::exact;
 use crate::metrics::Scores;

@@ -1,4 +1,4 @@
-//! Random search (MODEL.md section 7): uniform genomes in the domain, the floor every method must
+//! Random search (docs/model.md section 7): uniform genomes in the domain, the floor every method must
 //! beat.
 
 use super::archive::CvtArchive;

@@ -1,4 +1,4 @@
-//! Variation operators: the mutations of CVT-MAP-Elites (MODEL.md section 7) and the SBX crossover
+//! Variation operators: the mutations of CVT-MAP-Elites (docs/model.md section 7) and the SBX crossover
 //! and polynomial mutation of NSGA-III. Polynomial mutation and SBX follow DEAP's
 //! `mutPolynomialBounded` and `cxSimulatedBinaryBounded` (which QDpy uses) line by line.
 
@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 #[serde(tag = "operator", rename_all = "snake_case")]
 pub enum Mutation {
     /// DEAP's bounded polynomial mutation: each gene mutates with `probability`, with
-    /// distribution index `eta`, and stays in the domain (MODEL.md: eta 20, probability 0.2).
+    /// distribution index `eta`, and stays in the domain (docs/model.md: eta 20, probability 0.2).
     Polynomial {
         /// Distribution index (larger: smaller steps).
         #[serde(with = "exact::float")]

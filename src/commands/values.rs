@@ -61,7 +61,7 @@ value_enum! {
     PValueMethod {
         PValueMethod::Auto => Some(
             "Exact unless both samples have more than 8 values or the pooled sample has ties, \
-             then asymptotic (MODEL.md section 8; scipy's `_mwu_choose_method`). Never in a result",
+             then asymptotic (docs/model.md section 8; scipy's `_mwu_choose_method`). Never in a result",
         ),
         PValueMethod::Exact => Some(
             "The exact null distribution of U (with ties, of the untied ranks, as scipy: \

@@ -280,7 +280,7 @@ pub fn load_merged(
 }
 
 /// The embedded default configuration alone (whatever is in the current directory), with a
-/// profile: the defaults of MODEL.md as tests, benchmarks and examples use them.
+/// profile: the defaults of docs/model.md as tests, benchmarks and examples use them.
 pub fn load_embedded(profile: &str) -> Result<MergedConfig, ConfigError> {
     merge(None, None, Some(profile), &[])
 }

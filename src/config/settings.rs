@@ -308,7 +308,7 @@ impl Settings {
     }
 
     /// The embedded default configuration with `profile` (`paper` gives every default of
-    /// MODEL.md), ignoring any `pipeline.toml` in the current directory.
+    /// docs/model.md), ignoring any `pipeline.toml` in the current directory.
     pub fn embedded(profile: &str) -> Result<Settings, ConfigError> {
         Settings::validate(&super::load::load_embedded(profile)?)
     }
@@ -329,7 +329,7 @@ impl Settings {
     }
 
     /// The metrics settings for trials in `arena`: those of the configuration, with the `W`
-    /// range following `arena` unless `metrics.bins.W.range` was set (MODEL.md section 3).
+    /// range following `arena` unless `metrics.bins.W.range` was set (docs/model.md section 3).
     pub fn metrics_for(&self, arena: Arena) -> MetricsSettings {
         let mut m = self.metrics.clone();
         if !self.wall_range_explicit {

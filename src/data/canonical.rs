@@ -1,4 +1,4 @@
-//! The canonical trial CSV (MODEL.md section 1): the one text form of a [`Trial`] that shoal
+//! The canonical trial CSV (docs/model.md section 1): the one text form of a [`Trial`] that shoal
 //! writes and reads back, e.g. for imported and cleaned data.
 //!
 //! Header exactly `frame,agent,x,y`; positions in metres; one row per frame and agent, sorted by

@@ -1,4 +1,4 @@
-//! Cleaning tracked data into complete trials (MODEL.md section 6).
+//! Cleaning tracked data into complete trials (docs/model.md section 6).
 //!
 //! [`clean_trial`] takes a trial already in metres (unit conversion and offset are done by
 //! [`crate::data::import`]) and applies, in order: resampling to the pipeline's fps, dropping
@@ -6,7 +6,7 @@
 //! splitting at longer gaps (or rejecting parts too short to keep), clipping into the arena and
 //! optional smoothing. Every change is counted in a [`CleanReport`].
 //!
-//! Choices where MODEL.md leaves room, all reported:
+//! Choices where docs/model.md leaves room, all reported:
 //! - A source fps within [`SAME_FPS_TOLERANCE`] of the target is taken as equal: trackers
 //!   write rates such as 15.00015 for a 15 fps video, and resampling would only blend every
 //!   frame with its neighbour.
@@ -187,7 +187,7 @@ impl CleanReport {
 }
 
 /// Cleans one trial (metres, `source_fps`, NaN gaps) into complete trials at `target_fps`
-/// (MODEL.md section 6), with `settings` that passed [`CleanSettings::validate`]. Errors only for
+/// (docs/model.md section 6), with `settings` that passed [`CleanSettings::validate`]. Errors only for
 /// invalid arguments; a trial with nothing worth keeping gives an outcome with no trials and the
 /// reasons in the report.
 pub fn clean_trial(

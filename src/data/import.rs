@@ -1,4 +1,4 @@
-//! Import: raw recordings in source units become trials in metres (the first steps of MODEL.md
+//! Import: raw recordings in source units become trials in metres (the first steps of docs/model.md
 //! section 6: unit conversion to metres and the arena offset), and a source's files are grouped
 //! into trials.
 //!

@@ -1,4 +1,4 @@
-//! Data in (MODEL.md sections 1, 6 and 9): the trial type, tracker readers, the canonical trial
+//! Data in (docs/model.md sections 1, 6 and 9): the trial type, tracker readers, the canonical trial
 //! CSV, cleaning and the synthetic Control.
 
 pub mod canonical;

@@ -223,7 +223,7 @@ pub struct SourceSpec {
     pub offset: (f64, f64),
     /// Flip the y axis (image coordinates grow downwards): `y' = arena height - y`.
     pub flip_y: bool,
-    /// Whether this source is the synthetic Control of MODEL.md section 9.
+    /// Whether this source is the synthetic Control of docs/model.md section 9.
     pub synthetic: bool,
 }
 

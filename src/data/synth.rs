@@ -1,4 +1,4 @@
-//! The reference fish model that generates the embedded default Control (MODEL.md section 9):
+//! The reference fish model that generates the embedded default Control (docs/model.md section 9):
 //! a persistent turning walker with wall, attraction, repulsion and alignment terms, and the
 //! writer that stores its trials in a tracker's raw format so that they go through the clean
 //! stage like real data.
@@ -15,7 +15,7 @@ use crate::data::trial::{Arena, Trial};
 use crate::seed::{rng_for, Rng};
 use crate::{Error, Result};
 
-/// Parameters of the persistent turning walker (defaults of MODEL.md section 9).
+/// Parameters of the persistent turning walker (defaults of docs/model.md section 9).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FishModelParams {
     /// Median speed exp(mu) (m/s).
@@ -72,7 +72,7 @@ pub struct SynthSettings {
 }
 
 impl Default for FishModelParams {
-    /// The defaults of MODEL.md section 9.
+    /// The defaults of docs/model.md section 9.
     fn default() -> Self {
         FishModelParams {
             median_speed: 0.07,
@@ -95,7 +95,7 @@ impl Default for FishModelParams {
 }
 
 impl Default for SynthSettings {
-    /// The defaults of MODEL.md section 9 (10 trials of 5 agents, 27 000 frames, 0.5 % dropped
+    /// The defaults of docs/model.md section 9 (10 trials of 5 agents, 27 000 frames, 0.5 % dropped
     /// detections, 2 mm noise) and pipeline.toml's 500 px/m.
     fn default() -> Self {
         SynthSettings {
@@ -144,7 +144,7 @@ fn draw_group_parameters(model: &FishModelParams, rng: &mut Rng) -> FishModelPar
     }
 }
 
-/// Simulates trial `trial_index` of the reference fish model (MODEL.md section 9): `settings.agents`
+/// Simulates trial `trial_index` of the reference fish model (docs/model.md section 9): `settings.agents`
 /// persistent turning walkers for `settings.frames` frames at `fps` in `arena`.
 ///
 /// Frame 0 holds the initial positions (uniform in the arena less a 0.05 m margin, with uniform
@@ -180,7 +180,7 @@ pub fn simulate_fish(
 }
 
 /// Margin between the arena's walls and the initial positions (m), as for simulated agents
-/// (MODEL.md section 5).
+/// (docs/model.md section 5).
 const INITIAL_MARGIN: f64 = 0.05;
 
 /// Positions, headings and log-speeds of all agents.
@@ -319,7 +319,7 @@ impl TurningWalker {
     }
 }
 
-/// Distance to the nearest wall and that wall's direction (MODEL.md section 5): pi (left),
+/// Distance to the nearest wall and that wall's direction (docs/model.md section 5): pi (left),
 /// 0 (right), -pi/2 (bottom) or pi/2 (top), the first in that order on a tie.
 fn nearest_wall(arena: Arena, x: f64, y: f64) -> (f64, f64) {
     let walls = [(x, PI), (arena.width - x, 0.0), (y, -PI / 2.0), (arena.height - y, PI / 2.0)];
@@ -339,7 +339,7 @@ fn wrap(angle: f64) -> f64 {
 }
 
 /// Label of the generator in `attributes.json`.
-const GENERATOR: &str = "shoal reference fish model (MODEL.md section 9)";
+const GENERATOR: &str = "shoal reference fish model (docs/model.md section 9)";
 
 /// Writes `trial` (trial `trial_index` of the synthetic Control) as a tracker would, into `dir`
 /// (created if missing): an idtracker.ai-style wide `trajectories.csv`
@@ -588,7 +588,7 @@ mod tests {
         assert_eq!((json["width"].as_f64(), json["height"].as_f64()), (Some(500.0), Some(500.0)));
         assert_eq!(json["px_per_m"], 500.0);
         assert_eq!(json["seed"], 0);
-        assert!(json["generator"].as_str().unwrap().contains("MODEL.md section 9"));
+        assert!(json["generator"].as_str().unwrap().contains("docs/model.md section 9"));
         // Nothing but the two files (the temporary files were renamed).
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
     }

@@ -1,4 +1,4 @@
-//! The one trajectory type of shoal (MODEL.md section 1).
+//! The one trajectory type of shoal (docs/model.md section 1).
 
 use serde::{Deserialize, Serialize};
 

@@ -18,7 +18,7 @@ pub(super) fn document(c: &Controller) -> serde_json::Value {
         "version": 1,
         "generated_by": format!("shoal {}", env!("CARGO_PKG_VERSION")),
         "source": c.source,
-        "model": "MODEL.md section 5: y = tanh(W2 tanh(W1 x + b1) + b2); \
+        "model": "docs/model.md section 5: y = tanh(W2 tanh(W1 x + b1) + b2); \
                   v' = clamp(v + y1 dv_max, 0, v_max); \
                   omega' = clamp(omega + y2 domega_max, -omega_max, omega_max); \
                   theta' = wrap(theta + omega' dt); \

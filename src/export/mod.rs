@@ -1,7 +1,7 @@
 //! Robot-ready controllers (`shoal export`): a calibrated genome written as a self-contained C99
 //! pair, an ONNX model of its MLP, or a JSON file with everything needed to run it elsewhere.
 //!
-//! Every form carries the same contract, MODEL.md section 5: the 4N inputs (the [`input_table`]),
+//! Every form carries the same contract, docs/model.md section 5: the 4N inputs (the [`input_table`]),
 //! the MLP `y = tanh(W2 tanh(W1 x + b1) + b2)` of the genome layout `[W1 (K x I, row-major), b1,
 //! W2 (2 x K), b2]`, and the motion update with its clamps, in metres, seconds and radians, one
 //! step every `1 / fps` seconds. The C code reproduces the f32 engine of the calibration
@@ -43,13 +43,13 @@ impl crate::choice::Choice for Format {
 /// A calibrated controller and the settings it was calibrated with.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Controller {
-    /// The genome (MODEL.md section 5 layout).
+    /// The genome (docs/model.md section 5 layout).
     pub genome: Vec<f64>,
     /// Agents, hidden units and the motion limits, with the arena the controller was calibrated
     /// in (its inputs are normalised by its size) and the frame rate (one step lasts `1 / fps`
     /// s).
     pub sim: CheckedSim,
-    /// Speed below which a direction is undefined (MODEL.md section 2), for the metrics.
+    /// Speed below which a direction is undefined (docs/model.md section 2), for the metrics.
     pub s_min: f64,
     /// Where the genome came from, for the generated files' headers.
     pub source: String,
@@ -75,7 +75,7 @@ impl Controller {
     }
 }
 
-/// One row of the input table of MODEL.md section 5.
+/// One row of the input table of docs/model.md section 5.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct InputRow {
     /// Position in the input vector (from 0).
@@ -88,7 +88,7 @@ pub struct InputRow {
     pub divisor: f64,
 }
 
-/// The 4N inputs of MODEL.md section 5 for `sim.agents` agents in `arena`. Neighbour `k` is the
+/// The 4N inputs of docs/model.md section 5 for `sim.agents` agents in `arena`. Neighbour `k` is the
 /// k-th nearest (k = 1 nearest), ties by index.
 pub fn input_table(sim: &SimSettings, arena: Arena) -> Vec<InputRow> {
     let n = sim.agents;

@@ -220,11 +220,11 @@ pub(super) fn model_bytes(c: &Controller) -> Vec<u8> {
             tensor("W2", &[outputs, hidden], w2),
             tensor("b2", &[outputs], b2),
         ],
-        doc_string: "y = tanh(W2 tanh(W1 x + b1) + b2) (MODEL.md section 5)".into(),
+        doc_string: "y = tanh(W2 tanh(W1 x + b1) + b2) (docs/model.md section 5)".into(),
         input: vec![value_info(
             INPUT_NAME,
             inputs,
-            "the 4N normalised inputs of MODEL.md section 5, one agent a row (metadata \
+            "the 4N normalised inputs of docs/model.md section 5, one agent a row (metadata \
              input_layout)",
         )],
         output: vec![value_info(

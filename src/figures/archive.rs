@@ -1,5 +1,5 @@
 //! Figure 6: the elites of a CVT-MAP-Elites archive in the six 2-D projections of its feature
-//! space `(I_D, I_L, I_P, I_E)`, coloured by their biomimetism score S (MODEL.md section 7).
+//! space `(I_D, I_L, I_P, I_E)`, coloured by their biomimetism score S (docs/model.md section 7).
 
 use std::path::Path;
 

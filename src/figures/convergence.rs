@@ -1,5 +1,5 @@
 //! Figure 5: the best biomimetism score S found so far against the evaluations spent, per
-//! calibration method: median over runs and the min-max band (MODEL.md section 7).
+//! calibration method: median over runs and the min-max band (docs/model.md section 7).
 
 use std::path::Path;
 

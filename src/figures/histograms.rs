@@ -1,6 +1,6 @@
 //! Figure 4: the distributions behind the scores (inter-individual distance, linear speed,
 //! angular speed, polarisation, distance to the wall): per case the mean frequency over trials and
-//! its spread (MODEL.md sections 2 and 3).
+//! its spread (docs/model.md sections 2 and 3).
 
 use std::path::Path;
 

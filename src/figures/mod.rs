@@ -2,7 +2,7 @@
 //! (300 dpi) and an SVG each, with an embedded font so that no system font is needed.
 //!
 //! Every figure is a function taking plain data, so it knows nothing of artefacts or the cache:
-//! trajectories and presence (MODEL.md sections 1 to 3), scores with significance (sections 4
+//! trajectories and presence (docs/model.md sections 1 to 3), scores with significance (sections 4
 //! and 8), the histograms behind the scores (section 3), convergence and the CVT-MAP-Elites
 //! archive (section 7). Each writes `dir/stem.png` and `dir/stem.svg` and returns their paths.
 //! Cases take the Okabe-Ito colours in order (the first, conventionally the Control, is black);

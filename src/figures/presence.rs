@@ -1,5 +1,5 @@
 //! Figure 2: presence density in the arena per case, as heat maps on one shared colour scale
-//! (the `E` histogram of MODEL.md sections 2 and 3).
+//! (the `E` histogram of docs/model.md sections 2 and 3).
 
 use std::path::Path;
 
@@ -22,7 +22,7 @@ pub struct PresenceCase {
     /// Case name shown above its panel.
     pub label: String,
     /// `Gy x Gx` frequencies, row-major: row `r` covers `y` in `[r H / Gy, (r + 1) H / Gy)`, so
-    /// row 0 is the bottom of the arena (y up, as in MODEL.md). NaN cells are left blank.
+    /// row 0 is the bottom of the arena (y up, as in docs/model.md). NaN cells are left blank.
     pub frequencies: Vec<f64>,
 }
 

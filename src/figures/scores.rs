@@ -1,6 +1,6 @@
 //! Figure 3: the scores `I_D, I_L, I_P, I_E` and the biomimetism score S of the Control and of
 //! each method over trials, as box plots with every point, and the significance of the
-//! Mann-Whitney U tests between cases (MODEL.md sections 4 and 8).
+//! Mann-Whitney U tests between cases (docs/model.md sections 4 and 8).
 
 use std::path::Path;
 

@@ -1,5 +1,5 @@
 //! Figure 1: a stretch of one agent's trajectory per case (Control and each calibrated model), one
-//! panel per case inside the arena outline (MODEL.md sections 1 and 5).
+//! panel per case inside the arena outline (docs/model.md sections 1 and 5).
 
 use std::path::Path;
 

@@ -1,4 +1,4 @@
-//! The incremental histogram accumulator (MODEL.md sections 2 and 3): the one implementation of
+//! The incremental histogram accumulator (docs/model.md sections 2 and 3): the one implementation of
 //! the six histograms, fed one frame at a time by the simulator's hot loop and by [`histograms`]
 //! for stored trials. It keeps only the previous frame and each agent's last direction, and does
 //! not allocate per frame.
@@ -20,7 +20,7 @@ use crate::data::trial::{Arena, Trial};
 use crate::error::{DataError, Error, Result};
 use crate::simd::InstructionSet;
 
-/// The six histograms of one trial, keyed as in MODEL.md section 3.
+/// The six histograms of one trial, keyed as in docs/model.md section 3.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct HistogramSet {
     /// The trial's name, for messages (empty for an unnamed simulation).
@@ -960,7 +960,7 @@ pub(crate) mod tests {
         assert_eq!(serde_json::from_str::<HistogramSet>(&text).unwrap(), set);
     }
 
-    /// The paper's bins (MODEL.md section 3 defaults) for a 1 m square arena.
+    /// The paper's bins (docs/model.md section 3 defaults) for a 1 m square arena.
     fn paper_settings() -> MetricsSettings {
         crate::config::Settings::embedded("paper").expect("embedded config").metrics
     }

@@ -1,4 +1,4 @@
-//! Fixed-bin histograms (MODEL.md section 3): the one histogram type of shoal, 1-D for the
+//! Fixed-bin histograms (docs/model.md section 3): the one histogram type of shoal, 1-D for the
 //! per-frame quantities and 2-D for the presence grid `E`.
 
 use serde::{Deserialize, Serialize};

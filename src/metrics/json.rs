@@ -1,4 +1,4 @@
-//! The JSON form of a trial's histograms, as `shoal metrics` prints it (MODEL.md section 3).
+//! The JSON form of a trial's histograms, as `shoal metrics` prints it (docs/model.md section 3).
 
 use serde_json::{json, Map, Value};
 

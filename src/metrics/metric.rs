@@ -1,4 +1,4 @@
-//! The score vocabulary (MODEL.md sections 2 to 4), in one place: the six behavioural metrics
+//! The score vocabulary (docs/model.md sections 2 to 4), in one place: the six behavioural metrics
 //! [`Metric`] (D, L, P, E, A, W), a value per metric [`PerMetric`], and the names of the seven
 //! scores [`ScoreName`] (`I_D` ... `I_W` and `S`). Every histogram key, JSON key and column
 //! name of a score comes from here, so that no module spells them out again.
@@ -11,7 +11,7 @@ use serde::de::{self, MapAccess, Visitor};
 use serde::ser::SerializeMap;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-/// One behavioural metric of MODEL.md section 2, with its histogram (section 3) and its
+/// One behavioural metric of docs/model.md section 2, with its histogram (section 3) and its
 /// similarity score `I_X` (section 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Metric {
@@ -33,7 +33,7 @@ impl Metric {
     /// The number of metrics: the length of [`Metric::ALL`], the one place it is written.
     pub const COUNT: usize = 6;
 
-    /// Every metric, in the order of MODEL.md (and of every table and JSON object).
+    /// Every metric, in the order of docs/model.md (and of every table and JSON object).
     pub const ALL: [Metric; Metric::COUNT] =
         [Metric::D, Metric::L, Metric::P, Metric::E, Metric::A, Metric::W];
 

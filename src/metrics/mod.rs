@@ -1,4 +1,4 @@
-//! Behavioural metrics (MODEL.md sections 2 to 4): per-frame quantities, histograms and the
+//! Behavioural metrics (docs/model.md sections 2 to 4): per-frame quantities, histograms and the
 //! similarity scores that make up the biomimetism score.
 //!
 //! - [`quantities`]: the per-frame quantities of section 2, computed plainly (figures, tests);

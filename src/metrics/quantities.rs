@@ -1,4 +1,4 @@
-//! Per-frame quantities of a trial (MODEL.md section 2), computed plainly from the definitions.
+//! Per-frame quantities of a trial (docs/model.md section 2), computed plainly from the definitions.
 //!
 //! These serve figures, one-off analyses and the tests, where they are the oracle that the fast
 //! [`HistogramAccumulator`](super::HistogramAccumulator) must match. Every function expects a

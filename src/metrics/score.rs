@@ -1,4 +1,4 @@
-//! Scores (MODEL.md section 4): Hellinger distance, similarity, the Control reference and the
+//! Scores (docs/model.md section 4): Hellinger distance, similarity, the Control reference and the
 //! biomimetism score.
 
 use std::fmt;

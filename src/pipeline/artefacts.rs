@@ -103,7 +103,7 @@ pub struct ReferenceArtefact {
     pub fps: f64,
     /// Names of the control trials.
     pub trials: Vec<String>,
-    /// Whether the Control is the synthetic one (MODEL.md section 9).
+    /// Whether the Control is the synthetic one (docs/model.md section 9).
     pub synthetic: bool,
 }
 
@@ -160,7 +160,7 @@ pub struct BestGenome {
     pub method: MethodName,
     /// Seed of the run.
     pub run: u64,
-    /// The genome (MODEL.md section 5 layout).
+    /// The genome (docs/model.md section 5 layout).
     pub genome: Vec<f64>,
     /// Its biomimetism score S during the calibration.
     #[serde(rename = "S")]

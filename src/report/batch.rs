@@ -1,4 +1,4 @@
-//! The batch report: new experimental trials scored against the Control reference (MODEL.md
+//! The batch report: new experimental trials scored against the Control reference (docs/model.md
 //! section 4), per trial and per group, with tests between groups and a box-plot figure.
 
 use std::path::{Path, PathBuf};

@@ -1,5 +1,5 @@
 //! The calibration experiment's report: protocol, results per method, statistical tests, figures
-//! and provenance (MODEL.md sections 7 to 9).
+//! and provenance (docs/model.md sections 7 to 9).
 
 use std::path::PathBuf;
 
@@ -18,7 +18,7 @@ use super::document::{
 pub struct ReportData {
     /// Report title.
     pub title: String,
-    /// Whether the Control is the embedded synthetic one (MODEL.md section 9); the report then
+    /// Whether the Control is the embedded synthetic one (docs/model.md section 9); the report then
     /// says so first, before anything else.
     pub synthetic_control: bool,
     /// How the experiment was run.
@@ -135,7 +135,7 @@ pub struct MixedRow {
     pub similarities: Vec<f64>,
 }
 
-/// One two-sided Mann-Whitney U test (MODEL.md section 8).
+/// One two-sided Mann-Whitney U test (docs/model.md section 8).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TestRow {
     /// The first sample (its U is reported).

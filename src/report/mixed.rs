@@ -239,7 +239,7 @@ pub(crate) fn blocks(
     blocks.push(Block::Paragraph(
         "The robots' own distributions beside the fish's (every recorded fish of every \
          recording; for a robot, the distance to the nearest recorded fish), with the Hellinger \
-         similarity I = 1 - H of MODEL.md section 4:"
+         similarity I = 1 - H of docs/model.md section 4:"
             .into(),
     ));
     let columns = vec![

@@ -1,5 +1,5 @@
 //! The reports, in Markdown and in self-contained HTML (inline CSS, figures embedded): the
-//! calibration experiment's report (protocol, results, tests, figures, provenance; MODEL.md
+//! calibration experiment's report (protocol, results, tests, figures, provenance; docs/model.md
 //! sections 7 and 8) and the batch report of new trials scored against the Control (section 4).
 //! Both say first, when it is so, that the Control is synthetic (section 9).
 //!
@@ -60,7 +60,7 @@ pub fn describe_control(
     let text = if control.iter().any(|c| c.spec.synthetic) {
         format!(
             "SYNTHETIC: {} trials of {} agents x {} frames from the reference fish model of \
-             MODEL.md section 9 (no public recording of 10 groups of 5 zebrafish in a 1 m tank exists)",
+             docs/model.md section 9 (no public recording of 10 groups of 5 zebrafish in a 1 m tank exists)",
             synth.trials, synth.agents, synth.frames
         )
     } else {

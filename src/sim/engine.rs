@@ -1,4 +1,4 @@
-//! The batched engine (MODEL.md section 5, "State and inputs" and "Motion"): `L` independent
+//! The batched engine (docs/model.md section 5, "State and inputs" and "Motion"): `L` independent
 //! simulations (lanes) advance in lockstep, each with its own genome and initial state.
 //!
 //! Every quantity is stored structure-of-arrays as `[R; L]` (one value per lane), so each loop
@@ -449,7 +449,7 @@ impl<R: Real, const L: usize> Engine<R, L> {
         }
     }
 
-    /// Phase 4: speeds, heading and position of every agent, with the clamps of MODEL.md.
+    /// Phase 4: speeds, heading and position of every agent, with the clamps of docs/model.md.
     #[inline(always)]
     fn move_agents(&mut self) {
         let c = self.constants;
@@ -518,7 +518,7 @@ fn wrap_f64(a: f64) -> f64 {
     }
 }
 
-/// Records frame 0, then makes `frames - 1` steps recording after each: MODEL.md's T frames.
+/// Records frame 0, then makes `frames - 1` steps recording after each: docs/model.md's T frames.
 #[inline(always)]
 fn run_frames<R: Real, const L: usize>(
     engine: &mut Engine<R, L>,

@@ -1,4 +1,4 @@
-//! From a genome to a trajectory or to scores (MODEL.md section 5, scored by sections 2 to 4 as
+//! From a genome to a trajectory or to scores (docs/model.md section 5, scored by sections 2 to 4 as
 //! section 7's objective).
 //!
 //! [`simulate`] records a trajectory; [`Evaluator::evaluate_batch`] scores many genomes without
@@ -29,7 +29,7 @@ const F32_LANES: usize = 16;
 /// See [`F32_LANES`].
 const F64_LANES: usize = 16;
 
-/// Simulates `genome` from `init` for `sim.frames` frames (MODEL.md section 5) in the precision,
+/// Simulates `genome` from `init` for `sim.frames` frames (docs/model.md section 5) in the precision,
 /// arena and frame rate of `sim`, and records the trajectory as a trial named `simulation`.
 ///
 /// Errors on a genome of the wrong length or with a non-finite value, and an initial state that
@@ -254,7 +254,7 @@ pub(crate) mod tests {
 
     pub(crate) const SQUARE: Arena = Arena { width: 1.0, height: 1.0 };
 
-    /// The metrics defaults of MODEL.md section 3.
+    /// The metrics defaults of docs/model.md section 3.
     pub(crate) fn paper_metrics() -> MetricsSettings {
         let tau = std::f64::consts::TAU;
         MetricsSettings {

@@ -3,19 +3,19 @@
 //!
 //! In a recorded trial of N fish, K fish are removed (the first K by index) and K robots take
 //! their place, each starting where its fish was at the first frame, with that fish's heading and
-//! speed (clamped to `v_max`) and no angular speed. The robots run the controller of MODEL.md
+//! speed (clamped to `v_max`) and no angular speed. The robots run the controller of docs/model.md
 //! section 5 in the engine that calibrated it; the N - K recorded fish are replayed as they were
 //! (an open loop: a recording cannot react). The robots' inputs see the fish and each other.
 //!
 //! A replayed fish's state at frame t, as the robots' inputs read it, comes from its recorded
 //! track by backward differences (the way a simulated agent's speed and heading at frame t are
 //! those of its last step): speed `|p(t) - p(t-1)| * fps`, heading the direction of that step,
-//! kept from the last step of at least `s_min` (MODEL.md section 2) below it; frame 0 uses the
+//! kept from the last step of at least `s_min` (docs/model.md section 2) below it; frame 0 uses the
 //! first step, and a fish that never moves has heading 0.
 //!
 //! [`compare`] then scores the mixed group and the recording against a Control reference, and
 //! sets the robots' own distributions (distance to the nearest fish, wall distance, linear speed,
-//! angular speed) beside the fish's, with the same Hellinger similarity (MODEL.md section 4).
+//! angular speed) beside the fish's, with the same Hellinger similarity (docs/model.md section 4).
 
 use crate::data::trial::{Arena, Trial};
 use crate::error::{DataError, Error, Result};
@@ -324,7 +324,7 @@ pub fn compare(
 }
 
 /// For each agent of `focal`, over all frames: the distance to the nearest agent of `others`
-/// (itself excluded), the wall distance, the linear speed and the angular speed (MODEL.md
+/// (itself excluded), the wall distance, the linear speed and the angular speed (docs/model.md
 /// section 2), in the order of [`QUANTITIES`].
 fn agent_quantities(trial: &Trial, focal: &[usize], others: &[usize], s_min: f64) -> [Vec<f64>; 4] {
     let n = trial.n_agents;

@@ -1,4 +1,4 @@
-//! The controller of a simulated agent (MODEL.md section 5, "Controller"): a multilayer
+//! The controller of a simulated agent (docs/model.md section 5, "Controller"): a multilayer
 //! perceptron `y = tanh(W2 tanh(W1 x + b1) + b2)` read straight from a genome slice.
 //!
 //! [`MlpLayout`] is the genome layout; this scalar f64 form serves single evaluations, and the

@@ -1,4 +1,4 @@
-//! The simulated agents (MODEL.md section 5): the MLP controller, the batched engine and the
+//! The simulated agents (docs/model.md section 5): the MLP controller, the batched engine and the
 //! evaluation of a genome against the Control reference (sections 2 to 4 and 7).
 //!
 //! - [`mlp`]: the controller and its genome layout;
@@ -218,7 +218,7 @@ impl From<SimSettingsError> for crate::Error {
 pub(crate) mod tests {
     use super::*;
 
-    /// The settings of the paper (MODEL.md section 5 defaults), with a short trial. Spelled out
+    /// The settings of the paper (docs/model.md section 5 defaults), with a short trial. Spelled out
     /// because the hand-computed expectations of the tests use these numbers.
     pub(crate) fn paper_settings() -> SimSettings {
         SimSettings {

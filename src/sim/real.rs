@@ -1,4 +1,4 @@
-//! The floating-point type of the fast engine (MODEL.md section 5 in f32 or f64) and the
+//! The floating-point type of the fast engine (docs/model.md section 5 in f32 or f64) and the
 //! elementary functions it needs, written so that a loop over lanes vectorises: no branches (only
 //! selects) and every multiply-add fused ([`Real::mul_add`]), so that the SIMD and the scalar code
 //! give bit-identical results on every CPU: one rounding per multiply-add, whether an FMA
@@ -123,7 +123,7 @@ pub fn round<R: Real>(v: R) -> R {
     (v + R::ROUNDING_MAGIC) - R::ROUNDING_MAGIC
 }
 
-/// `wrap(a)` of MODEL.md: `a` mapped to (-pi, pi]. Exact `a - 2 pi k` for the `k` that lands in
+/// `wrap(a)` of docs/model.md: `a` mapped to (-pi, pi]. Exact `a - 2 pi k` for the `k` that lands in
 /// range; for `a` in (-2 pi, 2 pi) it is the same operation as a single `+- 2 pi` correction.
 #[inline(always)]
 pub fn wrap<R: Real>(a: R) -> R {

@@ -36,7 +36,7 @@ impl AgentState {
 /// What one agent computed in one step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AgentStep {
-    /// The 4N inputs of MODEL.md section 5, normalised, in table order.
+    /// The 4N inputs of docs/model.md section 5, normalised, in table order.
     pub inputs: Vec<f64>,
     /// The controller outputs `(y1, y2)`, in [-1, 1].
     pub outputs: [f64; 2],

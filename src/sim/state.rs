@@ -1,4 +1,4 @@
-//! The initial state of a simulated trial (MODEL.md section 5, "Initial state and recording").
+//! The initial state of a simulated trial (docs/model.md section 5, "Initial state and recording").
 
 use rand::{Rng as _, SeedableRng};
 
@@ -26,7 +26,7 @@ pub struct InitialState {
 }
 
 impl InitialState {
-    /// The random initial state of MODEL.md: positions uniform in `[m, W - m] x [m, H - m]`,
+    /// The random initial state of docs/model.md: positions uniform in `[m, W - m] x [m, H - m]`,
     /// headings uniform in (-pi, pi], `v = omega = 0`, drawn from `Rng::seed_from_u64(seed)`.
     ///
     /// Draw order (part of the reproducibility contract): for each agent in index order, x, then

@@ -1,4 +1,4 @@
-//! Pairwise comparison of groups (the runs of each method, MODEL.md section 8).
+//! Pairwise comparison of groups (the runs of each method, docs/model.md section 8).
 
 use serde::{Deserialize, Serialize};
 

@@ -1,4 +1,4 @@
-//! The Mann-Whitney U test (MODEL.md section 8), computed as `scipy.stats.mannwhitneyu` does in
+//! The Mann-Whitney U test (docs/model.md section 8), computed as `scipy.stats.mannwhitneyu` does in
 //! scipy 1.7 to 1.12: midranks, U of the first sample, the exact null distribution or the normal
 //! approximation with tie and continuity corrections, and the `auto` rule choosing between them.
 
@@ -31,7 +31,7 @@ pub enum Alternative {
 #[serde(rename_all = "kebab-case")]
 pub enum PValueMethod {
     /// Exact unless both samples have more than 8 values or the pooled sample has ties, then
-    /// asymptotic (MODEL.md section 8; scipy's `_mwu_choose_method`). Never in a result.
+    /// asymptotic (docs/model.md section 8; scipy's `_mwu_choose_method`). Never in a result.
     #[default]
     Auto,
     /// The exact null distribution of U (with ties, of the untied ranks, as scipy: conservative).

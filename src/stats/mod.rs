@@ -1,4 +1,4 @@
-//! Statistics (MODEL.md section 8): the Mann-Whitney U test between the results of two methods,
+//! Statistics (docs/model.md section 8): the Mann-Whitney U test between the results of two methods,
 //! per-sample summaries, reading a sample from a file (`shoal compare`) and the pairwise
 //! comparison of groups that the stats stage reports.
 

@@ -1,4 +1,4 @@
-//! Reading a sample of numbers from a file, for `shoal compare` (MODEL.md section 8).
+//! Reading a sample of numbers from a file, for `shoal compare` (docs/model.md section 8).
 
 use std::path::Path;
 

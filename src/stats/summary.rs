@@ -1,4 +1,4 @@
-//! Five-number summary and mean of a sample, as reported beside each test (MODEL.md section 8).
+//! Five-number summary and mean of a sample, as reported beside each test (docs/model.md section 8).
 
 use serde::{Deserialize, Serialize};
 

@@ -1,4 +1,4 @@
-//! Metrics of real tracking data (MODEL.md sections 2 to 4): 3D-ZeF20 ZebraFish_07 (5 adult
+//! Metrics of real tracking data (docs/model.md sections 2 to 4): 3D-ZeF20 ZebraFish_07 (5 adult
 //! zebrafish, 60 fps, cm) and the teelab 5-fish clip (25 fps, cm, one file per fish). The files
 //! are parsed minimally here; the project's readers live in `data::readers`.
 

@@ -1,4 +1,4 @@
-//! shoal's engine against an independent implementation of MODEL.md section 5 in numpy
+//! shoal's engine against an independent implementation of docs/model.md section 5 in numpy
 //! (`benches/numpy_engine.py`, also the yardstick of the Performance section): the same
 //! trajectories from the same genomes and initial states, f64 to 1e-9 m and f32 to 1e-4 m over
 //! 30 steps. numpy comes with the ONNX test's packages (`python3 -m pip install onnxruntime

@@ -1,4 +1,4 @@
-//! The fast engine against a plain reference simulator (MODEL.md section 5).
+//! The fast engine against a plain reference simulator (docs/model.md section 5).
 //!
 //! The reference below is written straight from the specification, one agent at a time, in f64
 //! with the standard library's `tanh`, `atan2`, `sin` and `cos`, and a real sort of the
@@ -16,7 +16,7 @@ use std::f64::consts::{PI, TAU};
 const ARENA: Arena = Arena { width: 1.0, height: 1.0 };
 const FPS: f64 = 15.0;
 
-/// The MODEL.md defaults (the embedded `paper` profile) with `frames` frames in `precision`.
+/// The docs/model.md defaults (the embedded `paper` profile) with `frames` frames in `precision`.
 fn paper_settings(frames: usize, precision: Precision) -> CheckedSim {
     SimSettings { frames, precision, ..paper().sim.into_settings() }.check(ARENA, FPS).unwrap()
 }
@@ -49,7 +49,7 @@ struct Agent {
     omega: f64,
 }
 
-/// The input vector of agent `i` (the table of MODEL.md section 5).
+/// The input vector of agent `i` (the table of docs/model.md section 5).
 fn reference_inputs(agents: &[Agent], i: usize, s: &SimSettings, arena: Arena) -> Vec<f64> {
     let me = agents[i];
     let mut others: Vec<(f64, usize)> = (0..agents.len())
@@ -197,7 +197,7 @@ fn f32_engine_is_within_1e4_m_of_the_reference_over_30_steps() {
     assert!(worst < 1e-4, "worst deviation {worst:e} m");
 }
 
-/// The metrics defaults of MODEL.md section 3.
+/// The metrics defaults of docs/model.md section 3.
 fn paper_metrics() -> MetricsSettings {
     paper().metrics
 }

@@ -1,5 +1,5 @@
-//! Golden values of the Mann-Whitney U test (MODEL.md section 8), each with its source: by hand,
-//! or `scipy.stats.mannwhitneyu` of scipy 1.12.0 (whose `auto` rule MODEL.md adopts), printed
+//! Golden values of the Mann-Whitney U test (docs/model.md section 8), each with its source: by hand,
+//! or `scipy.stats.mannwhitneyu` of scipy 1.12.0 (whose `auto` rule docs/model.md adopts), printed
 //! with `repr(float(...))`.
 
 use shoal::stats::{compare_groups, mann_whitney, Alternative, PValueMethod, Summary};

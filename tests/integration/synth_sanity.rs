@@ -1,4 +1,4 @@
-//! Sanity of the reference fish model (MODEL.md section 9): its speeds, thigmotaxis and
+//! Sanity of the reference fish model (docs/model.md section 9): its speeds, thigmotaxis and
 //! cohesion, each against the same model with the responsible terms switched off.
 
 use shoal::data::synth::{simulate_fish, SynthSettings};
@@ -7,7 +7,7 @@ use shoal::data::{Arena, Trial};
 const ARENA: Arena = Arena { width: 1.0, height: 1.0 };
 const FPS: f64 = 15.0;
 
-/// Figures of a set of trials, computed as MODEL.md section 2 defines the quantities.
+/// Figures of a set of trials, computed as docs/model.md section 2 defines the quantities.
 #[derive(Debug)]
 struct Figures {
     median_speed: f64,
@@ -124,10 +124,10 @@ fn social_terms_bring_fish_together_and_align_them() {
     );
 }
 
-/// The figures at MODEL.md's reference settings (3 trials of 6000 frames), printed for the
+/// The figures at docs/model.md's reference settings (3 trials of 6000 frames), printed for the
 /// report: `cargo test --test synth_sanity -- --ignored --nocapture`.
 #[test]
-#[ignore = "prints the figures compared with MODEL.md section 9; run on demand"]
+#[ignore = "prints the figures compared with docs/model.md section 9; run on demand"]
 fn reference_figures_at_model_md_settings() {
     let full = run(&settings(3, 6000));
     let asocial = run(&without_social(settings(3, 6000)));

@@ -1,4 +1,4 @@
-//! The registry of calibration methods (MODEL.md section 7): each method is one file here, a
+//! The registry of calibration methods (docs/model.md section 7): each method is one file here, a
 //! [`Method`] that owns its name, its table of pipeline.toml (`[calibrate.<table>]`, a serde type
 //! with `deny_unknown_fields`), the check of that table into its settings, what of them a run's
 //! fingerprint holds, and how a run builds and drives its emitter.

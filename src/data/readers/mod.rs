@@ -1,4 +1,4 @@
-//! Readers of tracker formats (MODEL.md section 1: data arrive in pixels or centimetres, with
+//! Readers of tracker formats (docs/model.md section 1: data arrive in pixels or centimetres, with
 //! gaps). Each reader returns one [`RawRecording`] in SOURCE units with NaN for every missing
 //! detection; unit conversion, offsets and frame renumbering belong to [`crate::data::import`].
 //!

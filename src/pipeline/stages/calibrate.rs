@@ -1,4 +1,4 @@
-//! Stage `calibrate` (MODEL.md section 7): for each method and run seed, one calibration of the
+//! Stage `calibrate` (docs/model.md section 7): for each method and run seed, one calibration of the
 //! MLP's weights against the Control reference, each its own cached unit under
 //! `derived/calibrate/<method>/run-<seed>/`, checkpointed and resumable.
 

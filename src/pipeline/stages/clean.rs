@@ -1,5 +1,5 @@
 //! Stage `clean`: reads every Control source and turns it into complete trials in metres
-//! (MODEL.md section 6), one canonical CSV and one Parquet file per trial, plus
+//! (docs/model.md section 6), one canonical CSV and one Parquet file per trial, plus
 //! `derived/clean/report.json` of what was changed.
 
 use super::StageId;

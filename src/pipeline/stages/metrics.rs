@@ -1,4 +1,4 @@
-//! Stage `metrics`: the histograms of every cleaned Control trial (MODEL.md sections 2 and 3),
+//! Stage `metrics`: the histograms of every cleaned Control trial (docs/model.md sections 2 and 3),
 //! the Control reference and each control trial's scores (section 4).
 
 use super::StageId;

@@ -1,4 +1,4 @@
-//! Stage `stats` (MODEL.md section 8): Mann-Whitney U tests between every pair of methods on the
+//! Stage `stats` (docs/model.md section 8): Mann-Whitney U tests between every pair of methods on the
 //! best S of their runs, and between the Control and every method (and every pair of methods) on
 //! each score of the evaluated bests; medians and quartiles of every group.
 

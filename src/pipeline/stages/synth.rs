@@ -1,4 +1,4 @@
-//! Stage `synth`: generates the synthetic Control (MODEL.md section 9) into `raw/synthetic/`, in
+//! Stage `synth`: generates the synthetic Control (docs/model.md section 9) into `raw/synthetic/`, in
 //! a tracker's raw format, so that the default pipeline goes through the clean stage like real
 //! data.
 
