@@ -77,7 +77,8 @@ value_enum! {
         ExportFormat::Json => Some("`shoal_controller.json` (genome, layout, settings, input table)"),
     }
     MethodName {
-        MethodName::CvtMapElites | MethodName::CmaEs | MethodName::Nsga3 | MethodName::Random => None,
+        // The registered methods (not an enum): no help of their own.
+        _ => None,
     }
 }
 

@@ -12,7 +12,7 @@
 use super::load::MergedConfig;
 use super::raw::{RawBinSpec, RawConfig, RawHoldout, RawSource};
 use super::slurm::SlurmSettings;
-use crate::calibrate::{self, CalibrateSettings, CentroidSettings, MethodName, ReevaluateSettings};
+use crate::calibrate::{self, CalibrateSettings, MethodName, ReevaluateSettings};
 use crate::data::clean::CleanSettings;
 use crate::data::synth::{FishModelParams, SynthSettings};
 use crate::data::{Arena, Format, FormatName, LongColumns, SourceSpec, Units, UnitsName};

@@ -8,7 +8,6 @@ use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, Normal};
 
 use super::check_sample;
-use super::summary::quantile_of_sorted;
 use crate::choice::Choice;
 use crate::numeric::median;
 use crate::Result;
