@@ -47,6 +47,8 @@ struct Case {
 /// exit code, both streams and its peak resident memory (bytes). The peak is this child's own,
 /// from its `wait4`: the process's `RUSAGE_CHILDREN` would also hold the children of the tests
 /// that run beside this one in the same test binary.
+// The child is reaped by `wait4` below, which clippy does not see as a wait.
+#[allow(clippy::zombie_processes)]
 fn shoal_with_peak_rss(project: &common::Project, args: &[&str]) -> (i32, String, u64) {
     use std::io::Read;
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
