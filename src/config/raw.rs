@@ -94,12 +94,49 @@ pub struct RawSynth {
     pub drop_fraction: f64,
     pub noise_sd: f64,
     pub px_per_m: f64,
-    pub model: RawFishModel,
+    pub model: RawSynthModel,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct RawFishModel {
+pub struct RawSynthModel {
+    pub kind: String,
+    #[serde(rename = "burst-and-coast")]
+    pub burst_and_coast: RawBurstAndCoast,
+    #[serde(rename = "turning-walker")]
+    pub turning_walker: RawTurningWalker,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBurstAndCoast {
+    pub kick_s: f64,
+    pub kick_sd: f64,
+    pub v_kick: f64,
+    pub v_sd: f64,
+    pub tau_c: f64,
+    pub sigma_coast: f64,
+    pub sigma_heading: f64,
+    pub refuge: [f64; 2],
+    pub r_refuge: f64,
+    pub refuge_wait: f64,
+    pub refuge_speed: f64,
+    pub gamma_wall: f64,
+    pub wall_length: f64,
+    pub gamma_att: f64,
+    pub d_sat: f64,
+    pub r_att: f64,
+    pub gamma_rep: f64,
+    pub d_rep: f64,
+    pub gamma_ali: f64,
+    pub r_ali: f64,
+    pub field_of_view_deg: f64,
+    pub group_variation: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTurningWalker {
     pub median_speed: f64,
     pub sigma_log_speed: f64,
     pub tau: f64,

@@ -10,11 +10,14 @@
 //! commands trust the settings they receive and do not check them again.
 
 use super::load::MergedConfig;
-use super::raw::{RawBinSpec, RawConfig, RawHoldout, RawSource};
+use super::raw::{RawArena, RawBinSpec, RawConfig, RawHoldout, RawSource, RawSynthModel};
 use super::slurm::SlurmSettings;
 use crate::calibrate::{self, CalibrateSettings, MethodName, ReevaluateSettings};
+use crate::choice::Choice as _;
 use crate::data::clean::CleanSettings;
-use crate::data::synth::{FishModelParams, SynthSettings};
+use crate::data::synth::{
+    BurstAndCoastParams, FishModel, FishModelKind, SynthSettings, TurningWalkerParams,
+};
 use crate::data::{Arena, Format, FormatName, LongColumns, SourceSpec, Units, UnitsName};
 use crate::error::ConfigError;
 use crate::metrics::{BinSpec, MetricsSettings};
@@ -60,6 +63,10 @@ pub const LIMITS: &[(&str, i64)] = &[
 /// The most memory that the largest structures a configuration implies may take (the CMA-ES
 /// covariance, the NSGA-III reference points, one trial's positions); checked up front.
 pub const MAX_MEMORY_BYTES: u64 = 8 << 30;
+
+/// The largest turning rate gamma of the reference fish models (rad/s): far beyond any fish
+/// (the defaults are 2 to 4), and small enough that no sum of the terms overflows.
+const MAX_TURNING_RATE: f64 = 1e4;
 
 /// Frames x agents of one synthetic or simulated trial at most (160 MB of f64 positions).
 pub const MAX_TRIAL_POSITIONS: u64 = 10_000_000;
@@ -434,6 +441,141 @@ impl Validator<'_> {
         }
     }
 
+    /// `v` finite within `[lo, hi]`.
+    fn within(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, ConfigError> {
+        if v.is_finite() && (lo..=hi).contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("expected a number in [{lo}, {hi}], found {v}")))
+        }
+    }
+
+    /// `v` finite, > 0 and at most `hi`.
+    fn positive_at_most(&self, key: &str, v: f64, hi: f64) -> Result<f64, ConfigError> {
+        if v.is_finite() && v > 0.0 && v <= hi {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("expected a number in (0, {hi}], found {v}")))
+        }
+    }
+
+    /// `[synth.model]`: the kind, and the table named after it (docs/model.md sections 9.2 and
+    /// 9.3). A key of the other kind's table that differs from the embedded default (set by the
+    /// file, a profile or `--set`) would be silently unused, so it is refused by name.
+    fn fish_model(&self, m: &RawSynthModel, arena: &RawArena) -> Result<FishModel, ConfigError> {
+        let kind: FishModelKind = self.choice("synth.model.kind", &m.kind)?;
+        let defaults: toml::Table = toml::from_str(super::load::DEFAULT_CONFIG)
+            .map_err(|e| self.err("", format!("the embedded pipeline.toml does not parse: {e}")))?;
+        let table = |t: &toml::Table, kind: FishModelKind| -> Option<toml::Table> {
+            t.get("synth")?.get("model")?.get(kind.word())?.as_table().cloned()
+        };
+        for other in FishModelKind::ALL.iter().copied().filter(|&k| k != kind) {
+            let set = table(&self.merged.effective, other).unwrap_or_default();
+            let default = table(&defaults, other).unwrap_or_default();
+            if let Some((key, _)) = set.iter().find(|(key, value)| default.get(*key) != Some(value))
+            {
+                return Err(self.err(
+                    &format!("synth.model.{}.{key}", other.word()),
+                    format!(
+                        "a key of the {} model, but synth.model.kind = \"{}\": set \
+                         synth.model.kind = \"{}\" to use it, or remove it",
+                        other.word(),
+                        kind.word(),
+                        other.word()
+                    ),
+                ));
+            }
+        }
+        let k = |name: &str| format!("synth.model.{}.{name}", kind.word());
+        let field_of_view = |v: f64| self.within(&k("field_of_view_deg"), v, 0.0, 180.0);
+        let group_variation = |v: f64| {
+            if (0.0..1.0).contains(&v) {
+                Ok(v)
+            } else {
+                Err(self.err(&k("group_variation"), "expected a number in [0, 1)"))
+            }
+        };
+        Ok(match kind {
+            FishModelKind::TurningWalker => {
+                let m = &m.turning_walker;
+                FishModel::TurningWalker(TurningWalkerParams {
+                    median_speed: self.positive(&k("median_speed"), m.median_speed)?,
+                    sigma_log_speed: self.non_negative(&k("sigma_log_speed"), m.sigma_log_speed)?,
+                    tau: self.positive(&k("tau"), m.tau)?,
+                    gamma_wall: self.within(
+                        &k("gamma_wall"),
+                        m.gamma_wall,
+                        0.0,
+                        MAX_TURNING_RATE,
+                    )?,
+                    wall_length: self.positive(&k("wall_length"), m.wall_length)?,
+                    gamma_att: self.within(&k("gamma_att"), m.gamma_att, 0.0, MAX_TURNING_RATE)?,
+                    d_sat: self.positive(&k("d_sat"), m.d_sat)?,
+                    r_att: self.non_negative(&k("r_att"), m.r_att)?,
+                    gamma_rep: self.within(&k("gamma_rep"), m.gamma_rep, 0.0, MAX_TURNING_RATE)?,
+                    d_rep: self.non_negative(&k("d_rep"), m.d_rep)?,
+                    gamma_ali: self.within(&k("gamma_ali"), m.gamma_ali, 0.0, MAX_TURNING_RATE)?,
+                    r_ali: self.non_negative(&k("r_ali"), m.r_ali)?,
+                    sigma_heading: self.non_negative(&k("sigma_heading"), m.sigma_heading)?,
+                    field_of_view_deg: field_of_view(m.field_of_view_deg)?,
+                    group_variation: group_variation(m.group_variation)?,
+                })
+            }
+            FishModelKind::BurstAndCoast => {
+                let m = &m.burst_and_coast;
+                // Upper bounds keep every interval, speed and noise finite: an interval is
+                // kick_s * exp(kick_sd * xi) * refuge_wait, a speed v_kick * exp(v_sd * xi).
+                let [rx, ry] = m.refuge;
+                if !(rx.is_finite()
+                    && ry.is_finite()
+                    && (0.0..=arena.width).contains(&rx)
+                    && (0.0..=arena.height).contains(&ry))
+                {
+                    return Err(self.err(
+                        &k("refuge"),
+                        format!(
+                            "expected a point of the arena [0, {}] x [0, {}] (m), found [{rx}, {ry}]",
+                            arena.width, arena.height
+                        ),
+                    ));
+                }
+                FishModel::BurstAndCoast(BurstAndCoastParams {
+                    kick_s: self.positive_at_most(&k("kick_s"), m.kick_s, 3600.0)?,
+                    kick_sd: self.within(&k("kick_sd"), m.kick_sd, 0.0, 5.0)?,
+                    v_kick: self.positive_at_most(&k("v_kick"), m.v_kick, 100.0)?,
+                    v_sd: self.within(&k("v_sd"), m.v_sd, 0.0, 5.0)?,
+                    tau_c: self.positive_at_most(&k("tau_c"), m.tau_c, 3600.0)?,
+                    sigma_coast: self.within(&k("sigma_coast"), m.sigma_coast, 0.0, 100.0)?,
+                    sigma_heading: self.within(&k("sigma_heading"), m.sigma_heading, 0.0, 100.0)?,
+                    refuge: [rx, ry],
+                    r_refuge: self.positive_at_most(&k("r_refuge"), m.r_refuge, 1e6)?,
+                    refuge_wait: self.positive_at_most(&k("refuge_wait"), m.refuge_wait, 1000.0)?,
+                    refuge_speed: self.positive_at_most(
+                        &k("refuge_speed"),
+                        m.refuge_speed,
+                        1000.0,
+                    )?,
+                    gamma_wall: self.within(
+                        &k("gamma_wall"),
+                        m.gamma_wall,
+                        0.0,
+                        MAX_TURNING_RATE,
+                    )?,
+                    wall_length: self.positive(&k("wall_length"), m.wall_length)?,
+                    gamma_att: self.within(&k("gamma_att"), m.gamma_att, 0.0, MAX_TURNING_RATE)?,
+                    d_sat: self.positive(&k("d_sat"), m.d_sat)?,
+                    r_att: self.non_negative(&k("r_att"), m.r_att)?,
+                    gamma_rep: self.within(&k("gamma_rep"), m.gamma_rep, 0.0, MAX_TURNING_RATE)?,
+                    d_rep: self.non_negative(&k("d_rep"), m.d_rep)?,
+                    gamma_ali: self.within(&k("gamma_ali"), m.gamma_ali, 0.0, MAX_TURNING_RATE)?,
+                    r_ali: self.non_negative(&k("r_ali"), m.r_ali)?,
+                    field_of_view_deg: field_of_view(m.field_of_view_deg)?,
+                    group_variation: group_variation(m.group_variation)?,
+                })
+            }
+        })
+    }
+
     /// The value of an enum named `v`, by the names the command line accepts too.
     fn choice<T: crate::choice::Choice>(&self, key: &str, v: &str) -> Result<T, ConfigError> {
         T::from_word(v).ok_or_else(|| {
@@ -479,39 +621,7 @@ impl Validator<'_> {
         self.unique_names("control.sources", &control)?;
 
         let s = &raw.synth;
-        let m = &s.model;
-        let k = |name: &str| format!("synth.model.{name}");
-        let model = FishModelParams {
-            median_speed: self.positive(&k("median_speed"), m.median_speed)?,
-            sigma_log_speed: self.non_negative(&k("sigma_log_speed"), m.sigma_log_speed)?,
-            tau: self.positive(&k("tau"), m.tau)?,
-            gamma_wall: self.non_negative(&k("gamma_wall"), m.gamma_wall)?,
-            wall_length: self.positive(&k("wall_length"), m.wall_length)?,
-            gamma_att: self.non_negative(&k("gamma_att"), m.gamma_att)?,
-            d_sat: self.positive(&k("d_sat"), m.d_sat)?,
-            r_att: self.non_negative(&k("r_att"), m.r_att)?,
-            gamma_rep: self.non_negative(&k("gamma_rep"), m.gamma_rep)?,
-            d_rep: self.non_negative(&k("d_rep"), m.d_rep)?,
-            gamma_ali: self.non_negative(&k("gamma_ali"), m.gamma_ali)?,
-            r_ali: self.non_negative(&k("r_ali"), m.r_ali)?,
-            sigma_heading: self.non_negative(&k("sigma_heading"), m.sigma_heading)?,
-            field_of_view_deg: {
-                let v = m.field_of_view_deg;
-                if (0.0..=180.0).contains(&v) {
-                    v
-                } else {
-                    return Err(self.err(&k("field_of_view_deg"), "expected degrees in [0, 180]"));
-                }
-            },
-            group_variation: {
-                let v = m.group_variation;
-                if (0.0..1.0).contains(&v) {
-                    v
-                } else {
-                    return Err(self.err(&k("group_variation"), "expected a number in [0, 1)"));
-                }
-            },
-        };
+        let model = self.fish_model(&s.model, &raw.arena)?;
         let synth = SynthSettings {
             trials: self.count("synth.trials", s.trials, 1)?,
             agents: self.count("synth.agents", s.agents, 1)?,
@@ -945,6 +1055,65 @@ mod tests {
         let s = Settings::load(Some(&repo_config()), None, &["clean.max_gap=7".into()]).unwrap();
         assert_eq!(s.clean.max_gap, 7);
         assert_eq!(s.effective_value("clean.max_gap"), Some(&serde_json::json!(7)));
+    }
+
+    fn with_sets(sets: &[&str]) -> Result<Settings, ConfigError> {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        Settings::load(Some(&repo_config()), Some("paper"), &sets)
+    }
+
+    #[test]
+    fn the_default_control_is_burst_and_coast_and_turning_walker_is_kept() {
+        let s = with_sets(&[]).unwrap();
+        assert_eq!(s.synth.model, FishModel::BurstAndCoast(BurstAndCoastParams::default()));
+        let s = with_sets(&["synth.model.kind=turning-walker"]).unwrap();
+        assert_eq!(s.synth.model, FishModel::TurningWalker(TurningWalkerParams::default()));
+        let s = with_sets(&["synth.model.kind=turning-walker", "synth.model.turning-walker.tau=2"]);
+        assert!(matches!(s.unwrap().synth.model, FishModel::TurningWalker(p) if p.tau == 2.0));
+        let s = with_sets(&["synth.model.burst-and-coast.refuge=[1.0, 0.0]"]).unwrap();
+        assert!(matches!(s.synth.model, FishModel::BurstAndCoast(p) if p.refuge == [1.0, 0.0]));
+    }
+
+    #[test]
+    fn a_key_of_the_other_model_kind_is_refused_by_name() {
+        let e = with_sets(&["synth.model.turning-walker.tau=2"]).unwrap_err();
+        assert_eq!(e.key, "synth.model.turning-walker.tau", "{e}");
+        assert!(e.message.contains("synth.model.kind = \"burst-and-coast\""), "{e}");
+        let e =
+            with_sets(&["synth.model.kind=turning-walker", "synth.model.burst-and-coast.kick_s=1"])
+                .unwrap_err();
+        assert_eq!(e.key, "synth.model.burst-and-coast.kick_s", "{e}");
+        let (_dir, path) = write_config("[synth.model.turning-walker]\nmedian_speed = 0.05\n");
+        let e = Settings::load(Some(&path), None, &[]).unwrap_err();
+        assert_eq!((e.key.as_str(), e.line), ("synth.model.turning-walker.median_speed", Some(2)));
+        let e = with_sets(&["synth.model.kind=zigzag"]).unwrap_err();
+        assert_eq!(e.key, "synth.model.kind", "{e}");
+        assert!(e.message.contains("burst-and-coast") && e.message.contains("turning-walker"));
+    }
+
+    #[test]
+    fn a_refuge_outside_the_arena_or_without_radius_is_refused() {
+        for (set, key) in [
+            ("synth.model.burst-and-coast.refuge=[1.5, 0.0]", "refuge"),
+            ("synth.model.burst-and-coast.refuge=[0.0, -0.1]", "refuge"),
+            ("synth.model.burst-and-coast.refuge=[nan, 0.0]", "refuge"),
+            ("synth.model.burst-and-coast.r_refuge=0", "r_refuge"),
+            ("synth.model.burst-and-coast.r_refuge=-0.25", "r_refuge"),
+            ("synth.model.burst-and-coast.kick_s=0", "kick_s"),
+            ("synth.model.burst-and-coast.kick_s=1e308", "kick_s"),
+            ("synth.model.burst-and-coast.tau_c=0", "tau_c"),
+            ("synth.model.burst-and-coast.v_sd=inf", "v_sd"),
+            ("synth.model.burst-and-coast.refuge_wait=0", "refuge_wait"),
+            ("synth.model.burst-and-coast.gamma_att=1e308", "gamma_att"),
+            ("synth.model.burst-and-coast.group_variation=1", "group_variation"),
+        ] {
+            let e = with_sets(&[set]).unwrap_err();
+            assert_eq!(e.key, format!("synth.model.burst-and-coast.{key}"), "{set}: {e}");
+        }
+        // In a 2 m x 1 m arena the corner (2, 1) is a point of the arena.
+        assert!(
+            with_sets(&["arena.width=2", "synth.model.burst-and-coast.refuge=[2.0, 1.0]"]).is_ok()
+        );
     }
 
     fn write_config(text: &str) -> (tempfile::TempDir, PathBuf) {

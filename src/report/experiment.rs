@@ -9,8 +9,8 @@ use crate::metrics::ScoreName;
 use crate::stats::{Comparison, PValueMethod};
 
 use super::document::{
-    fixed3, p_value, seed_list, stars, u_statistic, Align, Block, Document,
-    SYNTHETIC_CONTROL_WARNING,
+    fixed3, p_value, seed_list, stars, synthetic_control_warning, u_statistic, Align, Block,
+    Document,
 };
 
 /// Everything the experiment report shows, as plain data.
@@ -18,9 +18,9 @@ use super::document::{
 pub struct ReportData {
     /// Report title.
     pub title: String,
-    /// Whether the Control is the embedded synthetic one (docs/model.md section 9); the report then
-    /// says so first, before anything else.
-    pub synthetic_control: bool,
+    /// The model that made the Control when it is the embedded synthetic one (docs/model.md
+    /// section 9); the report then says so first, before anything else.
+    pub synthetic_control: Option<crate::data::synth::FishModelKind>,
     /// How the experiment was run.
     pub protocol: Protocol,
     /// One row per calibration method.
@@ -295,8 +295,8 @@ fn key_value_table(rows: Vec<(String, String)>) -> Block {
 /// The experiment report as blocks.
 pub(crate) fn document(data: &ReportData) -> Document {
     let mut blocks = Vec::new();
-    if data.synthetic_control {
-        blocks.push(Block::Warning(SYNTHETIC_CONTROL_WARNING.into()));
+    if let Some(kind) = data.synthetic_control {
+        blocks.push(Block::Warning(synthetic_control_warning(kind)));
     }
 
     results_blocks(data, &mut blocks);

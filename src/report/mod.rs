@@ -59,9 +59,13 @@ pub fn describe_control(
         .collect();
     let text = if control.iter().any(|c| c.spec.synthetic) {
         format!(
-            "SYNTHETIC: {} trials of {} agents x {} frames from the reference fish model of \
-             docs/model.md section 9 (no public recording of 10 groups of 5 zebrafish in a 1 m tank exists)",
-            synth.trials, synth.agents, synth.frames
+            "SYNTHETIC: {} trials of {} agents x {} frames from the reference fish model {} of \
+             docs/model.md section {} (no public recording of 10 groups of 5 zebrafish in a 1 m tank exists)",
+            synth.trials,
+            synth.agents,
+            synth.frames,
+            crate::choice::Choice::word(synth.model.kind()),
+            synth.model.kind().section()
         )
     } else {
         "tracking data (see the data sources)".to_string()

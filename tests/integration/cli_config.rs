@@ -80,3 +80,25 @@ fn unknown_source_format_is_rejected() {
         "\"long-csv\", \"idtracker-csv\"",
     ]);
 }
+
+#[test]
+fn the_synth_stage_refuses_a_refuge_outside_the_arena_or_without_radius() {
+    let p = Project::with_config("[synth.model.burst-and-coast]\nrefuge = [1.2, 0.0]\n");
+    p.shoal(&["synth"]).code(2).says(&[
+        "pipeline.toml:2",
+        "synth.model.burst-and-coast.refuge",
+        "a point of the arena",
+    ]);
+    assert!(!p.path("raw/synthetic").exists());
+    let p = Project::with_config("");
+    p.shoal(&["--set", "synth.model.burst-and-coast.r_refuge=0", "synth"]).code(2).says(&[
+        "--set",
+        "synth.model.burst-and-coast.r_refuge",
+        "(0, ",
+    ]);
+    // A key of the kind not in use is refused by name, not ignored.
+    p.shoal(&["--set", "synth.model.turning-walker.median_speed=0.05", "synth"]).code(2).says(&[
+        "synth.model.turning-walker.median_speed",
+        "synth.model.kind = \"burst-and-coast\"",
+    ]);
+}

@@ -42,7 +42,7 @@ fn test_row(a: &str, b: &str, score: &str, p: f64) -> TestRow {
 fn report(figure: PathBuf) -> ReportData {
     ReportData {
         title: "Calibration <quick> & co".into(),
-        synthetic_control: true,
+        synthetic_control: Some(shoal::data::synth::FishModelKind::BurstAndCoast),
         protocol: Protocol {
             profile: "quick".into(),
             control: "10 trials of 5 agents".into(),
@@ -101,6 +101,7 @@ fn markdown_report_has_every_section_and_says_synthetic_first() {
     let md = render_markdown(&report(PathBuf::from("figures/scores.png")));
     assert!(md.starts_with("# Calibration \\<quick\\> &amp; co\n"), "{md}");
     assert!(in_order(&md, "Synthetic Control", "## Protocol"), "warning first:\n{md}");
+    assert!(md.contains("model burst-and-coast (docs/model.md section 9.2)"), "the kind:\n{md}");
     for section in [
         "## Protocol",
         "## Results",
@@ -140,7 +141,7 @@ fn markdown_report_leads_with_the_generalisation_gap_and_held_out_scores() {
 #[test]
 fn markdown_report_without_synthetic_control_has_no_warning() {
     let mut data = report(PathBuf::from("f.png"));
-    data.synthetic_control = false;
+    data.synthetic_control = None;
     data.tests.clear();
     let md = render_markdown(&data);
     assert!(!md.contains("Synthetic"), "{md}");

@@ -215,7 +215,11 @@ fn report_data(ctx: &Project, s: &ReportInputs<'_>, lock: &Lock) -> Result<Repor
     stage_times.sort_by_key(|(name, _)| order.iter().position(|o| o == name).unwrap_or(usize::MAX));
     Ok(ReportData {
         title: s.report_title.clone(),
-        synthetic_control: s.control_sources.iter().any(|c| c.spec.synthetic),
+        synthetic_control: s
+            .control_sources
+            .iter()
+            .any(|c| c.spec.synthetic)
+            .then(|| s.synth.model.kind()),
         protocol: Protocol {
             profile: s.profile.to_string(),
             control,
@@ -336,7 +340,7 @@ impl StageDef for Report {
         let html = dir.join("report.html");
         crate::atomic::write_atomic(&html, report::render_html(&data, &dir)?.as_bytes())?;
         if ctx.shows_progress() {
-            let note = if data.synthetic_control { " (Control: SYNTHETIC)" } else { "" };
+            let note = if data.synthetic_control.is_some() { " (Control: SYNTHETIC)" } else { "" };
             eprintln!("report: {} and {}{note}", md.display(), html.display());
         }
         Ok(vec![md, html])
