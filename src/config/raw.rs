@@ -101,6 +101,7 @@ pub struct RawSynth {
 #[serde(deny_unknown_fields)]
 pub struct RawSynthModel {
     pub kind: String,
+    pub margin: f64,
     #[serde(rename = "burst-and-coast")]
     pub burst_and_coast: RawBurstAndCoast,
     #[serde(rename = "turning-walker")]

@@ -637,6 +637,18 @@ impl Validator<'_> {
             },
             noise_sd: self.non_negative("synth.noise_sd", s.noise_sd)?,
             px_per_m: self.positive("synth.px_per_m", s.px_per_m)?,
+            margin: {
+                let half = 0.5 * raw.arena.width.min(raw.arena.height);
+                let v = s.model.margin;
+                if v.is_finite() && v >= 0.0 && v < half {
+                    v
+                } else {
+                    return Err(self.err(
+                        "synth.model.margin",
+                        format!("expected a distance in [0, {half}) m (half the arena's side), found {v}"),
+                    ));
+                }
+            },
             model,
         };
         if s.out_dir.trim().is_empty() {
@@ -1109,6 +1121,10 @@ mod tests {
         ] {
             let e = with_sets(&[set]).unwrap_err();
             assert_eq!(e.key, format!("synth.model.burst-and-coast.{key}"), "{set}: {e}");
+        }
+        for margin in ["0.5", "-0.01", "nan"] {
+            let e = with_sets(&[&format!("synth.model.margin={margin}")]).unwrap_err();
+            assert_eq!(e.key, "synth.model.margin", "{margin}: {e}");
         }
         // In a 2 m x 1 m arena the corner (2, 1) is a point of the arena.
         assert!(

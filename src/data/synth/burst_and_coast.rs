@@ -12,7 +12,7 @@ use std::f64::consts::PI;
 use rand::Rng as _;
 use rand_distr::StandardNormal;
 
-use super::interactions::{mirror, wrap, Interactions, Poses};
+use super::interactions::{mirror, wrap, Interactions, Poses, TrialShape};
 use crate::data::trial::{Arena, Trial};
 use crate::seed::Rng;
 
@@ -143,14 +143,12 @@ impl BurstAndCoastParams {
 /// stream from depending on who kicks, which is the rule's stated purpose.
 pub(super) fn simulate(
     group: &BurstAndCoastParams,
-    agents: usize,
-    frames: usize,
-    arena: Arena,
-    fps: f64,
+    shape: TrialShape,
     rng: &mut Rng,
     trial: &mut Trial,
 ) {
-    let poses = Poses::uniform(agents, arena, rng);
+    let TrialShape { agents, frames, arena, fps, margin } = shape;
+    let poses = Poses::uniform(agents, arena, margin, rng);
     let to_kick = (0..agents).map(|_| group.kick_s * rng.gen::<f64>()).collect();
     let mut state = State { poses, speed: vec![group.v_kick; agents], to_kick };
     if frames == 0 {
@@ -360,7 +358,9 @@ mod tests {
             let group = BurstAndCoastParams { kick_s, ..BurstAndCoastParams::default() };
             let mut rng = rng_for("test", &[7]);
             let mut trial = Trial::new("t", 15.0, ARENA, 5);
-            simulate(&group, 5, 300, ARENA, 15.0, &mut rng, &mut trial);
+            let shape =
+                TrialShape { agents: 5, frames: 300, arena: ARENA, fps: 15.0, margin: 0.05 };
+            simulate(&group, shape, &mut rng, &mut trial);
             (rng.gen::<u64>(), trial)
         };
         let ((a, trial_a), (b, trial_b)) = (run(0.4), run(1.3));

@@ -8,9 +8,17 @@ use rand::Rng as _;
 use crate::data::trial::Arena;
 use crate::seed::Rng;
 
-/// Margin between the arena's walls and the initial positions (m), as for simulated agents
-/// (docs/model.md section 5).
-pub(super) const INITIAL_MARGIN: f64 = 0.05;
+/// What a trial is made of, whatever the model: its agents, frames, arena and frame rate, and the
+/// margin between the walls and the initial positions.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct TrialShape {
+    pub agents: usize,
+    pub frames: usize,
+    pub arena: Arena,
+    pub fps: f64,
+    /// Initial positions are uniform in `[margin, W - margin] x [margin, H - margin]` (m).
+    pub margin: f64,
+}
 
 /// The strengths and ranges of the terms of section 9.1, for one group.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,17 +45,17 @@ pub(super) struct Poses {
 }
 
 impl Poses {
-    /// `n` agents uniform in the arena less [`INITIAL_MARGIN`], headings uniform in (-pi, pi]:
-    /// x, y and heading drawn for each agent in turn.
-    pub fn uniform(n: usize, arena: Arena, rng: &mut Rng) -> Poses {
+    /// `n` agents uniform in the arena less `margin` on each side, headings uniform in
+    /// (-pi, pi]: x, y and heading drawn for each agent in turn.
+    pub fn uniform(n: usize, arena: Arena, margin: f64, rng: &mut Rng) -> Poses {
         let mut poses = Poses {
             x: Vec::with_capacity(n),
             y: Vec::with_capacity(n),
             heading: Vec::with_capacity(n),
         };
         for _ in 0..n {
-            poses.x.push(INITIAL_MARGIN + (arena.width - 2.0 * INITIAL_MARGIN) * rng.gen::<f64>());
-            poses.y.push(INITIAL_MARGIN + (arena.height - 2.0 * INITIAL_MARGIN) * rng.gen::<f64>());
+            poses.x.push(margin + (arena.width - 2.0 * margin) * rng.gen::<f64>());
+            poses.y.push(margin + (arena.height - 2.0 * margin) * rng.gen::<f64>());
             // PI - [0, 2 PI) lies in (-PI, PI], the range of wrap.
             poses.heading.push(PI - 2.0 * PI * rng.gen::<f64>());
         }

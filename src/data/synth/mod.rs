@@ -18,6 +18,8 @@ use rand::Rng as _;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
 
+use interactions::TrialShape;
+
 pub use burst_and_coast::BurstAndCoastParams;
 pub use turning_walker::TurningWalkerParams;
 
@@ -122,6 +124,9 @@ pub struct SynthSettings {
     pub noise_sd: f64,
     /// Scale of the written raw file (px per metre).
     pub px_per_m: f64,
+    /// Initial positions are uniform in `[margin, W - margin] x [margin, H - margin]` (m), for
+    /// either kind (`synth.model.margin`).
+    pub margin: f64,
     /// The model and its parameters.
     pub model: FishModel,
 }
@@ -138,6 +143,7 @@ impl Default for SynthSettings {
             drop_fraction: 0.005,
             noise_sd: 0.002,
             px_per_m: 500.0,
+            margin: 0.05,
             model: FishModel::default(),
         }
     }
@@ -172,16 +178,13 @@ pub fn simulate_fish(
     let mut rng = trial_rng(settings, trial_index);
     let group = settings.model.draw_group(&mut rng);
     let (n, frames) = (settings.agents, settings.frames);
+    let shape = TrialShape { agents: n, frames, arena, fps, margin: settings.margin };
     let mut trial = Trial::new(trial_name(trial_index), fps, arena, n);
     trial.x.reserve(frames * n);
     trial.y.reserve(frames * n);
     match &group {
-        FishModel::BurstAndCoast(g) => {
-            burst_and_coast::simulate(g, n, frames, arena, fps, &mut rng, &mut trial)
-        }
-        FishModel::TurningWalker(g) => {
-            turning_walker::simulate(g, n, frames, arena, fps, &mut rng, &mut trial)
-        }
+        FishModel::BurstAndCoast(g) => burst_and_coast::simulate(g, shape, &mut rng, &mut trial),
+        FishModel::TurningWalker(g) => turning_walker::simulate(g, shape, &mut rng, &mut trial),
     }
     trial
 }

@@ -5,7 +5,7 @@
 use rand::Rng as _;
 use rand_distr::StandardNormal;
 
-use super::interactions::{mirror, wrap, Interactions, Poses};
+use super::interactions::{mirror, wrap, Interactions, Poses, TrialShape};
 use crate::data::trial::{Arena, Trial};
 use crate::seed::Rng;
 
@@ -114,15 +114,13 @@ impl TurningWalkerParams {
 /// step's start. The new log-speed sets the step's speed, as the new heading sets its direction.
 pub(super) fn simulate(
     group: &TurningWalkerParams,
-    agents: usize,
-    frames: usize,
-    arena: Arena,
-    fps: f64,
+    shape: TrialShape,
     rng: &mut Rng,
     trial: &mut Trial,
 ) {
+    let TrialShape { agents, frames, arena, fps, margin } = shape;
     let mut state = State {
-        poses: Poses::uniform(agents, arena, rng),
+        poses: Poses::uniform(agents, arena, margin, rng),
         log_speed: vec![group.median_speed.ln(); agents],
     };
     if frames == 0 {
